@@ -1,0 +1,71 @@
+"""The ``lqpscen`` command line: thin.
+
+Each command lives in its own module under :mod:`lqpscen.commands` and registers
+itself on :data:`app`; this module only collects them and maps the library's
+exceptions to exit codes in one place (:func:`main`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import sys
+
+import typer
+
+from lqpscen.errors import LqpscenError
+
+app = typer.Typer(
+    name="lqpscen",
+    help="Scenario language and tool for whole-body LQP control of humanoid robots.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@app.callback()
+def _root() -> None:
+    """Scenario language and tool for whole-body LQP control of humanoid robots."""
+
+#: Exit codes shared by every command (documented in the README).
+EXIT_OK = 0
+EXIT_FAILURE = 1  # invalid input, or a comparison beyond tolerance
+EXIT_USAGE = 2  # bad command line, incompatible inputs
+
+
+def _register_commands() -> None:
+    import lqpscen.commands as commands
+
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        importlib.import_module(f"lqpscen.commands.{info.name}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the process exit code (also used by tests)."""
+    _register_commands()
+    try:
+        result = app(args=argv, standalone_mode=False)
+    except LqpscenError as exc:  # the library's errors carry their own message
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # typer/click usage errors
+        from typer._click.exceptions import ClickException, NoArgsIsHelpError
+        from typer.exceptions import Exit
+
+        if isinstance(exc, Exit):
+            return int(exc.exit_code)
+        if isinstance(exc, NoArgsIsHelpError):
+            exc.show(file=sys.stderr)
+            return EXIT_USAGE
+        if isinstance(exc, ClickException):
+            exc.show(file=sys.stderr)
+            return EXIT_USAGE
+        raise
+    return int(result or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""The one exception root of lqpscen and a subclass per pipeline stage.
+
+Every error the library raises on purpose derives from :class:`LqpscenError`.
+Messages name the offending item (file, key, task, joint, ...) and, where the
+user picked from a finite set, the valid choices. The CLI maps each subclass to
+an exit code in one place (``lqpscen.cli``).
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+
+class LqpscenError(Exception):
+    """Root of every error lqpscen raises on purpose."""
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One located problem in a scenario file.
+
+    ``line`` and ``col`` are 1-based; 0 means "unknown" (e.g. an unreadable file).
+    ``key`` is the dotted key path inside the document (``tasks.grab.frame``).
+    """
+
+    path: str
+    line: int
+    col: int
+    message: str
+    key: str = ""
+
+    def __str__(self) -> str:
+        if self.line > 0:
+            return f"{self.path}:{self.line}:{self.col}: {self.message}"
+        return f"{self.path}: {self.message}"
+
+
+class SpecError(LqpscenError):
+    """A scenario file is unreadable, malformed or semantically invalid.
+
+    Carries every diagnostic found, not only the first.
+    """
+
+    def __init__(self, diagnostics: Iterable[Diagnostic]):
+        self.diagnostics: list[Diagnostic] = list(diagnostics)
+        super().__init__("\n".join(str(d) for d in self.diagnostics))
+
+
+class ModelError(LqpscenError):
+    """The robot model cannot be loaded or a name is not in it."""
+
+
+class CompileError(LqpscenError):
+    """A valid scenario cannot be turned into a controller program."""
+
+
+class SolverError(LqpscenError):
+    """A QP was not solved. Carries the problem and the solver's status so the
+    step can be saved and replayed in isolation."""
+
+    def __init__(self, message: str, *, status: str = "", problem: object | None = None):
+        super().__init__(message)
+        self.status = status
+        self.problem = problem
+
+
+class SimulationError(LqpscenError):
+    """The simulator failed or was given something it cannot simulate."""
+
+
+class TraceError(LqpscenError):
+    """A trace file is missing, corrupt, truncated or not a lqpscen trace."""
+
+
+class IncompatibleTracesError(TraceError):
+    """Two traces cannot be compared (different robots, joints, channels, time bases)."""
+
+
+def did_you_mean(name: str, choices: Iterable[str], n: int = 3) -> str:
+    """Return ``" (did you mean 'x'?)"``, ``" (did you mean 'x' or 'y'?)"`` or ``""``."""
+    close = difflib.get_close_matches(name, list(choices), n=n, cutoff=0.6)
+    if not close:
+        return ""
+    quoted = [f"'{c}'" for c in close]
+    if len(quoted) == 1:
+        return f" (did you mean {quoted[0]}?)"
+    return f" (did you mean {', '.join(quoted[:-1])} or {quoted[-1]}?)"
+
+
+def unknown_name(kind: str, name: str, choices: Iterable[str]) -> str:
+    """Message for an unknown name: ``unknown frame 'l_hnd' (did you mean 'l_hand'?)``."""
+    return f"unknown {kind} '{name}'{did_you_mean(name, choices)}"
