@@ -1,0 +1,1 @@
+"""Scenario + robot → controller program (levels, tasks, constraints, schedules, events)."""

@@ -1,0 +1,1 @@
+"""pytest plugin for golden-trace checks (being written; see lqpscen.trace.golden)."""
