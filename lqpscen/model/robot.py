@@ -1,0 +1,475 @@
+"""The controller's robot model: one URDF loaded into Pinocchio.
+
+Conventions used everywhere in lqpscen:
+- ``q`` (nq,) and ``v`` (nv,) follow Pinocchio (see :class:`State`); with a
+  free-flyer base, ``v[:6]`` is the base twist in the base frame and
+  ``v[6:]`` the joint rates in ``joint_names`` order.
+- Frame quantities (velocities, Jacobians, drifts) are LOCAL_WORLD_ALIGNED:
+  taken at the frame's origin, expressed in world axes, rows ``[linear; angular]``.
+- Equation of motion: ``M v̇ + h = Sᵀ τ + Σ Jᵀ f`` with ``h = C(q, v) v + g``.
+
+``update(state)`` computes, once per control step, everything the accessors
+return; the accessors then only read or combine cached Pinocchio data.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from lqpscen.errors import ModelError, unknown_name
+from lqpscen.model.geometry import (
+    CollisionShape,
+    ContactPointSet,
+    lowest_points,
+    read_collision_shapes,
+)
+from lqpscen.model.limits import JointLimits, LimitOverride, apply_overrides, limits_from_arrays
+from lqpscen.model.state import State
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_NO_OVERRIDES: Mapping[str, LimitOverride] = {}
+
+
+def _skew(r: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+class Robot:
+    """A URDF robot in Pinocchio, with named joints, frames, limits and contact geometry.
+
+    Attributes: ``urdf_path``, ``model`` / ``data`` (Pinocchio), ``nq``, ``nv``,
+    ``na`` (actuated joints), ``n_base`` (6 with a free-flyer, 0 fixed),
+    ``joint_names`` (actuated, velocity order), ``frame_names``, ``body_names``,
+    ``bodies_with_collision``, ``limits`` (:class:`JointLimits`), ``S`` (na, nv)
+    the actuation selection (``v_joints = S v``), ``M`` (nv, nv) and ``h`` (nv,)
+    after :meth:`update` (overwritten in place by every update: copy them to keep them).
+    """
+
+    _ZERO_OFFSET: ClassVar[NDArray[np.float64]] = np.zeros(3)
+
+    def __init__(
+        self,
+        urdf_path: Path,
+        model: pin.Model,
+        *,
+        floating_base: bool,
+        limits_profile: Mapping[str, LimitOverride] = _NO_OVERRIDES,
+        limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
+        profile_name: str = "robot profile",
+    ) -> None:
+        self.urdf_path = Path(urdf_path)
+        self.model = model
+        self.data = model.createData()
+        self.floating_base = floating_base
+        self.nq: int = model.nq
+        self.nv: int = model.nv
+        self.n_base: int = 6 if floating_base else 0
+        self._nq_base = 7 if floating_base else 0
+
+        first = 2 if floating_base else 1  # joint 0 is "universe", joint 1 the free-flyer
+        names: list[str] = []
+        for j in range(first, model.njoints):
+            jm = model.joints[j]
+            if jm.nq != 1 or jm.nv != 1:
+                raise ModelError(
+                    f"joint '{model.names[j]}' has {jm.nq} position and {jm.nv} velocity "
+                    "coordinates; only 1-DoF (revolute, prismatic) actuated joints are supported"
+                )
+            names.append(model.names[j])
+        self.joint_names: tuple[str, ...] = tuple(names)
+        self.na: int = len(names)
+        if self.nv != self.n_base + self.na:
+            raise ModelError(f"unexpected model layout: nv {self.nv} != {self.n_base} + {self.na}")
+        self._joint_index = {n: i for i, n in enumerate(self.joint_names)}
+
+        self._frame_ids: dict[str, int] = {}
+        for i, f in enumerate(model.frames):
+            self._frame_ids.setdefault(f.name, i)
+        self.frame_names: tuple[str, ...] = tuple(self._frame_ids)
+        self.body_names: tuple[str, ...] = tuple(
+            f.name for f in model.frames if f.type == pin.FrameType.BODY
+        )
+        self._shapes: dict[str, list[CollisionShape]] = {
+            k: v for k, v in read_collision_shapes(self.urdf_path).items() if k in self.body_names
+        }
+        self.bodies_with_collision: tuple[str, ...] = tuple(
+            b for b in self.body_names if b in self._shapes
+        )
+        self._contact_sets: dict[str, ContactPointSet] = {}
+
+        sq, sv = self._nq_base, self.n_base
+        urdf_limits = limits_from_arrays(
+            self.joint_names,
+            model.lowerPositionLimit[sq:],
+            model.upperPositionLimit[sq:],
+            model.velocityLimit[sv:],
+            model.effortLimit[sv:],
+        )
+        merged = apply_overrides(urdf_limits, limits_profile, source=profile_name)
+        self.limits: JointLimits = apply_overrides(
+            merged, limit_overrides, source="limit overrides"
+        )
+
+        self.S: NDArray[np.float64] = np.zeros((self.na, self.nv))
+        self.S[:, self.n_base :] = np.eye(self.na)
+
+        self.M: NDArray[np.float64] = np.zeros((self.nv, self.nv))
+        self.h: NDArray[np.float64] = np.zeros(self.nv)
+        self._zero_v = np.zeros(self.nv)
+        self._M_buf = np.zeros((self.nv, self.nv))
+        self._strict_upper = np.triu(np.ones((self.nv, self.nv)), 1)
+        self._updated = False
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        urdf: Path | str,
+        *,
+        floating_base: bool = True,
+        limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
+    ) -> Robot:
+        """Load ``urdf`` with a free-flyer (or fixed) base; limits from the URDF + overrides."""
+        return cls._load(Path(urdf), floating_base, _NO_OVERRIDES, limit_overrides, "URDF")
+
+    @classmethod
+    def icub(
+        cls,
+        *,
+        floating_base: bool = True,
+        limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
+    ) -> Robot:
+        """iCubGazeboV2_5 from icub-models with the built-in limits of ``lqpscen.model.icub``."""
+        from lqpscen.model.icub import ICUB_LIMITS, icub_urdf_path
+
+        return cls._load(
+            icub_urdf_path(), floating_base, ICUB_LIMITS, limit_overrides, "built-in iCub profile"
+        )
+
+    @classmethod
+    def _load(
+        cls,
+        urdf: Path,
+        floating_base: bool,
+        profile: Mapping[str, LimitOverride],
+        overrides: Mapping[str, LimitOverride],
+        profile_name: str,
+    ) -> Robot:
+        if not urdf.is_file():
+            raise ModelError(f"URDF file not found: '{urdf}'")
+        try:
+            if floating_base:
+                model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+            else:
+                model = pin.buildModelFromUrdf(str(urdf))
+        except (RuntimeError, ValueError) as e:
+            raise ModelError(f"cannot load URDF '{urdf}': {e}") from e
+        return cls(
+            urdf,
+            model,
+            floating_base=floating_base,
+            limits_profile=profile,
+            limit_overrides=overrides,
+            profile_name=profile_name,
+        )
+
+    # ------------------------------------------------------------------ names
+    def joint_index(self, name: str) -> int:
+        """Index of actuated joint ``name`` in ``joint_names`` (and in τ, S's rows)."""
+        try:
+            return self._joint_index[name]
+        except KeyError:
+            raise ModelError(unknown_name("joint", name, self.joint_names)) from None
+
+    def joint_indices(self, names: Sequence[str]) -> NDArray[np.intp]:
+        """Indices of several joints in ``joint_names``."""
+        return np.array([self.joint_index(n) for n in names], dtype=np.intp)
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame id of ``name`` (a link, joint or sensor frame of the URDF)."""
+        try:
+            return self._frame_ids[name]
+        except KeyError:
+            raise ModelError(unknown_name("frame", name, self.frame_names)) from None
+
+    # ------------------------------------------------------------------ states
+    def neutral(self) -> State:
+        """Base at the world origin, upright; every joint at 0 (clipped into its limits)."""
+        q = pin.neutral(self.model)
+        sq = self._nq_base
+        q[sq:] = np.clip(q[sq:], self.limits.q_min, self.limits.q_max)
+        return State(q, np.zeros(self.nv))
+
+    def joint_positions(self, state: State) -> NDArray[np.float64]:
+        """The actuated joints' positions (na,) in ``joint_names`` order (a view)."""
+        return state.q[self._nq_base :]
+
+    def joint_velocities(self, state: State) -> NDArray[np.float64]:
+        """The actuated joints' rates (na,) in ``joint_names`` order (a view)."""
+        return state.v[self.n_base :]
+
+    def state_from_posture(
+        self,
+        joints: Mapping[str, float],
+        base_position: Sequence[float] | NDArray[np.float64] = (0.0, 0.0, 0.0),
+        base_quat: Sequence[float] | NDArray[np.float64] = (0.0, 0.0, 0.0, 1.0),
+    ) -> State:
+        """A state at rest: named joints at the given angles (rad), others at 0.
+
+        ``base_quat`` is (x, y, z, w), normalised here; both base arguments are
+        ignored with a fixed base. Raises ModelError for an unknown joint or an
+        angle outside the joint's position limits (a start outside the limits
+        makes the limit constraints infeasible from the first step).
+        """
+        state = self.neutral()
+        qj = state.q[self._nq_base :]
+        for name, value in joints.items():
+            i = self.joint_index(name)
+            lo, hi = self.limits.q_min[i], self.limits.q_max[i]
+            if not lo <= value <= hi:
+                raise ModelError(
+                    f"initial position {value:.6g} rad of joint '{name}' is outside its limits "
+                    f"[{lo:.6g}, {hi:.6g}] rad"
+                )
+            qj[i] = value
+        if self.floating_base:
+            p = np.asarray(base_position, dtype=float)
+            quat = np.asarray(base_quat, dtype=float)
+            if p.shape != (3,) or quat.shape != (4,):
+                raise ModelError(
+                    f"base position must have 3 and quaternion 4 components, got {p.shape}, {quat.shape}"
+                )
+            norm = float(np.linalg.norm(quat))
+            if not np.isfinite(norm) or norm < 1e-9:
+                raise ModelError(f"base quaternion {quat.tolist()} cannot be normalised")
+            state.q[:3] = p
+            state.q[3:7] = quat / norm
+        return state
+
+    def standing_state(
+        self,
+        joints: Mapping[str, float],
+        feet: Sequence[str] = ("l_foot", "r_foot"),
+        ground_height: float = 0.0,
+    ) -> State:
+        """A state at rest with the feet's lowest contact points on the ground.
+
+        The base orientation is the smallest rotation that makes the average
+        sole normal vertical (so the soles are flat when the posture keeps them
+        parallel); the base is then raised so the lowest contact point of
+        ``feet`` is at ``ground_height`` (m). The base stays at x = y = 0.
+        """
+        if not self.floating_base:
+            raise ModelError("standing_state needs a floating base (the robot was loaded fixed)")
+        if not feet:
+            raise ModelError("standing_state needs at least one foot body")
+        state = self.state_from_posture(joints)
+        sets = [self.contact_points(f) for f in feet]
+
+        normals = []
+        for cps, world in zip(sets, self._world_points(state, sets), strict=True):
+            if len(cps.points) < 3:
+                continue
+            centred = world - world.mean(axis=0)
+            n = np.linalg.svd(centred)[2][-1]
+            normals.append(n if n[2] < 0 else -n)  # outward normal of a sole points down
+        if normals:
+            n_mean = np.mean(normals, axis=0)
+            n_mean /= np.linalg.norm(n_mean)
+            target = np.array([0.0, 0.0, -1.0])
+            axis = np.cross(n_mean, target)
+            s, c = np.linalg.norm(axis), float(n_mean @ target)
+            if s > 1e-12:
+                R = pin.exp3(axis / s * np.arctan2(s, c))
+                state.q[3:7] = pin.Quaternion(R).coeffs()
+        lowest = min(float(w[:, 2].min()) for w in self._world_points(state, sets))
+        state.q[2] += ground_height - lowest
+        return state
+
+    def _world_points(
+        self, state: State, sets: Sequence[ContactPointSet]
+    ) -> list[NDArray[np.float64]]:
+        pin.framesForwardKinematics(self.model, self.data, state.q)
+        out = []
+        for cps in sets:
+            M = self.data.oMf[self.frame_id(cps.frame)]
+            out.append(cps.points @ M.rotation.T + M.translation)
+        self._updated = False  # data now holds kinematics only, not a full update
+        return out
+
+    def integrate(self, state: State, vdot: NDArray[np.float64], dt: float) -> State:
+        """Semi-implicit Euler on the configuration manifold.
+
+        ``v⁺ = v + v̇ dt`` then ``q⁺ = q ⊕ v⁺ dt`` (``pin.integrate``).
+        """
+        v = state.v + np.asarray(vdot) * dt
+        return State(pin.integrate(self.model, state.q, v * dt), v)
+
+    # ------------------------------------------------------------------ per-step update
+    def update(self, state: State) -> None:
+        """Compute M, h, joint Jacobians, frame kinematics and CoM terms at ``state``.
+
+        ``computeAllTerms`` gives M (upper triangle), h, the joint Jacobians,
+        the CoM and its Jacobian; a second-order forward kinematics pass with
+        v̇ = 0 leaves in ``data.a`` the drift accelerations from which every
+        ``*_drift`` is read, and the CoM's drift follows from it.
+        """
+        q, v = state.q, state.v
+        if q.shape != (self.nq,) or v.shape != (self.nv,):
+            raise ModelError(
+                f"state has shapes q {q.shape}, v {v.shape}; expected ({self.nq},), ({self.nv},)"
+            )
+        model, data = self.model, self.data
+        pin.computeAllTerms(model, data, q, v)
+        pin.forwardKinematics(model, data, q, v, self._zero_v)
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
+        # Pinocchio fills only M's upper triangle (the lower one holds stale values):
+        # mirror it with preallocated buffers (np.triu allocates and is 4x slower).
+        A = data.M
+        np.multiply(A, self._strict_upper, out=self._M_buf)
+        np.add(self._M_buf, self._M_buf.T, out=self.M)
+        self.M.flat[:: self.nv + 1] = A.flat[:: self.nv + 1]
+        np.copyto(self.h, data.nle)
+        self._updated = True
+
+    def _check_updated(self) -> None:
+        if not self._updated:
+            raise ModelError("Robot.update(state) must be called before reading kinematics")
+
+    # ------------------------------------------------------------------ frames
+    def frame_pose(self, name: str) -> pin.SE3:
+        """World pose of frame ``name`` (a copy)."""
+        self._check_updated()
+        return pin.SE3(pin.updateFramePlacement(self.model, self.data, self.frame_id(name)))
+
+    def frame_velocity(self, name: str) -> NDArray[np.float64]:
+        """(6,) ``[ṗ (m/s); ω (rad/s)]`` of the frame, LOCAL_WORLD_ALIGNED."""
+        self._check_updated()
+        return pin.getFrameVelocity(self.model, self.data, self.frame_id(name), _LWA).vector
+
+    def frame_jacobian(self, name: str) -> NDArray[np.float64]:
+        """(6, nv) Jacobian mapping v to ``[ṗ; ω]``, LOCAL_WORLD_ALIGNED."""
+        self._check_updated()
+        return pin.getFrameJacobian(self.model, self.data, self.frame_id(name), _LWA)
+
+    def frame_drift(self, name: str) -> NDArray[np.float64]:
+        """(6,) ``J̇ v = [p̈; ω̇]`` at v̇ = 0: the frame origin's classical acceleration
+        (m/s²) and angular acceleration (rad/s²), LOCAL_WORLD_ALIGNED."""
+        self._check_updated()
+        fid = self.frame_id(name)
+        return pin.getFrameClassicalAcceleration(self.model, self.data, fid, _LWA).vector
+
+    # ------------------------------------------------------------------ points on frames
+    def _lever(self, fid: int, offset: NDArray[np.float64]) -> tuple[pin.SE3, NDArray[np.float64]]:
+        oMf = pin.updateFramePlacement(self.model, self.data, fid)
+        return oMf, oMf.rotation @ offset
+
+    def point_position(
+        self, frame: str, offset: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
+        """(3,) world position (m) of the point at ``offset`` (m, in ``frame``)."""
+        self._check_updated()
+        off = self._ZERO_OFFSET if offset is None else np.asarray(offset, dtype=float)
+        oMf, r = self._lever(self.frame_id(frame), off)
+        return oMf.translation + r
+
+    def point_jacobian(
+        self, frame: str, offset: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
+        """(3, nv) Jacobian of the point's world velocity: ``J_lin − [R r]× J_ang``."""
+        self._check_updated()
+        off = self._ZERO_OFFSET if offset is None else np.asarray(offset, dtype=float)
+        fid = self.frame_id(frame)
+        _, r = self._lever(fid, off)
+        J = pin.getFrameJacobian(self.model, self.data, fid, _LWA)
+        return J[:3] - _skew(r) @ J[3:]
+
+    def point_velocity(
+        self, frame: str, offset: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
+        """(3,) world velocity (m/s) of the point: ``ṗ + ω × R r``."""
+        self._check_updated()
+        off = self._ZERO_OFFSET if offset is None else np.asarray(offset, dtype=float)
+        fid = self.frame_id(frame)
+        _, r = self._lever(fid, off)
+        vel = pin.getFrameVelocity(self.model, self.data, fid, _LWA).vector
+        return vel[:3] + np.cross(vel[3:], r)
+
+    def point_drift(
+        self, frame: str, offset: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
+        """(3,) classical acceleration (m/s²) of the point at v̇ = 0:
+        ``p̈_o + α × r + ω × (ω × r)`` with ``r = R offset``."""
+        self._check_updated()
+        off = self._ZERO_OFFSET if offset is None else np.asarray(offset, dtype=float)
+        fid = self.frame_id(frame)
+        _, r = self._lever(fid, off)
+        acc = pin.getFrameClassicalAcceleration(self.model, self.data, fid, _LWA).vector
+        w = pin.getFrameVelocity(self.model, self.data, fid, _LWA).angular
+        return acc[:3] + np.cross(acc[3:], r) + np.cross(w, np.cross(w, r))
+
+    # ------------------------------------------------------------------ centre of mass
+    def com(self) -> NDArray[np.float64]:
+        """(3,) centre of mass in the world (m)."""
+        self._check_updated()
+        return self.data.com[0].copy()
+
+    def com_velocity(self) -> NDArray[np.float64]:
+        """(3,) CoM velocity (m/s)."""
+        self._check_updated()
+        return self.data.vcom[0].copy()
+
+    def com_jacobian(self) -> NDArray[np.float64]:
+        """(3, nv) CoM Jacobian (ċ = J_com v)."""
+        self._check_updated()
+        return self.data.Jcom.copy()
+
+    def com_drift(self) -> NDArray[np.float64]:
+        """(3,) CoM acceleration at v̇ = 0 (m/s²)."""
+        self._check_updated()
+        return self.data.acom[0].copy()
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass (kg)."""
+        return float(pin.computeTotalMass(self.model))
+
+    # ------------------------------------------------------------------ contact geometry
+    def contact_points(self, body: str) -> ContactPointSet:
+        """Contact points of ``body`` from its URDF collision geometry (box corners of
+        the face lowest at the neutral upright posture, or a sphere's lowest point)."""
+        if body in self._contact_sets:
+            return self._contact_sets[body]
+        if body not in self.body_names:
+            raise ModelError(unknown_name("body", body, self.body_names))
+        usable = [
+            b
+            for b in self.bodies_with_collision
+            if any(s.kind in ("box", "sphere") for s in self._shapes[b])
+        ]
+        shapes = [s for s in self._shapes.get(body, []) if s.kind in ("box", "sphere")]
+        if not shapes:
+            has = (
+                "has only mesh/cylinder collision geometry"
+                if body in self._shapes
+                else "has no collision geometry"
+            )
+            raise ModelError(
+                f"body '{body}' {has}, so its contact points cannot be taken from it; "
+                f"bodies with box/sphere collision geometry: {', '.join(usable) or 'none'}"
+            )
+        # Reference posture: neutral, base upright at the origin.
+        q0 = pin.neutral(self.model)
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, q0)
+        R = data.oMf[self.frame_id(body)].rotation
+        points = np.vstack([lowest_points(s, R) for s in shapes])
+        cps = ContactPointSet(body, body, points)
+        self._contact_sets[body] = cps
+        return cps
