@@ -46,7 +46,7 @@ class Robot:
     Attributes: ``urdf_path``, ``model`` / ``data`` (Pinocchio), ``nq``, ``nv``,
     ``na`` (actuated joints), ``n_base`` (6 with a free-flyer, 0 fixed),
     ``joint_names`` (actuated, velocity order), ``frame_names``, ``body_names``,
-    ``bodies_with_collision``, ``limits`` (:class:`JointLimits`), ``S`` (na, nv)
+    ``bodies_with_collision``, ``q`` / ``v`` (the state of the last update), ``limits`` (:class:`JointLimits`), ``S`` (na, nv)
     the actuation selection (``v_joints = S v``), ``M`` (nv, nv) and ``h`` (nv,)
     after :meth:`update` (overwritten in place by every update: copy them to keep them).
     """
@@ -121,6 +121,10 @@ class Robot:
 
         self.M: NDArray[np.float64] = np.zeros((self.nv, self.nv))
         self.h: NDArray[np.float64] = np.zeros(self.nv)
+        # The state of the last update (copied, so later edits of the caller's
+        # arrays cannot desynchronise it from the cached kinematics).
+        self.q: NDArray[np.float64] = pin.neutral(model)
+        self.v: NDArray[np.float64] = np.zeros(self.nv)
         self._zero_v = np.zeros(self.nv)
         self._M_buf = np.zeros((self.nv, self.nv))
         self._strict_upper = np.triu(np.ones((self.nv, self.nv)), 1)
@@ -336,6 +340,8 @@ class Robot:
         np.add(self._M_buf, self._M_buf.T, out=self.M)
         self.M.flat[:: self.nv + 1] = A.flat[:: self.nv + 1]
         np.copyto(self.h, data.nle)
+        np.copyto(self.q, q)
+        np.copyto(self.v, v)
         self._updated = True
 
     def _check_updated(self) -> None:

@@ -1,0 +1,83 @@
+"""Frame orientation task: error from the imaginary part of the error quaternion."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.references import FixedRotation, Reference, RotationTrajectory
+
+if TYPE_CHECKING:
+    from lqpscen.model.robot import Robot
+
+
+def orientation_error(R_ref: NDArray[np.float64], R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation error (rad, world axes) from the imaginary part of a quaternion (paper §3.2).
+
+    With the error rotation ``R_e = R_ref Rᵀ`` (the world rotation taking the
+    current orientation onto the reference) and its unit quaternion
+    ``(w, u sin(θ/2))`` taken with ``w ≥ 0`` (shortest way round), the error is
+    ``2 sign(w) · imag(q_e) = 2 sin(θ/2) u``: equal to the rotation vector θu to
+    second order, bounded by 2, and pointing the way Kp · err must turn the frame.
+    """
+    quat = pin.Quaternion(R_ref @ R.T).coeffs()  # x, y, z, w
+    return (2.0 if quat[3] >= 0.0 else -2.0) * quat[:3]
+
+
+class FrameOrientationTask(Task):
+    """Orientation ``R`` of ``frame`` (world ← frame) towards a rotation reference.
+
+    ``ω = J v`` with J the angular rows of the frame Jacobian (world axes),
+    ``J̇ v`` = the frame's angular acceleration at v̇ = 0;
+    ``err_p = orientation_error(R_ref, R)`` (rad), ``err_d = ω_ref − ω`` (rad/s),
+    ``v̇des = ω̇_ref + Kp err_p + Kd err_d`` (rad/s²). Mask: world axes
+    (rx, ry, rz), e.g. (True, True, False) keeps a body upright, yaw free.
+    """
+
+    kind = "frame_orientation"
+    full_dim = 3
+    axis_names = ("rx", "ry", "rz")
+    expected_shape = (3, 3)
+
+    def __init__(
+        self,
+        name: str,
+        robot: Robot,
+        reference: Reference,
+        *,
+        frame: str,
+        kp: float,
+        kd: float | None = None,
+        mask: Sequence[bool] | None = None,
+    ) -> None:
+        robot.frame_id(frame)
+        self.frame = frame
+        super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
+
+    def current(self, robot: Robot) -> NDArray[np.float64]:
+        """The frame's world orientation (3, 3)."""
+        return robot.frame_pose(self.frame).rotation.copy()
+
+    def _full(self, robot: Robot, t: float) -> FullTerm:
+        ref = self._sample(t)
+        R = robot.frame_pose(self.frame).rotation
+        err = orientation_error(ref.value, R)
+        err_d = ref.velocity - robot.frame_velocity(self.frame)[3:]
+        J = robot.frame_jacobian(self.frame)[3:]
+        drift = robot.frame_drift(self.frame)[3:]
+        return FullTerm(J, drift, err, err_d, ref.acceleration)
+
+    def retarget(
+        self, robot: Robot, t: float, target: ArrayLike, duration: float, profile: str = "min_jerk"
+    ) -> None:
+        """SLERP from the current orientation to ``target`` (3, 3) over ``duration`` (s)."""
+        self.set_reference(RotationTrajectory(self.current(robot), target, t, duration, profile))
+
+    def hold(self, robot: Robot) -> None:
+        """Reference = the current orientation."""
+        self.set_reference(FixedRotation(self.current(robot)))

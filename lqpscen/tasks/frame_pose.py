@@ -1,0 +1,148 @@
+"""Frame pose task: position and orientation of a frame, 6 rows, per-axis masks."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from lqpscen.errors import CompileError
+from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.frame_orientation import orientation_error
+from lqpscen.tasks.references import (
+    Fixed,
+    FixedRotation,
+    Reference,
+    RefSample,
+    RotationTrajectory,
+    Trajectory,
+)
+
+if TYPE_CHECKING:
+    from lqpscen.model.robot import Robot
+
+
+class PoseReference:
+    """A pose reference from a position reference (3,) and a rotation reference (3, 3).
+
+    ``sample(t)`` gives ``value`` = the 4×4 homogeneous matrix, ``velocity`` =
+    ``[ṗ; ω]`` (6,) and ``acceleration`` = ``[p̈; ω̇]`` (6,), world axes.
+    """
+
+    def __init__(self, position: Reference, orientation: Reference) -> None:
+        if position.shape not in (None, (3,)):
+            raise CompileError(
+                f"pose reference: position has shape {position.shape}, expected (3,)"
+            )
+        if orientation.shape not in (None, (3, 3)):
+            raise CompileError(
+                f"pose reference: orientation has shape {orientation.shape}, expected (3, 3)"
+            )
+        self.position = position
+        self.orientation = orientation
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (4, 4)
+
+    def sample(self, t: float) -> RefSample:
+        p, r = self.position.sample(t), self.orientation.sample(t)
+        T = np.eye(4)
+        T[:3, :3] = r.value
+        T[:3, 3] = p.value
+        return RefSample(
+            T,
+            np.concatenate((p.velocity, r.velocity)),
+            np.concatenate((p.acceleration, r.acceleration)),
+        )
+
+
+def _as_homogeneous(target: pin.SE3 | ArrayLike) -> NDArray[np.float64]:
+    if isinstance(target, pin.SE3):
+        return np.asarray(target.homogeneous)
+    T = np.asarray(target, dtype=float)
+    if T.shape != (4, 4):
+        raise CompileError(f"pose target must be an SE3 or a 4x4 matrix, got shape {T.shape}")
+    return T
+
+
+class FramePoseTask(Task):
+    """Pose of ``frame`` (the point at ``offset`` and the frame's orientation), 6 rows.
+
+    Rows ``[position x y z (m); orientation rx ry rz (rad)]``, world axes:
+    ``J = [J_lin − [R r]× J_ang; J_ang]`` (LOCAL_WORLD_ALIGNED, r = R offset),
+    ``J̇ v = [point classical acceleration; angular acceleration]`` at v̇ = 0;
+    ``err_p = [p_ref − p; orientation_error(R_ref, R)]``,
+    ``err_d = [ṗ_ref − ṗ; ω_ref − ω]``, ``v̇des = acc_ref + Kp err_p + Kd err_d``.
+    Reference: a :class:`PoseReference` (or any reference sampling 4×4 values).
+    """
+
+    kind = "frame_pose"
+    full_dim = 6
+    axis_names = ("x", "y", "z", "rx", "ry", "rz")
+    expected_shape = (4, 4)
+
+    def __init__(
+        self,
+        name: str,
+        robot: Robot,
+        reference: Reference,
+        *,
+        frame: str,
+        offset: ArrayLike = (0.0, 0.0, 0.0),
+        kp: float,
+        kd: float | None = None,
+        mask: Sequence[bool] | None = None,
+    ) -> None:
+        robot.frame_id(frame)
+        self.frame = frame
+        self.offset = np.array(offset, dtype=float).reshape(3)
+        super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
+
+    def current(self, robot: Robot) -> NDArray[np.float64]:
+        """The controlled pose as a 4×4 homogeneous matrix (world ← frame, at the point)."""
+        T = np.eye(4)
+        T[:3, :3] = robot.frame_pose(self.frame).rotation
+        T[:3, 3] = robot.point_position(self.frame, self.offset)
+        return T
+
+    def _full(self, robot: Robot, t: float) -> FullTerm:
+        ref = self._sample(t)
+        f, off = self.frame, self.offset
+        R = robot.frame_pose(f).rotation
+        err = np.concatenate(
+            (
+                ref.value[:3, 3] - robot.point_position(f, off),
+                orientation_error(ref.value[:3, :3], R),
+            )
+        )
+        vel = np.concatenate((robot.point_velocity(f, off), robot.frame_velocity(f)[3:]))
+        J = np.vstack((robot.point_jacobian(f, off), robot.frame_jacobian(f)[3:]))
+        drift = np.concatenate((robot.point_drift(f, off), robot.frame_drift(f)[3:]))
+        return FullTerm(J, drift, err, ref.velocity - vel, ref.acceleration)
+
+    def retarget(
+        self,
+        robot: Robot,
+        t: float,
+        target: pin.SE3 | ArrayLike,
+        duration: float,
+        profile: str = "min_jerk",
+    ) -> None:
+        """Straight line for the point and SLERP for the orientation, from the current
+        pose to ``target`` (SE3 or 4×4) over ``duration`` (s) from t."""
+        T0, T1 = self.current(robot), _as_homogeneous(target)
+        self.set_reference(
+            PoseReference(
+                Trajectory(T0[:3, 3], T1[:3, 3], t, duration, profile),
+                RotationTrajectory(T0[:3, :3], T1[:3, :3], t, duration, profile),
+            )
+        )
+
+    def hold(self, robot: Robot) -> None:
+        """Reference = the current pose."""
+        T = self.current(robot)
+        self.set_reference(PoseReference(Fixed(T[:3, 3]), FixedRotation(T[:3, :3])))

@@ -1,0 +1,69 @@
+"""Frame position task: a point fixed on a frame towards a position reference."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.references import Fixed, Reference, Trajectory
+
+if TYPE_CHECKING:
+    from lqpscen.model.robot import Robot
+
+
+class FramePositionTask(Task):
+    """World position ``p`` (m) of the point at ``offset`` (m, in ``frame``).
+
+    ``ṗ = J v`` with ``J = J_lin − [R r]× J_ang`` (LOCAL_WORLD_ALIGNED,
+    r = R offset), ``J̇ v`` = the point's classical acceleration at v̇ = 0;
+    ``err_p = p_ref − p`` (m), ``err_d = ṗ_ref − ṗ`` (m/s),
+    ``v̇des = p̈_ref + Kp err_p + Kd err_d`` (m/s²). Mask: world axes (x, y, z).
+    """
+
+    kind = "frame_position"
+    full_dim = 3
+    axis_names = ("x", "y", "z")
+    expected_shape = (3,)
+
+    def __init__(
+        self,
+        name: str,
+        robot: Robot,
+        reference: Reference,
+        *,
+        frame: str,
+        offset: ArrayLike = (0.0, 0.0, 0.0),
+        kp: float,
+        kd: float | None = None,
+        mask: Sequence[bool] | None = None,
+    ) -> None:
+        robot.frame_id(frame)  # fail now, with did-you-mean, on an unknown frame
+        self.frame = frame
+        self.offset = np.array(offset, dtype=float).reshape(3)
+        super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
+
+    def current(self, robot: Robot) -> NDArray[np.float64]:
+        """The point's world position (m)."""
+        return robot.point_position(self.frame, self.offset)
+
+    def _full(self, robot: Robot, t: float) -> FullTerm:
+        ref = self._sample(t)
+        err = ref.value - robot.point_position(self.frame, self.offset)
+        err_d = ref.velocity - robot.point_velocity(self.frame, self.offset)
+        J = robot.point_jacobian(self.frame, self.offset)
+        drift = robot.point_drift(self.frame, self.offset)
+        return FullTerm(J, drift, err, err_d, ref.acceleration)
+
+    def retarget(
+        self, robot: Robot, t: float, target: ArrayLike, duration: float, profile: str = "min_jerk"
+    ) -> None:
+        """Move from the current position to ``target`` (m) over ``duration`` (s) from t."""
+        self.set_reference(Trajectory(self.current(robot), target, t, duration, profile))
+
+    def hold(self, robot: Robot) -> None:
+        """Reference = the current position."""
+        self.set_reference(Fixed(self.current(robot)))
