@@ -1,0 +1,90 @@
+"""Feet and their poses on flat ground.
+
+A foot pose is the world position of a sole frame (m) and its yaw (rad, about
+the world z axis): the walk keeps the soles flat, so roll and pitch are zero.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lqpscen.errors import CompileError, unknown_name
+
+Foot = Literal["left", "right"]
+FEET: tuple[Foot, Foot] = ("left", "right")
+
+FloatArray = NDArray[np.float64]
+
+
+def check_foot(name: str, what: str = "foot") -> Foot:
+    """Return ``name`` as a :data:`Foot`, or raise naming ``what`` and the choices."""
+    if name == "left":
+        return "left"
+    if name == "right":
+        return "right"
+    raise CompileError(f"{what}: {unknown_name('foot', name, FEET)}; choose 'left' or 'right'")
+
+
+def other_foot(foot: Foot) -> Foot:
+    """The foot that is not ``foot``."""
+    return "right" if foot == "left" else "left"
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to (-pi, pi] (rad), so yaw blends take the short way round."""
+    wrapped = math.remainder(angle, 2.0 * math.pi)
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def rotation_z(yaw: float) -> FloatArray:
+    """3x3 rotation matrix of ``yaw`` rad about the world z axis."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def as_vector(value: ArrayLike, sizes: tuple[int, ...], what: str) -> FloatArray:
+    """``value`` as a finite 1-D float array whose length is one of ``sizes``."""
+    try:
+        array = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise CompileError(f"{what}: expected numbers, got {value!r}") from exc
+    if array.size not in sizes or np.ndim(value) > 1:
+        lengths = " or ".join(str(n) for n in sizes)
+        raise CompileError(f"{what}: expected {lengths} numbers, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(array)):
+        raise CompileError(f"{what}: values must be finite, got {array.tolist()}")
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class FootPose:
+    """World pose of a sole frame on flat ground.
+
+    ``position`` (3,) in m, world frame; ``yaw`` in rad about world z.
+    """
+
+    position: FloatArray
+    yaw: float = 0.0
+    _rotation: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", as_vector(self.position, (3,), "foot pose position"))
+        if not math.isfinite(self.yaw):
+            raise CompileError(f"foot pose yaw: must be finite, got {self.yaw}")
+        object.__setattr__(self, "yaw", float(self.yaw))
+        object.__setattr__(self, "_rotation", rotation_z(self.yaw))
+
+    @property
+    def rotation(self) -> FloatArray:
+        """3x3 world rotation of the sole frame."""
+        return self._rotation
+
+    def to_world_xy(self, local_xy: ArrayLike) -> FloatArray:
+        """World (x, y) of a point given in the sole frame's (x forward, y left) axes (m)."""
+        local = np.asarray(local_xy, dtype=float)
+        return self.position[:2] + self._rotation[:2, :2] @ local

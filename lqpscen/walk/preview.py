@@ -1,0 +1,373 @@
+"""ZMP preview control of the cart-table model (Kajita et al. 2003).
+
+Model. Per horizontal axis the CoM ``c`` (m) at a constant height ``z_c`` is a
+triple integrator driven by its jerk ``u`` (m/s^3), held constant over each
+period ``T`` (s); the output is the cart-table ZMP ``p = c - (z_c / g) c''``::
+
+    x_{k+1} = A x_k + B u_k,   x = (c, c', c'')
+    A = [[1, T, T^2/2], [0, 1, T], [0, 0, 1]],  B = (T^3/6, T^2/2, T),
+    p_k = C x_k,  C = (1, 0, -z_c/g).
+
+The discretisation is exact for a piecewise-constant jerk.
+
+Controller (Katayama et al. 1985, as used by Kajita). With the ZMP error
+``e_k = p_k - p_ref,k``, the incremental state ``X_k = (e_k, x_k - x_{k-1})``
+obeys ``X_{k+1} = At X_k + Bt du_k - I1 (p_ref,k+1 - p_ref,k)`` with
+``At = [[1, C A], [0, A]]``, ``Bt = (C B, B)``, ``I1 = (1, 0, 0, 0)``. The
+controller minimises ``sum_k Qe e_k^2 + dx_k' Qx dx_k + R du_k^2`` knowing the
+reference ``N`` periods ahead and assuming it holds its last value after that.
+With ``P`` the solution of the discrete algebraic Riccati equation for
+(At, Bt, diag(Qe, Qx), R), ``L = (R + Bt' P Bt)^-1`` and ``K = L Bt' P At``
+``= (G_i, G_x)``, ``Ac = At - Bt K``, the preview gains are
+``G_p(j) = -L Bt' (Ac')^(j-1) P I1`` (``G_p(1) = -G_i``) and the law, summed
+from rest, is
+
+    u_k = -G_i sum_{i<=k} e_i - G_x x_k - sum_{j=1..N} G_p(j) p_ref,k+j - G_tail p_ref,k+N
+
+where ``G_tail = sum_{j>N} G_p(j) = -L Bt' (Ac')^N (I - Ac')^-1 P I1`` stands
+for the reference held beyond the window. With it the law is exactly the
+optimum of the LQ problem (``G_x[0] + sum_j G_p(j) + G_tail = 0``: shifting
+everything by a constant changes nothing), so the CoM at rest under the centre
+of a constant reference stays there. Each call of :meth:`PreviewController.step`
+solves that problem anew from the given state and applies its first jerk,
+the receding horizon of the paper.
+
+Period and weights. The gains are computed once, for the period ``dt`` (the
+control period, 1 ms, by default: the state needs no interpolation and the
+preview sum of 1600 gains for 1.6 s costs a few microseconds). The weights are
+given as for Kajita's period ``weights_period = 5 ms`` (``Qe = 1``,
+``R = 1e-6``) and rescaled to ``dt``: the sums above approximate
+``(1/T) int (Qe e^2 + T^2 R u'^2 + T^2 Qx x'^2) dt``, so ``R`` and ``Qx`` are
+multiplied by ``(weights_period / dt)^2``, which keeps the closed-loop poles in
+continuous time (and the motion) the same whatever ``dt``. Set
+``weights_period = dt`` to pass raw weights.
+
+Closing the loop on the robot (recommended). Run the preview model open loop,
+its state advanced by :meth:`step` each control period, and give the CoM task
+its state as reference: ``c''_des = c''_model + Kp (c_model - c) + Kd (c'_model - c')``
+(paper eq. 11). The preview's state gains are large (``G_x`` ~ 1e5 at 1 ms),
+so feeding the measured ``c, c'`` into the model at every step makes the
+commanded acceleration follow the measurement noise. If the robot drifts from
+the model (push, model error), re-initialise the model from the measurement
+with :meth:`CartTableState.with_measurement` (keeping the model's ``c''`` and
+the error sum) when the error exceeds a threshold, or every step with a
+filtered measurement; the integral term then absorbs constant biases.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike
+
+from lqpscen.errors import CompileError
+from lqpscen.walk.footsteps import FootstepPlan
+from lqpscen.walk.pose import FloatArray
+
+GRAVITY = 9.81  # m/s^2
+
+
+@dataclass(frozen=True, eq=False)
+class CartTableModel:
+    """The discrete cart-table model of one axis (see the module docstring).
+
+    ``a`` (3, 3), ``b`` (3,), ``c`` (3,); ``dt`` in s, ``com_height`` in m,
+    ``gravity`` in m/s^2.
+    """
+
+    dt: float
+    com_height: float
+    gravity: float
+    a: FloatArray
+    b: FloatArray
+    c: FloatArray
+
+    @staticmethod
+    def build(dt: float, com_height: float, gravity: float = GRAVITY) -> CartTableModel:
+        """The model for period ``dt`` (s) and CoM height ``com_height`` (m)."""
+        for name, value in (("dt", dt), ("com_height", com_height), ("gravity", gravity)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise CompileError(f"preview controller {name}: must be > 0, got {value}")
+        a = np.array([[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
+        c = np.array([1.0, 0.0, -com_height / gravity])
+        return CartTableModel(float(dt), float(com_height), float(gravity), a, b, c)
+
+
+@dataclass(frozen=True, eq=False)
+class PreviewGains:
+    """Gains of the preview law (see the module docstring).
+
+    ``integral`` is ``G_i`` (m/s^3 per m of summed error), ``state`` is ``G_x``
+    (3,), ``preview`` is ``G_p(1..N)`` (N,), ``tail`` is ``G_tail``; also the
+    Riccati solution ``riccati`` (4, 4), the closed-loop matrix ``closed_loop``
+    (4, 4) and the weights actually used, ``q_e``, ``q_x``, ``r``.
+    """
+
+    integral: float
+    state: FloatArray
+    preview: FloatArray
+    tail: float
+    riccati: FloatArray
+    closed_loop: FloatArray
+    q_e: float
+    q_x: float
+    r: float
+
+
+def preview_gains(
+    model: CartTableModel, n_preview: int, q_e: float, q_x: float, r: float
+) -> PreviewGains:
+    """Solve the Riccati equation and the preview gains for ``n_preview`` samples."""
+    a, b, c = model.a, model.b, model.c
+    at = np.zeros((4, 4))
+    at[0, 0] = 1.0
+    at[0, 1:] = c @ a
+    at[1:, 1:] = a
+    bt = np.concatenate([[c @ b], b]).reshape(4, 1)
+    q = np.diag([q_e, q_x, q_x, q_x])
+    rr = np.array([[r]])
+    try:
+        p = scipy.linalg.solve_discrete_are(at, bt, q, rr)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise CompileError(
+            f"preview controller: no stabilising Riccati solution for q_e={q_e}, q_x={q_x}, "
+            f"r={r} at dt={model.dt} s ({exc})"
+        ) from exc
+    lam = 1.0 / (r + float(bt[:, 0] @ p @ bt[:, 0]))
+    k = lam * (bt.T @ p @ at).reshape(4)
+    closed = at - bt @ k.reshape(1, 4)
+    x = p[:, 0].copy()  # P I1
+    preview = np.empty(n_preview)
+    for j in range(n_preview):
+        preview[j] = -lam * float(bt[:, 0] @ x)
+        x = closed.T @ x
+    # After the loop x = (Ac')^N P I1; the geometric tail sums the gains beyond N.
+    tail_vec = np.linalg.solve(np.eye(4) - closed.T, x)
+    tail = -lam * float(bt[:, 0] @ tail_vec)
+    return PreviewGains(
+        integral=float(k[0]),
+        state=k[1:].copy(),
+        preview=preview,
+        tail=tail,
+        riccati=p,
+        closed_loop=closed,
+        q_e=float(q_e),
+        q_x=float(q_x),
+        r=float(r),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class CartTableState:
+    """State of the preview model for both axes.
+
+    ``x`` is (3, 2): rows CoM position (m), velocity (m/s), acceleration
+    (m/s^2); columns the world x and y axes. ``error_sum`` (2,) is the sum of
+    past ZMP errors (m), the integral term's memory.
+    """
+
+    x: FloatArray
+    error_sum: FloatArray
+
+    @staticmethod
+    def at_rest(com_xy: ArrayLike) -> CartTableState:
+        """The CoM at rest at ``com_xy`` (m) with no past error."""
+        x = np.zeros((3, 2))
+        x[0] = np.asarray(com_xy, dtype=float).reshape(2)
+        return CartTableState(x, np.zeros(2))
+
+    @property
+    def com(self) -> FloatArray:
+        """CoM (x, y) in m."""
+        return self.x[0]
+
+    @property
+    def com_velocity(self) -> FloatArray:
+        """CoM velocity (x, y) in m/s."""
+        return self.x[1]
+
+    @property
+    def com_acceleration(self) -> FloatArray:
+        """CoM acceleration (x, y) in m/s^2."""
+        return self.x[2]
+
+    def with_measurement(
+        self,
+        com: ArrayLike,
+        com_velocity: ArrayLike,
+        com_acceleration: ArrayLike | None = None,
+    ) -> CartTableState:
+        """This state with the CoM position and velocity replaced by measured values.
+
+        The acceleration is kept (the model's, unless given) and so is the
+        error sum: a measured acceleration is usually too noisy to feed back.
+        """
+        x = self.x.copy()
+        x[0] = np.asarray(com, dtype=float).reshape(2)
+        x[1] = np.asarray(com_velocity, dtype=float).reshape(2)
+        if com_acceleration is not None:
+            x[2] = np.asarray(com_acceleration, dtype=float).reshape(2)
+        return CartTableState(x, self.error_sum.copy())
+
+
+@dataclass(frozen=True, eq=False)
+class PreviewStep:
+    """Result of one preview step (all (2,), world x and y).
+
+    ``jerk`` (m/s^3) is the first element of the optimal sequence, held over the
+    period; ``state`` the model state one period later; ``com_acceleration``
+    (m/s^2) the mean CoM acceleration over the period, ``c'' + u T / 2`` — the
+    constant acceleration that reproduces the model's velocity change, to use as
+    the CoM task's desired acceleration; ``zmp`` (m) the model ZMP ``C x_k`` at
+    the start of the period and ``zmp_error`` ``C x_k - p_ref,k``.
+    """
+
+    jerk: FloatArray
+    state: CartTableState
+    com_acceleration: FloatArray
+    zmp: FloatArray
+    zmp_error: FloatArray
+
+
+class PreviewController:
+    """Kajita's ZMP preview controller on the cart-table model, both axes.
+
+    ``dt`` is the preview period (s; use the control period), ``com_height``
+    the CoM height z_c (m), ``horizon`` the preview time (s; ``N =
+    round(horizon / dt)`` samples), ``q_e``/``q_x``/``r`` the weights of the
+    ZMP error, of the state increments and of the jerk increments, given for
+    the period ``weights_period`` (s) and rescaled to ``dt`` (module
+    docstring). Gains are computed once, here.
+    """
+
+    def __init__(
+        self,
+        dt: float,
+        com_height: float,
+        horizon: float = 1.6,
+        q_e: float = 1.0,
+        r: float = 1e-6,
+        q_x: float = 0.0,
+        weights_period: float = 0.005,
+        gravity: float = GRAVITY,
+    ) -> None:
+        self.model = CartTableModel.build(dt, com_height, gravity)
+        if not (math.isfinite(horizon) and horizon >= dt):
+            raise CompileError(
+                f"preview controller horizon: must be at least one period ({dt} s), got {horizon}"
+            )
+        for name, value in (("q_e", q_e), ("r", r), ("weights_period", weights_period)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise CompileError(f"preview controller {name}: must be > 0, got {value}")
+        if not (math.isfinite(q_x) and q_x >= 0.0):
+            raise CompileError(f"preview controller q_x: must be >= 0, got {q_x}")
+        scale = (weights_period / dt) ** 2
+        self.horizon = float(horizon)
+        self.n_preview = max(1, round(horizon / dt))
+        self.gains = preview_gains(self.model, self.n_preview, q_e, q_x * scale, r * scale)
+        # The tail gain acts on the last row, so the whole preview is one product.
+        self._g_window = self.gains.preview.copy()
+        self._g_window[-1] += self.gains.tail
+        self._b_column = self.model.b.reshape(3, 1)
+
+    @property
+    def dt(self) -> float:
+        """Preview period (s)."""
+        return self.model.dt
+
+    @property
+    def window_length(self) -> int:
+        """Rows a ZMP reference window must have: ``p_ref,k .. p_ref,k+N``."""
+        return self.n_preview + 1
+
+    def zmp(self, state: CartTableState) -> FloatArray:
+        """Cart-table ZMP ``c - (z_c/g) c''`` of ``state`` (m)."""
+        return self.model.c @ state.x
+
+    def step(self, state: CartTableState, zmp_ref_window: ArrayLike) -> PreviewStep:
+        """One receding-horizon step from ``state`` at time k.
+
+        ``zmp_ref_window`` is (N + 1, 2): the reference at k, k+1, ..., k+N (m);
+        longer windows are cut, and the reference is taken to hold its last
+        value beyond them.
+        """
+        window = np.asarray(zmp_ref_window, dtype=float)
+        n = self.n_preview
+        if window.ndim != 2 or window.shape[1] != 2 or window.shape[0] < n + 1:
+            raise CompileError(
+                f"preview controller: the ZMP reference window must be ({n + 1}, 2) "
+                f"(now and {n} periods ahead), got {window.shape}"
+            )
+        g = self.gains
+        zmp = self.model.c @ state.x
+        error = zmp - window[0]
+        error_sum = state.error_sum + error
+        jerk = -(g.integral * error_sum + g.state @ state.x + self._g_window @ window[1 : n + 1])
+        x_next = self.model.a @ state.x + self._b_column * jerk
+        return PreviewStep(
+            jerk=jerk,
+            state=CartTableState(x_next, error_sum),
+            com_acceleration=state.x[2] + jerk * (0.5 * self.model.dt),
+            zmp=zmp,
+            zmp_error=error,
+        )
+
+
+class PreviewTracker:
+    """The preview controller running along a footstep plan, one period per call.
+
+    Samples the plan's ZMP reference once at ``t0 + k dt`` (k = 0 ... past the
+    plan's end plus the horizon) and slides the window. ``com_xy`` defaults to
+    the reference at ``t0`` (the CoM at rest over the centre of the feet).
+    """
+
+    def __init__(
+        self,
+        controller: PreviewController,
+        plan: FootstepPlan,
+        t0: float,
+        com_xy: ArrayLike | None = None,
+    ) -> None:
+        self.controller = controller
+        self.plan = plan
+        self.t0 = float(t0)
+        dt = controller.dt
+        n_plan = max(0, math.ceil((plan.end_time - self.t0) / dt)) + 1
+        self.reference = plan.zmp_reference(
+            self.t0 + dt * np.arange(n_plan + controller.n_preview + 1)
+        )
+        start = self.reference[0] if com_xy is None else com_xy
+        self.state = CartTableState.at_rest(start)
+        self.k = 0
+
+    @property
+    def time(self) -> float:
+        """Time of the current state (s)."""
+        return self.t0 + self.k * self.controller.dt
+
+    def window(self, k: int) -> FloatArray:
+        """Reference rows ``k .. k + N``, padded with the plan's final value."""
+        n = self.controller.window_length
+        rows = self.reference[k : k + n]
+        if rows.shape[0] < n:
+            rows = np.vstack([rows, np.repeat(self.reference[-1:], n - rows.shape[0], axis=0)])
+        return rows
+
+    def step(
+        self, measured_com: ArrayLike | None = None, measured_velocity: ArrayLike | None = None
+    ) -> PreviewStep:
+        """Advance one period; with a measurement, re-initialise the model from it first."""
+        if (measured_com is None) != (measured_velocity is None):
+            raise CompileError(
+                "preview tracker: give both the measured CoM and its velocity, or neither"
+            )
+        if measured_com is not None and measured_velocity is not None:
+            self.state = self.state.with_measurement(measured_com, measured_velocity)
+        out = self.controller.step(self.state, self.window(self.k))
+        self.state = out.state
+        self.k += 1
+        return out

@@ -1,0 +1,76 @@
+"""Scalar interpolation profiles shared by the ZMP reference and the swing feet.
+
+Each profile maps a normalised time ``tau`` in [0, 1] to a progress ``s`` in
+[0, 1] and returns its first and second derivatives with respect to ``tau``
+(divide by the phase duration ``T`` and ``T**2`` to get time derivatives).
+Values of ``tau`` outside [0, 1] are clamped: the profile holds its end values
+with zero derivatives, which is what a phase that is over or not begun needs.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lqpscen.errors import CompileError, unknown_name
+
+Profile = Literal["linear", "min_jerk"]
+PROFILES: tuple[str, ...] = ("linear", "min_jerk")
+
+FloatArray = NDArray[np.float64]
+
+
+def check_profile(name: str, what: str) -> Profile:
+    """Return ``name`` as a :data:`Profile`, or raise naming ``what`` and the choices."""
+    if name == "linear":
+        return "linear"
+    if name == "min_jerk":
+        return "min_jerk"
+    raise CompileError(
+        f"{what}: {unknown_name('profile', name, PROFILES)}; choose one of {', '.join(PROFILES)}"
+    )
+
+
+def min_jerk(tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Minimum-jerk progress ``s = 10 tau^3 - 15 tau^4 + 6 tau^5`` and ``ds, d2s``.
+
+    Zero velocity and acceleration at both ends; ``s(1/2) = 1/2``.
+    """
+    t = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    inside = (np.asarray(tau) > 0.0) & (np.asarray(tau) < 1.0)
+    s = t**3 * (10.0 + t * (-15.0 + 6.0 * t))
+    ds = np.where(inside, 30.0 * t**2 * (1.0 - t) ** 2, 0.0)
+    d2s = np.where(inside, 60.0 * t * (1.0 - t) * (1.0 - 2.0 * t), 0.0)
+    return s, ds, d2s
+
+
+def linear(tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Linear progress ``s = tau`` (``ds = 1`` inside the phase, 0 outside)."""
+    raw = np.asarray(tau, dtype=float)
+    s = np.clip(raw, 0.0, 1.0)
+    ds = np.where((raw > 0.0) & (raw < 1.0), 1.0, 0.0)
+    return s, ds, np.zeros_like(s)
+
+
+def progress(profile: Profile, tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Dispatch to :func:`linear` or :func:`min_jerk`."""
+    return min_jerk(tau) if profile == "min_jerk" else linear(tau)
+
+
+def bump(tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Lift profile ``b = 64 tau^3 (1 - tau)^3`` and its derivatives.
+
+    ``b(0) = b(1) = 0`` with zero first and second derivatives at both ends
+    (triple roots), maximum exactly 1 at ``tau = 1/2`` and symmetric about it:
+    a swing height ``h`` times ``b`` gives an apex of exactly ``h``.
+    """
+    raw = np.asarray(tau, dtype=float)
+    t = np.clip(raw, 0.0, 1.0)
+    u = 1.0 - t
+    b = 64.0 * t**3 * u**3
+    db = 192.0 * t**2 * u**2 * (u - t)
+    # d/dt [t^2 u^2 (1 - 2t)] = 2t u^2 (1-2t) - 2 t^2 u (1-2t) - 2 t^2 u^2
+    d2b = 192.0 * (2.0 * t * u * (u - t) ** 2 - 2.0 * t**2 * u**2)
+    return b, db, d2b
