@@ -1,0 +1,161 @@
+"""References: boundary conditions, continuity, and derivatives equal to finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lqpscen.errors import CompileError
+from lqpscen.tasks import (
+    Attached,
+    Fixed,
+    FixedRotation,
+    RefSample,
+    RotationTrajectory,
+    RotationWaypoints,
+    Trajectory,
+    Waypoints,
+    time_scaling,
+)
+
+H = 1e-5
+R0 = pin.rpy.rpyToMatrix(0.1, 0.2, -0.3)
+R1 = pin.rpy.rpyToMatrix(-0.5, 0.4, 1.2)
+
+
+def _fd_vector(ref: object, t: float) -> tuple[np.ndarray, np.ndarray]:
+    p, m = ref.sample(t + H), ref.sample(t - H)  # type: ignore[attr-defined]
+    return (p.value - m.value) / (2 * H), (p.velocity - m.velocity) / (2 * H)
+
+
+def _fd_rotation(ref: object, t: float) -> tuple[np.ndarray, np.ndarray]:
+    p, m = ref.sample(t + H), ref.sample(t - H)  # type: ignore[attr-defined]
+    # Ṙ = [ω]× R  ⇒  ω ≈ log(R(t+h) R(t−h)ᵀ) / 2h (world axes)
+    return pin.log3(p.value @ m.value.T) / (2 * H), (p.velocity - m.velocity) / (2 * H)
+
+
+@pytest.mark.parametrize("profile", ["min_jerk", "linear"])
+def test_time_scaling_derivatives(profile: str) -> None:
+    T = 1.7
+    for tau in np.linspace(0.05, 0.95, 7):
+        s, ds, dds = time_scaling(profile, tau, T)
+        sp, dsp, _ = time_scaling(profile, tau + H / T, T)
+        sm, dsm, _ = time_scaling(profile, tau - H / T, T)
+        assert abs(ds - (sp - sm) / (2 * H)) < 1e-7
+        assert abs(dds - (dsp - dsm) / (2 * H)) < 1e-5
+        assert 0.0 < s < 1.0
+
+
+def test_min_jerk_boundary_conditions() -> None:
+    start, target = np.array([0.1, -0.2, 0.3]), np.array([0.4, 0.0, -0.1])
+    ref = Trajectory(start, target, t0=1.0, duration=2.0, profile="min_jerk")
+    for t, value in ((1.0, start), (3.0, target), (0.0, start), (9.0, target)):
+        s = ref.sample(t)
+        np.testing.assert_allclose(s.value, value, atol=1e-15)
+        np.testing.assert_allclose(s.velocity, 0.0, atol=1e-15)
+        np.testing.assert_allclose(s.acceleration, 0.0, atol=1e-15)
+    # just inside both ends velocity and acceleration tend to zero (C² junction with rest)
+    for t in (1.0 + 1e-4, 3.0 - 1e-4):
+        s = ref.sample(t)
+        assert np.abs(s.velocity).max() < 1e-6 and np.abs(s.acceleration).max() < 1e-2
+    mid = ref.sample(2.0)
+    np.testing.assert_allclose(mid.value, 0.5 * (start + target), atol=1e-15)
+    np.testing.assert_allclose(mid.velocity, 1.875 * (target - start) / 2.0)  # peak 15/8 Δ/T
+
+
+@pytest.mark.parametrize("profile", ["min_jerk", "linear"])
+def test_trajectory_velocity_and_acceleration_are_derivatives(profile: str) -> None:
+    ref = Trajectory([0.0, 1.0], [2.0, -1.0], t0=0.5, duration=1.5, profile=profile)
+    for t in np.linspace(0.6, 1.9, 6):
+        dv, da = _fd_vector(ref, t)
+        s = ref.sample(t)
+        np.testing.assert_allclose(s.velocity, dv, atol=1e-7)
+        np.testing.assert_allclose(s.acceleration, da, atol=1e-5)
+
+
+@pytest.mark.parametrize("profile", ["min_jerk", "linear"])
+def test_rotation_trajectory_slerp(profile: str) -> None:
+    ref = RotationTrajectory(R0, R1, t0=0.2, duration=1.0, profile=profile)
+    np.testing.assert_allclose(ref.sample(0.2).value, R0, atol=1e-14)
+    np.testing.assert_allclose(ref.sample(1.2).value, R1, atol=1e-12)
+    np.testing.assert_allclose(ref.sample(5.0).value, R1, atol=1e-12)
+    # the midpoint is the geodesic midpoint: equal angles to both ends
+    mid = ref.sample(0.7).value  # s = 1/2 at the middle for both profiles
+    a0 = np.linalg.norm(pin.log3(R0.T @ mid))
+    a1 = np.linalg.norm(pin.log3(mid.T @ R1))
+    assert abs(a0 - a1) < 1e-12
+    for t in np.linspace(0.3, 1.1, 5):
+        w, dw = _fd_rotation(ref, t)
+        s = ref.sample(t)
+        np.testing.assert_allclose(s.velocity, w, atol=1e-7)
+        np.testing.assert_allclose(s.acceleration, dw, atol=1e-5)
+
+
+@pytest.mark.parametrize("profile", ["spline", "min_jerk"])
+def test_waypoints_pass_through_and_are_c1(profile: str) -> None:
+    times = [0.0, 0.5, 1.5, 2.0]
+    values = [[0.0, 0.0], [0.3, -0.1], [0.1, 0.4], [0.2, 0.2]]
+    ref = Waypoints(times, values, profile=profile)
+    for t, v in zip(times, values, strict=True):
+        np.testing.assert_allclose(ref.sample(t).value, v, atol=1e-14)
+    np.testing.assert_allclose(ref.sample(-1.0).value, values[0])
+    np.testing.assert_allclose(ref.sample(3.0).value, values[-1])
+    for t in times:  # continuity of value and velocity across every waypoint (and both ends)
+        before, after = ref.sample(t - 1e-9), ref.sample(t + 1e-9)
+        np.testing.assert_allclose(before.value, after.value, atol=1e-8)
+        np.testing.assert_allclose(before.velocity, after.velocity, atol=1e-6)
+    for t in (0.2, 0.9, 1.7):
+        dv, da = _fd_vector(ref, t)
+        np.testing.assert_allclose(ref.sample(t).velocity, dv, atol=1e-7)
+        np.testing.assert_allclose(ref.sample(t).acceleration, da, atol=1e-4)
+    if profile == "spline":  # passes an inner waypoint without stopping
+        assert np.abs(ref.sample(0.5).velocity).max() > 0.1
+
+
+def test_linear_waypoints_are_piecewise_linear() -> None:
+    ref = Waypoints([0.0, 1.0, 3.0], [[0.0], [1.0], [0.0]], profile="linear")
+    np.testing.assert_allclose(ref.sample(0.25).value, [0.25])
+    np.testing.assert_allclose(ref.sample(2.0).velocity, [-0.5])
+
+
+def test_rotation_waypoints() -> None:
+    R2 = pin.rpy.rpyToMatrix(0.0, 0.0, 0.3)
+    ref = RotationWaypoints([0.0, 1.0, 2.0], [R0, R1, R2])
+    for t, R in ((0.0, R0), (1.0, R1), (2.0, R2), (7.0, R2)):
+        np.testing.assert_allclose(ref.sample(t).value, R, atol=1e-12)
+    w, _ = _fd_rotation(ref, 1.4)
+    np.testing.assert_allclose(ref.sample(1.4).velocity, w, atol=1e-7)
+
+
+def test_fixed_and_attached() -> None:
+    f = Fixed([1.0, 2.0])
+    assert f.shape == (2,) and np.all(f.sample(3.0).velocity == 0)
+    with pytest.raises(ValueError):
+        f.sample(0.0).value[0] = 5.0  # shared, read-only
+    fr = FixedRotation(R0)
+    np.testing.assert_array_equal(fr.sample(1.0).value, R0)
+    a = Attached(lambda t: RefSample(np.array([t, 0, 0]), np.array([1.0, 0, 0]), np.zeros(3)), (3,))
+    np.testing.assert_array_equal(a.sample(2.5).value, [2.5, 0, 0])
+
+
+def test_bad_references_raise() -> None:
+    with pytest.raises(
+        CompileError, match="unknown trajectory profile 'cubic' \\(choices: min_jerk, linear\\)"
+    ):
+        Trajectory([0], [1], 0.0, 1.0, profile="cubic")
+    with pytest.raises(CompileError, match="differ in size"):
+        Trajectory([0], [1, 2], 0.0, 1.0)
+    with pytest.raises(CompileError, match="duration must be >= 0"):
+        Trajectory([0], [1], 0.0, -1.0)
+    with pytest.raises(CompileError, match="increase strictly"):
+        Waypoints([0.0, 0.0], [[0.0], [1.0]])
+    with pytest.raises(CompileError, match="not a rotation matrix"):
+        FixedRotation(2 * np.eye(3))
+    with pytest.raises(CompileError, match="finite vector"):
+        Fixed([np.nan])
+
+
+def test_zero_duration_is_a_step() -> None:
+    ref = Trajectory([0.0], [1.0], t0=1.0, duration=0.0)
+    assert ref.sample(0.999).value[0] == 0.0 and ref.sample(1.0).value[0] == 1.0

@@ -1,0 +1,256 @@
+"""Every task's Jacobian, drift, errors and eq. 11 against finite differences on random
+free-floating iCub configurations."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lqpscen.errors import CompileError, ModelError
+from lqpscen.model import Robot, State
+from lqpscen.tasks import (
+    TASK_CLASSES,
+    ComTask,
+    Fixed,
+    FixedRotation,
+    FrameOrientationTask,
+    FramePoseTask,
+    FramePositionTask,
+    JointTask,
+    PoseReference,
+    PostureTask,
+    Task,
+    Trajectory,
+)
+
+RS = Callable[[Robot, int], State]
+EPS = 1e-6
+SEEDS = [0, 1, 2]
+R_REF = pin.rpy.rpyToMatrix(0.2, -0.1, 0.4)
+
+
+def _builders(robot: Robot) -> dict[str, Callable[[], Task]]:
+    return {
+        "posture_all": lambda: PostureTask("p", robot, Fixed(np.zeros(robot.na)), kp=10.0),
+        "posture_some": lambda: PostureTask(
+            "p", robot, Fixed([0.1, -0.2]), joints=["r_elbow", "torso_yaw"], kp=10.0
+        ),
+        "joint": lambda: JointTask("j", robot, Fixed([0.3]), joint="l_knee", kp=30.0, kd=1.0),
+        "position": lambda: FramePositionTask(
+            "fp", robot, Fixed([0.3, 0.1, 0.6]), frame="l_hand", offset=[0.02, 0.0, -0.05], kp=20.0
+        ),
+        "position_masked": lambda: FramePositionTask(
+            "fp", robot, Fixed([0.3, 0.1, 0.6]), frame="r_sole", kp=20.0, mask=[True, False, True]
+        ),
+        "orientation": lambda: FrameOrientationTask(
+            "fo", robot, FixedRotation(R_REF), frame="chest", kp=15.0
+        ),
+        "orientation_masked": lambda: FrameOrientationTask(
+            "fo", robot, FixedRotation(R_REF), frame="head", kp=15.0, mask=[True, True, False]
+        ),
+        "pose": lambda: FramePoseTask(
+            "pose",
+            robot,
+            PoseReference(Fixed([0.2, -0.1, 0.5]), FixedRotation(R_REF)),
+            frame="r_hand",
+            offset=[0.0, 0.03, 0.0],
+            kp=25.0,
+        ),
+        "pose_masked": lambda: FramePoseTask(
+            "pose",
+            robot,
+            PoseReference(Fixed([0.2, -0.1, 0.5]), FixedRotation(R_REF)),
+            frame="l_sole",
+            kp=25.0,
+            mask=[False, True, True, True, False, True],
+        ),
+        "com": lambda: ComTask("c", robot, Fixed([0.0, 0.0, 0.5]), kp=40.0),
+        "com_masked": lambda: ComTask("c", robot, Fixed([0.0, 0.0, 0.5]), kp=40.0, mask=[1, 1, 0]),
+    }
+
+
+KINDS = [
+    "posture_all",
+    "posture_some",
+    "joint",
+    "position",
+    "position_masked",
+    "orientation",
+    "orientation_masked",
+    "pose",
+    "pose_masked",
+    "com",
+    "com_masked",
+]
+
+
+def _tangent(task: Task, robot: Robot, s_plus: State, s_minus: State, eps: float) -> np.ndarray:
+    """Central difference of the task's measured quantity, in the task's tangent space."""
+    robot.update(s_plus)
+    x_plus = task.current(robot)
+    robot.update(s_minus)
+    x_minus = task.current(robot)
+    if x_plus.shape == (3, 3):
+        return pin.log3(x_plus @ x_minus.T) / (2 * eps)
+    if x_plus.shape == (4, 4):
+        lin = x_plus[:3, 3] - x_minus[:3, 3]
+        ang = pin.log3(x_plus[:3, :3] @ x_minus[:3, :3].T)
+        return np.concatenate((lin, ang)) / (2 * eps)
+    return (x_plus - x_minus) / (2 * eps)
+
+
+def _rows(task: Task) -> np.ndarray:
+    return np.arange(task.full_dim) if task.mask is None else np.flatnonzero(task.mask)
+
+
+def _moved(robot: Robot, s: State, dq: np.ndarray, eps: float) -> State:
+    return State(pin.integrate(robot.model, s.q, dq * eps), s.v)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("kind", KINDS)
+def test_jacobian_matches_finite_differences(
+    icub: Robot, random_state: RS, kind: str, seed: int
+) -> None:
+    task = _builders(icub)[kind]()
+    s = random_state(icub, seed)
+    dq = np.random.default_rng(seed + 11).normal(size=icub.nv)
+    icub.update(s)
+    term = task.evaluate(icub, 0.0)
+    assert term.J.shape == (task.dim, icub.nv)
+    fd = _tangent(task, icub, _moved(icub, s, dq, EPS), _moved(icub, s, dq, -EPS), EPS)
+    np.testing.assert_allclose(term.J @ dq, fd[_rows(task)], atol=1e-6)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("kind", KINDS)
+def test_drift_is_the_derivative_of_J_along_v(
+    icub: Robot, random_state: RS, kind: str, seed: int
+) -> None:
+    task = _builders(icub)[kind]()
+    s = random_state(icub, seed)
+    icub.update(s)
+    drift = task.evaluate(icub, 0.0).drift
+    icub.update(_moved(icub, s, s.v, EPS))
+    Jp = task.evaluate(icub, 0.0).J
+    icub.update(_moved(icub, s, s.v, -EPS))
+    Jm = task.evaluate(icub, 0.0).J
+    np.testing.assert_allclose(
+        drift, (Jp - Jm) @ s.v / (2 * EPS), atol=2e-5 * max(1.0, np.abs(drift).max())
+    )
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_errors_and_desired_acceleration_follow_eq_11(
+    icub: Robot, random_state: RS, kind: str
+) -> None:
+    """Fixed reference: err_d = −J v (the quantity's velocity), v̇des = Kp err + Kd err_d,
+    and the error is the target minus the measured value."""
+    task = _builders(icub)[kind]()
+    s = random_state(icub, 5)
+    icub.update(s)
+    term = task.evaluate(icub, 0.0)
+    np.testing.assert_allclose(term.error_dot, -term.J @ s.v, atol=1e-10)
+    np.testing.assert_allclose(
+        term.vdot_des, task.kp * term.error + task.kd * term.error_dot, atol=1e-12
+    )
+    target = task.reference.sample(0.0).value
+    current = task.current(icub)
+    if current.shape == (3, 3):
+        expected = pin.log3(target @ current.T)
+    elif current.shape == (4, 4):
+        expected = np.concatenate(
+            (target[:3, 3] - current[:3, 3], pin.log3(target[:3, :3] @ current[:3, :3].T))
+        )
+    else:
+        expected = target - current
+    if current.ndim == 2:
+        # the quaternion error 2 sin(θ/2) u has the rotation vector's direction, not its length
+        full = np.asarray(expected)
+        rot = slice(0, 3) if current.shape == (3, 3) else slice(3, 6)
+        theta = np.linalg.norm(full[rot])
+        full[rot] *= 2 * np.sin(theta / 2) / theta
+        expected = full
+    np.testing.assert_allclose(term.error, np.asarray(expected)[_rows(task)], atol=1e-10)
+
+
+def test_trajectory_reference_feeds_forward_its_acceleration(icub: Robot, random_state: RS) -> None:
+    s = random_state(icub, 6)
+    icub.update(s)
+    ref = Trajectory([0.0, 0.0, 0.4], [0.1, 0.05, 0.5], t0=0.0, duration=1.0)
+    task = ComTask("c", icub, ref, kp=9.0, kd=2.0)
+    term = task.evaluate(icub, 0.3)
+    r = ref.sample(0.3)
+    np.testing.assert_allclose(term.error, r.value - icub.com(), atol=1e-14)
+    np.testing.assert_allclose(term.error_dot, r.velocity - icub.com_velocity(), atol=1e-14)
+    np.testing.assert_allclose(
+        term.vdot_des, r.acceleration + 9.0 * term.error + 2.0 * term.error_dot
+    )
+
+
+def test_gains_default_critical_and_follow_kp(icub: Robot) -> None:
+    task = ComTask("c", icub, Fixed([0, 0, 0.5]), kp=16.0)
+    assert task.kd == 8.0
+    task.kp = 100.0
+    assert task.kd == 20.0
+    task.kd = 3.0
+    task.kp = 4.0
+    assert task.kd == 3.0
+    task.kd = None
+    assert task.kd == 4.0
+    with pytest.raises(CompileError, match="stiffness kp must be a finite number >= 0"):
+        task.kp = -1.0
+
+
+def test_references_and_masks_are_checked(icub: Robot) -> None:
+    with pytest.raises(CompileError, match=r"reference has shape \(2,\), expected \(3,\)"):
+        ComTask("c", icub, Fixed([0, 0]), kp=1.0)
+    with pytest.raises(CompileError, match="mask has 2 entries, expected 3"):
+        ComTask("c", icub, Fixed([0, 0, 0]), kp=1.0, mask=[True, False])
+    with pytest.raises(CompileError, match="mask selects no axis"):
+        ComTask("c", icub, Fixed([0, 0, 0]), kp=1.0, mask=[False] * 3)
+    with pytest.raises(ModelError, match=r"unknown frame 'l_hnd' \(did you mean 'l_hand'"):
+        FramePositionTask("f", icub, Fixed([0, 0, 0]), frame="l_hnd", kp=1.0)
+    with pytest.raises(ModelError, match=r"unknown joint 'l_kne'"):
+        JointTask("j", icub, Fixed([0.0]), joint="l_kne", kp=1.0)
+    assert set(TASK_CLASSES) == {
+        "posture",
+        "joint",
+        "frame_position",
+        "frame_orientation",
+        "frame_pose",
+        "com",
+    }
+
+
+def test_retarget_starts_from_the_current_value(icub: Robot, random_state: RS) -> None:
+    s = random_state(icub, 8)
+    icub.update(s)
+    tasks: list[tuple[Task, object]] = [
+        (
+            FramePositionTask("f", icub, Fixed([0, 0, 0]), frame="l_hand", kp=1.0),
+            np.array([0.3, 0.2, 0.5]),
+        ),
+        (FrameOrientationTask("o", icub, FixedRotation(np.eye(3)), frame="chest", kp=1.0), R_REF),
+        (JointTask("j", icub, Fixed([0.0]), joint="l_elbow", kp=1.0), np.array([0.5])),
+        (
+            FramePoseTask(
+                "p",
+                icub,
+                PoseReference(Fixed([0, 0, 0]), FixedRotation(np.eye(3))),
+                frame="r_hand",
+                kp=1.0,
+            ),
+            pin.SE3(R_REF, np.array([0.2, -0.2, 0.4])),
+        ),
+    ]
+    for task, target in tasks:
+        task.retarget(icub, 2.0, target, 1.0)  # type: ignore[attr-defined]
+        term = task.evaluate(icub, 2.0)
+        np.testing.assert_allclose(term.error, 0.0, atol=1e-12)  # starts where it is
+        end = task.reference.sample(3.5).value
+        want = target.homogeneous if isinstance(target, pin.SE3) else target
+        np.testing.assert_allclose(end, want, atol=1e-12)
