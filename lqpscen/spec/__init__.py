@@ -1,0 +1,58 @@
+"""The scenario language: pydantic models, loading TOML/YAML with source positions,
+semantic checks against the robot, and the JSON Schema.
+
+Public API::
+
+    load(path) -> Scenario              # structure only; raises SpecError
+    loads(text, path_name, fmt) -> Scenario
+    validate(path) -> Scenario          # load + semantic checks against the robot
+    dumps(scenario, fmt="toml") -> str  # the model back to a document
+
+``Scenario.source`` keeps the path, raw text and format for provenance.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from lqpscen.spec.loader import load, loads
+from lqpscen.spec.models import Scenario
+from lqpscen.spec.source import Format
+
+__all__ = ["Scenario", "dumps", "load", "loads", "to_data", "validate", "validate_text"]
+
+
+def validate(path: str | Path, fmt: Format | None = None) -> Scenario:
+    """Load ``path`` and check it against its robot; raises SpecError with every diagnostic."""
+    from lqpscen.spec.semantic import validate_scenario
+
+    return validate_scenario(load(path, fmt))
+
+
+def validate_text(text: str, path_name: str = "<string>", fmt: Format = "toml") -> Scenario:
+    """:func:`validate` for text."""
+    from lqpscen.spec.semantic import validate_scenario
+
+    return validate_scenario(loads(text, path_name, fmt))
+
+
+def to_data(scenario: Scenario) -> dict[str, Any]:
+    """Plain data of a scenario (None-valued keys left out, as TOML has no null)."""
+    return scenario.model_dump(mode="json", exclude_none=True)
+
+
+def dumps(scenario: Scenario, fmt: Format = "toml") -> str:
+    """Serialise a scenario to TOML or YAML text that loads back to an equal model."""
+    data = to_data(scenario)
+    if fmt == "toml":
+        import toml_rs
+
+        return str(toml_rs.dumps(data))
+    import io
+
+    from ruamel.yaml import YAML
+
+    buf = io.StringIO()
+    YAML(typ="safe", pure=True).dump(data, buf)
+    return buf.getvalue()

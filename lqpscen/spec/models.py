@@ -1,0 +1,856 @@
+"""The scenario language as pydantic v2 models.
+
+One document (TOML or YAML) validates into one :class:`Scenario`. The models
+check structure, types, units' signs and ranges only; names of joints, frames,
+bodies, tasks, contacts, objects and points are checked against the robot and
+the document in :mod:`lqpscen.spec.semantic`.
+
+Conventions: SI units (m, s, rad, kg, N, N·m); world frame z up, x forward;
+angles as roll-pitch-yaw ``[r, p, y]`` (rad, applied as Rz(y)·Ry(p)·Rx(r)).
+Every model forbids unknown keys, every number is finite, and types are strict
+(``"1.5"`` is not a number, ``1`` is not a boolean).
+
+Unions are discriminated so that errors are precise: tasks by their ``kind``;
+references, conditions and shapes by which key they carry (see the
+``_*_tag`` functions). Tags contain ``=`` so they can never collide with a key
+of the document; the loader strips them from error locations.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Self, Union
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    PrivateAttr,
+    StringConstraints,
+    Tag,
+    create_model,
+    model_validator,
+)
+
+# --------------------------------------------------------------------------- basics
+
+NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_\-]*$"
+Name = Annotated[
+    str,
+    StringConstraints(pattern=NAME_PATTERN),
+    Field(description="identifier: letters, digits, '_' or '-', not starting with a digit"),
+]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3, description="[x, y, z]")]
+Vec2 = Annotated[list[float], Field(min_length=2, max_length=2, description="[x, y]")]
+Profile = Literal["min_jerk", "linear"]
+Ease = Literal["linear", "smoothstep", "cosine", "log"]
+Axes = Annotated[
+    str,
+    StringConstraints(pattern=r"^x?y?z?$", min_length=1),
+    Field(description="controlled axes, a subset of 'xyz' in that order (e.g. 'xy')"),
+]
+PointName = Annotated[
+    str,
+    Field(
+        description="a robot frame ('l_hand'), a world object ('box'), a named point "
+        "of an object ('box.left_handle'), or 'initial' (the value at activation)"
+    ),
+]
+
+
+class SpecModel(BaseModel):
+    """Base of every model of the language: strict, closed, finite numbers."""
+
+    model_config = ConfigDict(
+        extra="forbid", strict=True, allow_inf_nan=False, validate_default=False
+    )
+
+
+# --------------------------------------------------------------------------- scenario
+
+
+class ScenarioInfo(SpecModel):
+    """What the scenario is called and how long it lasts."""
+
+    name: Name = Field(description="scenario name (used for run directories)")
+    description: str = Field(default="", description="free text")
+    duration: float = Field(gt=0, description="simulated duration (s)")
+
+
+# --------------------------------------------------------------------------- robot
+
+
+class Pose(SpecModel):
+    """A rigid placement in the world frame."""
+
+    position: Vec3 = Field(description="origin position in the world frame (m)")
+    rpy: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="roll, pitch, yaw (rad)")
+
+
+class InitialBase(SpecModel):
+    """Initial placement of the floating base in the world frame.
+
+    With ``on_ground`` (the default) only x, y of ``position`` are used: the robot is
+    lowered until its lowest initially active contact point touches the ground. For
+    the iCub, whose root_link x axis points backwards, ``rpy = [0, 0, 3.14159]`` makes
+    it face the world's +x."""
+
+    position: Vec3 = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="base origin in the world (m)"
+    )
+    rpy: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="roll, pitch, yaw (rad)")
+    on_ground: bool = Field(
+        default=True, description="compute the height so that the active contacts touch the ground"
+    )
+
+
+class JointLimits(SpecModel):
+    """Per-joint overrides of the model's limits (the iCub URDF's upper-body
+    torque and velocity limits are placeholders)."""
+
+    torque: float | None = Field(
+        default=None, gt=0, description="symmetric torque bound |τ| ≤ value (N·m)"
+    )
+    velocity: float | None = Field(
+        default=None, gt=0, description="symmetric velocity bound |q̇| ≤ value (rad/s)"
+    )
+    position: Vec2 | None = Field(default=None, description="[lower, upper] position limits (rad)")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> JointLimits:
+        if self.position is not None and self.position[0] >= self.position[1]:
+            raise ValueError(
+                f"position limits must be [lower, upper] with lower < upper, got {self.position}"
+            )
+        return self
+
+
+class RobotSpec(SpecModel):
+    """The controlled robot: a built-in model or a URDF, its base and initial state."""
+
+    model: Literal["icub"] | None = Field(
+        default=None,
+        description="built-in model: 'icub' = icub-models iCubGazeboV2_5 with realistic "
+        "limits (the default when neither model nor urdf is given)",
+    )
+    urdf: str | None = Field(
+        default=None, description="path to a URDF, relative to the scenario file"
+    )
+    base: Literal["floating", "fixed"] = Field(
+        default="floating", description="free-flyer or fixed base"
+    )
+    initial_posture: dict[str, float] = Field(
+        default_factory=dict, description="initial joint positions by joint name (rad); others 0"
+    )
+    initial_base: InitialBase = Field(
+        default_factory=lambda: InitialBase(), description="initial placement of the base"
+    )
+    limits: dict[str, JointLimits] = Field(
+        default_factory=dict, description="per-joint limit overrides by joint name"
+    )
+
+    @model_validator(mode="after")
+    def _one_source(self) -> RobotSpec:
+        if self.model is not None and self.urdf is not None:
+            raise ValueError("give either 'model' or 'urdf', not both")
+        return self
+
+    @property
+    def builtin(self) -> str | None:
+        """The built-in model's name, or None when a URDF is given."""
+        return None if self.urdf is not None else (self.model or "icub")
+
+
+# --------------------------------------------------------------------------- controller
+
+
+class JointLimitSettings(SpecModel):
+    """Joint position limits with anticipation (paper eq. 3):
+    ``q_min ≤ q + q̇ h + q̈ h²/2 ≤ q_max``."""
+
+    enabled: bool = Field(default=True, description="enforce joint position limits")
+    horizon: float = Field(default=0.15, gt=0, description="anticipation horizon h (s)")
+
+
+class VelocityLimitSettings(SpecModel):
+    """Joint velocity limits (paper eq. 4): ``q̇_min ≤ q̇ + q̈ dt ≤ q̇_max``."""
+
+    enabled: bool = Field(default=True, description="enforce joint velocity limits")
+
+
+class Regularisation(SpecModel):
+    """Weights of ``α_τ‖τ‖² + α_f‖f‖²`` in every QP (paper eq. 12)."""
+
+    torque: float = Field(default=1e-4, ge=0, description="α_τ (1/(N·m)²)")
+    force: float = Field(default=1e-5, ge=0, description="α_f (1/N²)")
+
+
+class SolverSettings(SpecModel):
+    """The QP back-end; unknown settings are rejected."""
+
+    name: Literal["piqp"] = Field(default="piqp", description="QP solver")
+    backend: Literal["dense", "sparse"] = Field(default="dense", description="PIQP dense or sparse")
+    eps_abs: float = Field(default=1e-8, gt=0, description="absolute tolerance (-)")
+    eps_rel: float = Field(default=1e-9, gt=0, description="relative tolerance (-)")
+    max_iter: int = Field(default=250, ge=1, description="iteration limit (-)")
+    warm_start: bool = Field(default=True, description="warm-start from the previous step")
+
+
+class ControllerSpec(SpecModel):
+    """The LQP controller (paper §3.3, §4)."""
+
+    mode: Literal["weighted", "hierarchical"] = Field(
+        default="hierarchical",
+        description="'weighted': one QP, Σ αᵢδᵢ² (§4.1); 'hierarchical': one QP per level (§4.2)",
+    )
+    dt: float = Field(default=0.002, gt=0, description="control period (s)")
+    joint_limits: JointLimitSettings = Field(default_factory=JointLimitSettings)
+    velocity_limits: VelocityLimitSettings = Field(default_factory=VelocityLimitSettings)
+    regularisation: Regularisation = Field(default_factory=Regularisation)
+    solver: SolverSettings = Field(default_factory=SolverSettings)
+
+
+# --------------------------------------------------------------------------- simulation
+
+
+class Ground(SpecModel):
+    """A horizontal ground plane."""
+
+    enabled: bool = Field(default=True, description="whether there is a ground")
+    height: float = Field(default=0.0, description="ground height z (m)")
+    friction: float = Field(default=0.8, gt=0, description="Coulomb friction coefficient (-)")
+
+
+class SimulationSpec(SpecModel):
+    """The physics simulation the controller drives."""
+
+    engine: Literal["dart"] = Field(default="dart", description="simulator")
+    dt: float = Field(
+        default=0.001, gt=0, description="simulation step (s); controller.dt is a multiple"
+    )
+    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="gravity (m/s²)")
+    ground: Ground = Field(default_factory=Ground)
+
+
+# --------------------------------------------------------------------------- world
+
+
+class Cylinder(SpecModel):
+    """A cylinder along its local z axis."""
+
+    radius: float = Field(gt=0, description="radius (m)")
+    length: float = Field(gt=0, description="length along z (m)")
+
+
+class Shape(SpecModel):
+    """Exactly one of ``box``, ``sphere``, ``cylinder``."""
+
+    box: Vec3 | None = Field(default=None, description="box side lengths [x, y, z] (m)")
+    sphere: float | None = Field(default=None, gt=0, description="sphere radius (m)")
+    cylinder: Cylinder | None = Field(default=None, description="cylinder")
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> Shape:
+        given = [k for k in ("box", "sphere", "cylinder") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                "a shape is exactly one of 'box', 'sphere' or 'cylinder'"
+                + (f", got {', '.join(given)}" if given else "")
+            )
+        if self.box is not None and min(self.box) <= 0:
+            raise ValueError(f"box side lengths must be > 0 m, got {self.box}")
+        return self
+
+    @property
+    def kind(self) -> str:
+        """'box', 'sphere' or 'cylinder'."""
+        return (
+            "box" if self.box is not None else "sphere" if self.sphere is not None else "cylinder"
+        )
+
+
+class WorldObject(SpecModel):
+    """A rigid object of the world: free (with a mass) or fixed (a table, a seat).
+
+    Free objects have the uniform-density inertia of their shape."""
+
+    name: Name = Field(description="object name, referred to as 'name' or 'name.point'")
+    shape: Shape
+    mass: float | None = Field(default=None, gt=0, description="mass (kg); required unless fixed")
+    fixed: bool = Field(default=False, description="welded to the world")
+    pose: Pose = Field(description="initial pose of the object's centre (m, rad)")
+    friction: float = Field(default=0.8, gt=0, description="Coulomb friction coefficient (-)")
+    points: dict[str, Vec3] = Field(
+        default_factory=dict,
+        description="named points in the object's frame (m), e.g. handles: 'box.left_handle'",
+    )
+
+    @model_validator(mode="after")
+    def _mass_or_fixed(self) -> WorldObject:
+        if not self.fixed and self.mass is None:
+            raise ValueError(f"object '{self.name}' needs a 'mass' (kg) or 'fixed = true'")
+        return self
+
+
+class World(SpecModel):
+    """Objects besides the robot and the ground."""
+
+    objects: list[WorldObject] = Field(default_factory=list, description="world objects")
+
+    def object(self, name: str) -> WorldObject | None:
+        """The object called ``name``, or None."""
+        return next((o for o in self.objects if o.name == name), None)
+
+
+# --------------------------------------------------------------------------- contacts
+
+
+class Contact(SpecModel):
+    """Point contacts of a robot body with its surroundings (paper eqs. 5–6):
+    each point has zero acceleration and a force in an n-facet linearised
+    Coulomb cone around ``normal``."""
+
+    body: str = Field(description="robot body (URDF link)")
+    points: list[Vec3] | None = Field(
+        default=None,
+        min_length=1,
+        description="contact points in the body frame (m); omitted: the body's collision geometry",
+    )
+    friction: float = Field(default=0.8, gt=0, description="Coulomb friction coefficient μ (-)")
+    facets: int = Field(default=4, ge=3, description="facets of the linearised friction cone (-)")
+    normal: Vec3 = Field(
+        default_factory=lambda: [0.0, 0.0, 1.0],
+        description="contact normal in the world frame (-), pointing into the robot",
+    )
+    active: bool = Field(default=True, description="active at t = 0")
+
+
+# --------------------------------------------------------------------------- references
+
+
+class Waypoint(SpecModel):
+    """One point of a waypoint reference."""
+
+    time: float = Field(ge=0, description="time since the reference started (s)")
+    value: Any = Field(description="the reference value at that time (task units)")
+
+
+_REF_TAG_BY_PREFIX = {
+    "Fixed": "ref=fixed",
+    "Trajectory": "ref=trajectory",
+    "Waypoints": "ref=waypoints",
+    "Attached": "ref=attached",
+}
+
+
+def _ref_tag(v: Any) -> str | None:
+    # A reference is recognised by its keys, so users never write a 'type' key.
+    if isinstance(v, BaseModel):
+        name = type(v).__name__
+        return next((t for p, t in _REF_TAG_BY_PREFIX.items() if name.startswith(p)), None)
+    if not isinstance(v, dict):
+        return None
+    if "waypoints" in v:
+        return "ref=waypoints"
+    if "duration" in v or "profile" in v:
+        return "ref=trajectory"
+    if isinstance(v.get("target"), str):
+        return "ref=attached"
+    return "ref=fixed"
+
+
+def _zero3() -> list[float]:
+    return [0.0, 0.0, 0.0]
+
+
+def _make_refs(
+    value_type: Any, unit: str, suffix: str, attached: bool
+) -> tuple[Any, tuple[Any, ...]]:
+    """Build the reference union for one value type (position, orientation, scalar, posture):
+    ``Fixed<suffix>``, ``Trajectory<suffix>``, ``Waypoints<suffix>`` and, for points and
+    frames, ``Attached<suffix>``; the union dispatches on the keys present."""
+    target_desc = f"target value ({unit})"
+    fixed = create_model(
+        f"Fixed{suffix}",
+        __base__=SpecModel,
+        __module__=__name__,
+        __doc__=f"A constant target ({unit}).",
+        target=(value_type, Field(description=target_desc)),
+    )
+    traj_target: Any = (value_type | str) if attached else value_type
+    trajectory = create_model(
+        f"Trajectory{suffix}",
+        __base__=SpecModel,
+        __module__=__name__,
+        __doc__=f"From the value at activation to ``target`` over ``duration`` ({unit}); "
+        "min_jerk: 10s³−15s⁴+6s⁵ (zero velocity and acceleration at both ends).",
+        target=(
+            traj_target,
+            Field(description=target_desc + (", or a frame / object point" if attached else "")),
+        ),
+        duration=(float, Field(gt=0, description="time to reach the target (s)")),
+        profile=(Profile, Field(default="min_jerk", description="time profile")),
+        offset=(
+            Vec3,
+            Field(default_factory=_zero3, description="offset added to an attached target (m)"),
+        ),
+    )
+    waypoints = create_model(
+        f"Waypoints{suffix}",
+        __base__=SpecModel,
+        __module__=__name__,
+        __doc__=f"Interpolated through timed waypoints ({unit}); times count from activation.",
+        waypoints=(list[Waypoint], Field(min_length=1, description="waypoints, times increasing")),
+        profile=(Profile, Field(default="min_jerk", description="interpolation between waypoints")),
+    )
+    members: list[Any] = [
+        Annotated[fixed, Tag("ref=fixed")],
+        Annotated[trajectory, Tag("ref=trajectory")],
+        Annotated[waypoints, Tag("ref=waypoints")],
+    ]
+    classes: tuple[Any, ...] = (fixed, trajectory, waypoints)
+    if attached:
+        att = create_model(
+            f"Attached{suffix}",
+            __base__=SpecModel,
+            __module__=__name__,
+            __doc__="Follows a robot frame or an object point, plus an offset in world axes (m).",
+            target=(PointName, Field(description="frame, object or object point")),
+            offset=(Vec3, Field(default_factory=_zero3, description="offset, world axes (m)")),
+        )
+        members.append(Annotated[att, Tag("ref=attached")])
+        classes = (*classes, att)
+    union = Annotated[Union[tuple(members)], Discriminator(_ref_tag)]  # type: ignore[valid-type]  # noqa: UP007
+    return union, classes
+
+
+PositionRef, _POS = _make_refs(Vec3, "m", "Position", attached=True)
+OrientationRef, _ORI = _make_refs(Vec3, "roll-pitch-yaw, rad", "Orientation", attached=True)
+JointRef, _JOINT = _make_refs(float, "rad", "Joint", attached=False)
+PostureRef, _POSTURE = _make_refs(dict[str, float], "rad by joint name", "Posture", attached=False)
+(FixedPosition, TrajectoryPosition, WaypointsPosition, AttachedPosition) = _POS
+(FixedOrientation, TrajectoryOrientation, WaypointsOrientation, AttachedOrientation) = _ORI
+(FixedJoint, TrajectoryJoint, WaypointsJoint) = _JOINT
+(FixedPosture, TrajectoryPosture, WaypointsPosture) = _POSTURE
+
+# --------------------------------------------------------------------------- tasks
+
+
+class TaskBase(SpecModel):
+    """Common to every task: the task controller of paper eq. 11,
+    ``v̇des = v̇ref + Kp·err_p + Kd·err_d``, and the cost ``weight·‖v̇des − (J q̈ + J̇ q̇)‖²``."""
+
+    level: int = Field(
+        default=0, ge=0, description="priority level, 0 = highest (hierarchical mode)"
+    )
+    weight: float = Field(default=1.0, ge=0, description="weight αᵢ within its level (-)")
+    stiffness: float = Field(default=10.0, ge=0, description="Kp (1/s²)")
+    damping: float | None = Field(
+        default=None, ge=0, description="Kd (1/s); omitted: critical damping 2·√Kp"
+    )
+    active: bool = Field(default=True, description="active at t = 0")
+
+
+class PostureTask(TaskBase):
+    """Joint-space posture: ``err_p = q_ref − q`` on the listed joints (all actuated joints
+    when omitted); the reference defaults to the initial posture (rad)."""
+
+    kind: Literal["posture"] = "posture"
+    joints: list[str] | None = Field(default=None, description="controlled joints; omitted: all")
+    position: PostureRef | None = Field(  # type: ignore[valid-type]
+        None,
+        description="joint targets by name (rad); unlisted joints keep the initial posture",
+    )
+
+
+class JointTask(TaskBase):
+    """One joint: ``err_p = q_ref − q`` (rad)."""
+
+    kind: Literal["joint"] = "joint"
+    joint: str = Field(description="controlled joint")
+    position: JointRef | None = Field(  # type: ignore[valid-type]
+        None, description="reference (rad); omitted: the initial position"
+    )
+
+
+class FrameTask(TaskBase):
+    """A robot frame's position (m, world axes) and/or orientation; the orientation error
+    is the imaginary part of the error quaternion (paper §3.2). Axis masks select rows."""
+
+    kind: Literal["frame"] = "frame"
+    frame: str = Field(description="controlled robot frame")
+    position: PositionRef | None = Field(default=None, description="position reference (m)")  # type: ignore[valid-type]
+    orientation: OrientationRef | None = Field(  # type: ignore[valid-type]
+        None, description="orientation reference, roll-pitch-yaw (rad) or a frame to align with"
+    )
+    position_axes: Axes = "xyz"
+    orientation_axes: Axes = "xyz"
+
+    @model_validator(mode="after")
+    def _something(self) -> FrameTask:
+        if self.position is None and self.orientation is None:
+            raise ValueError("a frame task needs 'position', 'orientation' or both")
+        return self
+
+
+class ComTask(TaskBase):
+    """The centre of mass: ``err_p = c_ref − c`` (m, world axes)."""
+
+    kind: Literal["com"] = "com"
+    position: PositionRef | None = Field(  # type: ignore[valid-type]
+        None, description="reference (m); omitted: the initial CoM"
+    )
+    axes: Axes = "xyz"
+
+
+class Footstep(SpecModel):
+    """Where and when one foot lands."""
+
+    foot: Literal["left", "right"] = Field(description="which foot")
+    position: Vec2 = Field(description="sole centre [x, y] on the ground (m)")
+    yaw: float = Field(default=0.0, description="sole heading (rad)")
+    time: float | None = Field(
+        default=None,
+        ge=0,
+        description="touch-down time since the first step started (s); omitted: one "
+        "step_duration after the previous touch-down",
+    )
+
+
+class StepGenerator(SpecModel):
+    """Straight-line footsteps: ``steps`` footsteps alternating from ``first``, each
+    ``stride`` ahead of the previous one; the last brings the feet side by side."""
+
+    steps: int = Field(ge=1, description="number of footsteps, the closing one included (-)")
+    stride: float = Field(description="forward distance between consecutive footsteps (m)")
+    step_width: float | None = Field(
+        default=None,
+        gt=0,
+        description="lateral distance between the feet (m); omitted: initial width",
+    )
+    first: Literal["left", "right"] = Field(default="left", description="foot that steps first")
+
+
+class PreviewSettings(SpecModel):
+    """ZMP preview control (Kajita et al. 2003, cart-table model): minimises
+    ``Σ qe·(p_ref − p)² + r·u²`` over the horizon, u the CoM jerk."""
+
+    horizon: float = Field(default=1.6, gt=0, description="preview horizon (s)")
+    qe: float = Field(default=1.0, gt=0, description="ZMP tracking weight Qe (1/m²)")
+    r: float = Field(default=1e-6, gt=0, description="jerk weight R (s⁶/m²)")
+
+
+class FootSpec(SpecModel):
+    """A foot: its sole frame and the contact that carries it."""
+
+    frame: str = Field(description="sole frame")
+    contact: str = Field(description="name of the contact of this foot")
+
+
+class Feet(SpecModel):
+    """Both feet."""
+
+    left: FootSpec = Field(default_factory=lambda: FootSpec(frame="l_sole", contact="left_foot"))
+    right: FootSpec = Field(default_factory=lambda: FootSpec(frame="r_sole", contact="right_foot"))
+
+
+class SwingSettings(SpecModel):
+    """Swing-foot frame tasks the walk creates (smooth lift, travel, touch-down)."""
+
+    height: float = Field(default=0.03, gt=0, description="swing apex height above the ground (m)")
+    level: int = Field(default=0, ge=0, description="priority level of the swing-foot tasks")
+    weight: float = Field(default=1.0, ge=0, description="weight of the swing-foot tasks (-)")
+    stiffness: float = Field(default=200.0, ge=0, description="Kp of the swing-foot tasks (1/s²)")
+    contact_ramp: float = Field(
+        default=0.05,
+        ge=0,
+        description="force-weight ramp before lift-off and after touch-down (s)",
+    )
+
+
+class WalkTask(TaskBase):
+    """ZMP preview control driving the CoM along a footstep plan, with swing-foot
+    tasks and contact switches that follow the plan.
+
+    Timing: the first step begins ``start`` seconds after the task's activation; step k
+    (1-based) is ``double_support`` seconds with both feet down, then the swing, and
+    touches down at ``k·step_duration`` after the first step began (explicit footsteps
+    may give their own touch-down ``time``). The ZMP reference moves to the stance foot
+    during each double support (Kajita et al. 2003)."""
+
+    kind: Literal["walk"] = "walk"
+    footsteps: list[Footstep] | None = Field(
+        default=None, min_length=1, description="explicit plan"
+    )
+    generator: StepGenerator | None = Field(default=None, description="generated plan")
+    start: float = Field(
+        default=0.0,
+        ge=0,
+        description="delay from activation to the first step (s); the ZMP reference stays "
+        "between the feet until then while the preview already sees the plan",
+    )
+    step_duration: float = Field(
+        default=0.8, gt=0, description="duration of one step: double support, then swing (s)"
+    )
+    double_support: float = Field(
+        default=0.2, ge=0, description="double-support part of a step (s)"
+    )
+    com_height: float | None = Field(
+        default=None,
+        gt=0,
+        description="cart-table CoM height (m); omitted: the CoM height at activation",
+    )
+    preview: PreviewSettings = Field(default_factory=PreviewSettings)
+    swing: SwingSettings = Field(default_factory=SwingSettings)
+    feet: Feet = Field(default_factory=Feet)
+
+    @model_validator(mode="after")
+    def _one_plan(self) -> WalkTask:
+        if (self.footsteps is None) == (self.generator is None):
+            raise ValueError("a walk task needs exactly one of 'footsteps' or 'generator'")
+        if self.double_support >= self.step_duration:
+            raise ValueError(
+                f"double_support ({self.double_support} s) must be shorter than "
+                f"step_duration ({self.step_duration} s)"
+            )
+        return self
+
+
+TASK_KINDS: tuple[str, ...] = ("posture", "joint", "frame", "com", "walk")
+
+
+def _task_tag(v: Any) -> str | None:
+    kind = v.get("kind") if isinstance(v, dict) else getattr(v, "kind", None)
+    return f"kind={kind}" if kind in TASK_KINDS else None
+
+
+Task = Annotated[
+    Annotated[PostureTask, Tag("kind=posture")]
+    | Annotated[JointTask, Tag("kind=joint")]
+    | Annotated[FrameTask, Tag("kind=frame")]
+    | Annotated[ComTask, Tag("kind=com")]
+    | Annotated[WalkTask, Tag("kind=walk")],
+    Discriminator(_task_tag),
+]
+TASK_CLASSES: dict[str, type[TaskBase]] = {
+    "posture": PostureTask,
+    "joint": JointTask,
+    "frame": FrameTask,
+    "com": ComTask,
+    "walk": WalkTask,
+}
+
+# --------------------------------------------------------------------------- conditions
+
+
+class DistanceCondition(SpecModel):
+    """True while the distance between two points is below (or above) a threshold (m)."""
+
+    distance: Annotated[list[PointName], Field(min_length=2, max_length=2)] = Field(
+        description="two points: robot frames, objects or object points"
+    )
+    below: float | None = Field(default=None, gt=0, description="threshold (m)")
+    above: float | None = Field(default=None, ge=0, description="threshold (m)")
+
+    @model_validator(mode="after")
+    def _one_bound(self) -> Self:
+        if (self.below is None) == (self.above is None):
+            raise ValueError("give exactly one of 'below' or 'above'")
+        return self
+
+
+class TaskErrorCondition(SpecModel):
+    """True while a task's error norm is below a threshold (task units: m, rad)."""
+
+    task_error: str = Field(description="task name")
+    below: float = Field(gt=0, description="threshold (m or rad)")
+
+
+class ContactForceCondition(SpecModel):
+    """True while a contact's total normal force is above (or below) a threshold (N)."""
+
+    contact_force: str = Field(description="contact name")
+    above: float | None = Field(default=None, ge=0, description="threshold (N)")
+    below: float | None = Field(default=None, gt=0, description="threshold (N)")
+
+    @model_validator(mode="after")
+    def _one_bound(self) -> Self:
+        if (self.below is None) == (self.above is None):
+            raise ValueError("give exactly one of 'below' or 'above'")
+        return self
+
+
+class AfterCondition(SpecModel):
+    """True from a time on (s); combine with ``all`` to gate a condition."""
+
+    after: float = Field(ge=0, description="time (s)")
+
+
+class AllCondition(SpecModel):
+    """True while every sub-condition is."""
+
+    all: list[Condition] = Field(min_length=1, description="sub-conditions")
+
+
+class AnyCondition(SpecModel):
+    """True while at least one sub-condition is."""
+
+    any: list[Condition] = Field(min_length=1, description="sub-conditions")
+
+
+CONDITION_KEYS: tuple[str, ...] = ("distance", "task_error", "contact_force", "after", "all", "any")
+
+
+def _cond_tag(v: Any) -> str | None:
+    if isinstance(v, BaseModel):
+        v = v.model_dump()
+    if not isinstance(v, dict):
+        return None
+    for key in CONDITION_KEYS:
+        if key in v:
+            return f"cond={key}"
+    return None
+
+
+Condition = Annotated[
+    Annotated[DistanceCondition, Tag("cond=distance")]
+    | Annotated[TaskErrorCondition, Tag("cond=task_error")]
+    | Annotated[ContactForceCondition, Tag("cond=contact_force")]
+    | Annotated[AfterCondition, Tag("cond=after")]
+    | Annotated[AllCondition, Tag("cond=all")]
+    | Annotated[AnyCondition, Tag("cond=any")],
+    Discriminator(_cond_tag),
+]
+
+
+AllCondition.model_rebuild()
+AnyCondition.model_rebuild()
+
+# --------------------------------------------------------------------------- actions
+
+
+class Ramp(SpecModel):
+    """Slide a scalar from its current value to ``to`` over ``over`` seconds (§4.3);
+    ``over = 0`` is a step change."""
+
+    to: float = Field(ge=0, description="final value (task units: weight -, stiffness 1/s²)")
+    over: float = Field(default=0.0, ge=0, description="transition duration (s)")
+    ease: Ease = Field(default="smoothstep", description="easing ('log' needs positive values)")
+
+
+class Switch(SpecModel):
+    """Activate or deactivate a task or a contact, optionally progressively: a task's
+    weight (a contact's force-regularisation weight) is ramped over ``over`` seconds."""
+
+    name: str = Field(description="task or contact name")
+    over: float = Field(default=0.0, ge=0, description="transition duration (s)")
+    ease: Ease = Field(default="smoothstep", description="easing")
+
+
+def _switch_tag(v: Any) -> str:
+    return "switch=name" if isinstance(v, str) else "switch=ramp"
+
+
+SwitchItem = Annotated[
+    Annotated[str, Tag("switch=name")] | Annotated[Switch, Tag("switch=ramp")],
+    Discriminator(_switch_tag),
+]
+
+
+class TargetChange(SpecModel):
+    """New references of a task (the same forms as in the task: fixed, attached,
+    trajectory, waypoints); checked against the task's kind."""
+
+    position: Any = Field(default=None, description="new position reference (task units)")
+    orientation: Any = Field(default=None, description="new orientation reference (frame tasks)")
+
+
+class Grasp(SpecModel):
+    """Close a kinematic loop between a hand frame and an object point (paper eq. 8);
+    the simulator welds or pins them together."""
+
+    hand: str = Field(description="robot frame that holds")
+    point: PointName = Field(description="object point that is held ('box.left_handle')")
+    joint: Literal["ball", "weld"] = Field(
+        default="ball", description="'ball': 3 position rows (eq. 8); 'weld': 6 rows"
+    )
+
+
+class Event(SpecModel):
+    """A trigger (``at`` a time, or ``when`` a condition first holds) and the actions it
+    applies, once. Actions apply in this order: release, grasp, deactivate, activate,
+    set_level, set_weight, set_stiffness, set_target."""
+
+    name: Name | None = Field(default=None, description="label shown in the trace and summary")
+    at: float | None = Field(default=None, ge=0, description="firing time (s)")
+    when: Condition | None = Field(default=None, description="firing condition")  # type: ignore[valid-type]
+    release: list[str] | None = Field(default=None, description="objects to let go of")
+    grasp: list[Grasp] | None = Field(default=None, description="closures to add")
+    deactivate: list[SwitchItem] | None = Field(
+        default=None, description="tasks or contacts to deactivate"
+    )  # type: ignore[valid-type]
+    activate: list[SwitchItem] | None = Field(
+        default=None, description="tasks or contacts to activate"
+    )  # type: ignore[valid-type]
+    set_level: dict[str, Annotated[int, Field(ge=0)]] | None = Field(
+        default=None, description="new priority level by task"
+    )
+    set_weight: dict[str, Ramp] | None = Field(default=None, description="weight ramps by task")
+    set_stiffness: dict[str, Ramp] | None = Field(
+        default=None, description="stiffness ramps by task"
+    )
+    set_target: dict[str, TargetChange] | None = Field(
+        default=None, description="new references by task"
+    )
+
+    @model_validator(mode="after")
+    def _trigger_and_action(self) -> Event:
+        if (self.at is None) == (self.when is None):
+            raise ValueError("an event needs exactly one trigger: 'at' (s) or 'when' (a condition)")
+        if not any(getattr(self, k) for k in ACTION_KEYS):
+            raise ValueError(f"an event needs at least one action: {', '.join(ACTION_KEYS)}")
+        return self
+
+
+ACTION_KEYS: tuple[str, ...] = (
+    "release",
+    "grasp",
+    "deactivate",
+    "activate",
+    "set_level",
+    "set_weight",
+    "set_stiffness",
+    "set_target",
+)
+
+# --------------------------------------------------------------------------- root
+
+
+class SourceInfo(BaseModel):
+    """Where a scenario came from (kept for provenance in traces)."""
+
+    path: str
+    text: str
+    format: Literal["toml", "yaml"]
+
+
+class Scenario(SpecModel):
+    """A whole scenario: robot, controller, simulation, world, contacts, tasks, events."""
+
+    scenario: ScenarioInfo
+    robot: RobotSpec = Field(default_factory=RobotSpec)  # type: ignore[arg-type]
+    controller: ControllerSpec = Field(default_factory=ControllerSpec)  # type: ignore[arg-type]
+    simulation: SimulationSpec = Field(default_factory=SimulationSpec)  # type: ignore[arg-type]
+    world: World = Field(default_factory=World)  # type: ignore[arg-type]
+    contacts: dict[Name, Contact] = Field(default_factory=dict, description="contacts by name")
+    tasks: dict[Name, Task] = Field(default_factory=dict, description="tasks by name")  # type: ignore[valid-type]
+    events: list[Event] = Field(default_factory=list, description="events, in any order")
+
+    _source: SourceInfo | None = PrivateAttr(None)
+    # The parsed document (data + positions), kept so semantic checks can locate errors.
+    _document: Any = PrivateAttr(None)
+
+    @property
+    def source(self) -> SourceInfo | None:
+        """The file path, raw text and format this scenario was loaded from."""
+        return self._source

@@ -1,0 +1,275 @@
+"""Reading scenario documents with source positions.
+
+Both parsers produce plain Python data (dict, list, str, int, float, bool) and a
+:class:`PositionMap` from key paths (``("tasks", "grab", "frame")``) to the
+1-based line and column of the key and of its value, so that any error found
+later — by pydantic or by the semantic checks — points at the right place.
+
+- TOML: ``toml_rs.load_with_metadata`` gives positions per key and per array item;
+  tables defined by a ``[header]`` carry none, so their position is found by
+  looking for the header in the text.
+- YAML: ruamel.yaml's round-trip loader keeps ``.lc`` positions (0-based).
+"""
+
+from __future__ import annotations
+
+import datetime
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from lqpscen.errors import Diagnostic, SpecError
+
+Key = tuple[str | int, ...]
+Format = Literal["toml", "yaml"]
+
+
+@dataclass
+class PositionMap:
+    """Key path → ((key line, key col), (value line, value col)), all 1-based."""
+
+    keys: dict[Key, tuple[int, int]] = field(default_factory=dict)
+    values: dict[Key, tuple[int, int]] = field(default_factory=dict)
+    header_finder: Any = None
+
+    def key(self, path: Key) -> tuple[int, int]:
+        """Position of the key at ``path``, or of its nearest located ancestor."""
+        return self._lookup(path, self.keys, self.values)
+
+    def value(self, path: Key) -> tuple[int, int]:
+        """Position of the value at ``path``, or of its nearest located ancestor."""
+        return self._lookup(path, self.values, self.keys)
+
+    def _lookup(
+        self, path: Key, first: dict[Key, tuple[int, int]], second: dict[Key, tuple[int, int]]
+    ) -> tuple[int, int]:
+        p = tuple(path)
+        while True:
+            if p in first:
+                return first[p]
+            if p in second:
+                return second[p]
+            if self.header_finder is not None and p:
+                found = self.header_finder(p)
+                if found is not None:
+                    return found
+            if not p:
+                return (1, 1)
+            p = p[:-1]
+
+
+@dataclass
+class Document:
+    """A parsed scenario document: its data, positions, text and format."""
+
+    path: str
+    text: str
+    format: Format
+    data: Any
+    positions: PositionMap
+
+
+def detect_format(path: str) -> Format:
+    """'yaml' for .yaml/.yml, else 'toml'."""
+    return "yaml" if Path(path).suffix.lower() in (".yaml", ".yml") else "toml"
+
+
+def read_text(path: str | Path) -> str:
+    """The file's text as UTF-8, or a :class:`SpecError` saying why it cannot be read."""
+    p = Path(path)
+    name = str(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise SpecError([Diagnostic(name, 0, 0, "file not found")]) from None
+    except IsADirectoryError:
+        raise SpecError([Diagnostic(name, 0, 0, "is a directory, not a scenario file")]) from None
+    except PermissionError:
+        raise SpecError([Diagnostic(name, 0, 0, "permission denied")]) from None
+    except OSError as exc:
+        raise SpecError([Diagnostic(name, 0, 0, f"cannot read: {exc.strerror or exc}")]) from None
+    if b"\x00" in raw:
+        raise SpecError(
+            [Diagnostic(name, 0, 0, "binary file, not a scenario (contains NUL bytes)")]
+        )
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        col = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise SpecError(
+            [Diagnostic(name, line, col, f"not UTF-8 text (byte 0x{raw[exc.start]:02x})")]
+        ) from None
+
+
+def parse(text: str, path: str, fmt: Format) -> Document:
+    """Parse ``text`` into data and positions; syntax errors become a located SpecError."""
+    if not text.strip() or all(
+        not ln.strip() or ln.lstrip().startswith("#") for ln in text.splitlines()
+    ):
+        raise SpecError([Diagnostic(path, 0, 0, "empty scenario file")])
+    if fmt == "toml":
+        return _parse_toml(text, path)
+    if fmt == "yaml":
+        return _parse_yaml(text, path)
+    raise SpecError([Diagnostic(path, 0, 0, f"unknown format '{fmt}' (valid: toml, yaml)")])
+
+
+# --------------------------------------------------------------------------- TOML
+
+
+def _first(v: Any) -> int:
+    # toml_rs gives a column (or line) either as an int or as a [start, end] span.
+    if isinstance(v, list | tuple):
+        return int(v[0])
+    return int(v)
+
+
+def _is_wrapper(node: Any) -> bool:
+    # A key/value node carries positions; a table defined by a [header] is a plain
+    # mapping of its children (whose values are always nodes, i.e. dicts).
+    return isinstance(node, dict) and any(
+        isinstance(node.get(k), int | list | tuple) for k in ("value_line", "key_line")
+    )
+
+
+def _parse_toml(text: str, path: str) -> Document:
+    import toml_rs
+
+    try:
+        doc = toml_rs.load_with_metadata(text)
+    except toml_rs.TOMLDecodeError as exc:
+        lines = [ln.strip() for ln in str(exc.msg).splitlines() if ln.strip()]
+        detail = lines[-1] if lines else "syntax error"
+        raise SpecError(
+            [Diagnostic(path, int(exc.lineno), int(exc.colno), f"TOML syntax error: {detail}")]
+        ) from None
+    except (ValueError, TypeError) as exc:  # e.g. out-of-range dates, odd numbers
+        raise SpecError([Diagnostic(path, 1, 1, f"TOML syntax error: {exc}")]) from None
+    positions = PositionMap()
+
+    def walk_children(children: dict[str, Any], prefix: Key) -> None:
+        for k, node in children.items():
+            walk(node, (*prefix, k))
+
+    def walk(node: Any, key: Key) -> None:
+        if _is_wrapper(node):
+            if "key_line" in node:
+                positions.keys[key] = (_first(node["key_line"]), _first(node["key_col"]))
+            if "value_line" in node:
+                positions.values[key] = (_first(node["value_line"]), _first(node["value_col"]))
+            else:
+                positions.values[key] = positions.keys[key]
+            if key not in positions.keys:
+                positions.keys[key] = positions.values[key]
+            inner = node.get("value")
+            if isinstance(inner, dict):
+                walk_children(inner, key)
+            elif isinstance(inner, list):
+                for i, item in enumerate(inner):
+                    walk(item, (*key, i))
+        elif isinstance(node, dict):
+            walk_children(node, key)
+
+    walk_children(doc.meta.get("nodes", {}), ())
+    positions.header_finder = _toml_header_finder(text)
+    data = _plain(doc.value)
+    return Document(path, text, "toml", data, positions)
+
+
+def _toml_header_finder(text: str) -> Any:
+    lines = text.splitlines()
+
+    def find(path: Key) -> tuple[int, int] | None:
+        parts = [p for p in path if isinstance(p, str)]
+        if len(parts) != len(path):
+            return None
+        pat = r"\s*\.\s*".join(
+            rf"(?:{re.escape(p)}|\"{re.escape(p)}\"|'{re.escape(p)}')" for p in parts
+        )
+        rx = re.compile(rf"^\s*\[\[?\s*{pat}\s*(\]|\.)")
+        for i, ln in enumerate(lines):
+            m = rx.match(ln)
+            if m:
+                return (i + 1, len(ln) - len(ln.lstrip()) + 1)
+        return None
+
+    return find
+
+
+def _plain(v: Any) -> Any:
+    """Plain JSON-like Python data; dates and times are kept as their ISO text so that
+    pydantic reports them as wrong types rather than crashing."""
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    if isinstance(v, bool):
+        return bool(v)
+    if isinstance(v, int):
+        return int(v)
+    if isinstance(v, float):
+        return float(v)
+    if isinstance(v, str):
+        return str(v)
+    if isinstance(v, datetime.date | datetime.time):
+        return v.isoformat()
+    if v is None:
+        return None
+    return str(v)
+
+
+# --------------------------------------------------------------------------- YAML
+
+
+def _parse_yaml(text: str, path: str) -> Document:
+    from ruamel.yaml import YAML
+    from ruamel.yaml.comments import CommentedMap, CommentedSeq
+    from ruamel.yaml.error import MarkedYAMLError, YAMLError
+
+    yaml = YAML(typ="rt")
+    try:
+        raw = yaml.load(text)
+    except MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line, col = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
+        what = exc.problem or exc.context or "syntax error"
+        raise SpecError([Diagnostic(path, line, col, f"YAML syntax error: {what}")]) from None
+    except (YAMLError, ValueError, TypeError, RecursionError) as exc:
+        raise SpecError([Diagnostic(path, 1, 1, f"YAML syntax error: {exc}")]) from None
+    positions = PositionMap()
+
+    def walk(node: Any, key: Key) -> Any:
+        if isinstance(node, CommentedMap):
+            out: dict[str, Any] = {}
+            for k in node:
+                sk = str(k)
+                try:
+                    kl, kc = node.lc.key(k)
+                    vl, vc = node.lc.value(k)
+                    positions.keys[(*key, sk)] = (kl + 1, kc + 1)
+                    positions.values[(*key, sk)] = (vl + 1, vc + 1)
+                except (KeyError, TypeError, AttributeError):
+                    pass  # merged keys (<<) have no position of their own
+                out[sk] = walk(node[k], (*key, sk))
+            return out
+        if isinstance(node, CommentedSeq):
+            items = []
+            for i, x in enumerate(node):
+                try:
+                    il, ic = node.lc.item(i)
+                    positions.keys[(*key, i)] = positions.values[(*key, i)] = (il + 1, ic + 1)
+                except (KeyError, TypeError, AttributeError):
+                    pass
+                items.append(walk(x, (*key, i)))
+            return items
+        return _plain(node)
+
+    try:
+        data = walk(raw, ())
+    except RecursionError:
+        raise SpecError([Diagnostic(path, 1, 1, "YAML document nested too deeply")]) from None
+    if isinstance(raw, CommentedMap):
+        positions.keys[()] = positions.values[()] = (1, 1)
+    return Document(path, text, "yaml", data, positions)
