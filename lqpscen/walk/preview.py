@@ -13,24 +13,27 @@ The discretisation is exact for a piecewise-constant jerk.
 Controller (Katayama et al. 1985, as used by Kajita). With the ZMP error
 ``e_k = p_k - p_ref,k``, the incremental state ``X_k = (e_k, x_k - x_{k-1})``
 obeys ``X_{k+1} = At X_k + Bt du_k - I1 (p_ref,k+1 - p_ref,k)`` with
-``At = [[1, C A], [0, A]]``, ``Bt = (C B, B)``, ``I1 = (1, 0, 0, 0)``. The
-controller minimises ``sum_k Qe e_k^2 + dx_k' Qx dx_k + R du_k^2`` knowing the
-reference ``N`` periods ahead and assuming it holds its last value after that.
-With ``P`` the solution of the discrete algebraic Riccati equation for
-(At, Bt, diag(Qe, Qx), R), ``L = (R + Bt' P Bt)^-1`` and ``K = L Bt' P At``
-``= (G_i, G_x)``, ``Ac = At - Bt K``, the preview gains are
-``G_p(j) = -L Bt' (Ac')^(j-1) P I1`` (``G_p(1) = -G_i``) and the law, summed
-from rest, is
+``At = [[1, C A], [0, A]]``, ``Bt = (C B, B)``, ``I1 = (1, 0, 0, 0)`` and
+``du_k = u_k - u_{k-1}``. The controller minimises
+``sum_k Qe e_k^2 + dx_k' Qx dx_k + R du_k^2`` knowing the reference ``N``
+periods ahead and taking it to hold its last value after that. With ``P`` the
+solution of the discrete algebraic Riccati equation for
+(At, Bt, diag(Qe, Qx, Qx, Qx), R), ``L = (R + Bt' P Bt)^-1``,
+``K = L Bt' P At = (G_i, G_x)``, ``Ac = At - Bt K``, the preview gains are
+``G_p(j) = -L Bt' (Ac')^(j-1) P I1`` (so ``G_p(1) = -G_i``) and the optimal
+first move is
 
-    u_k = -G_i sum_{i<=k} e_i - G_x x_k - sum_{j=1..N} G_p(j) p_ref,k+j - G_tail p_ref,k+N
+    du_k = -G_i e_k - G_x (x_k - x_{k-1}) - sum_{j=1..N} G_p(j) (p_ref,k+j - p_ref,k+j-1).
 
-where ``G_tail = sum_{j>N} G_p(j) = -L Bt' (Ac')^N (I - Ac')^-1 P I1`` stands
-for the reference held beyond the window. With it the law is exactly the
-optimum of the LQ problem (``G_x[0] + sum_j G_p(j) + G_tail = 0``: shifting
-everything by a constant changes nothing), so the CoM at rest under the centre
-of a constant reference stays there. Each call of :meth:`PreviewController.step`
-solves that problem anew from the given state and applies its first jerk,
-the receding horizon of the paper.
+Summed over k this is Kajita's law
+``u_k = -G_i sum_{i<=k} e_i - G_x x_k - sum_j G_p(j) p_ref,k+j`` plus a
+constant fixed by the initial state; carrying ``(x_{k-1}, u_{k-1})`` instead
+of the error sum keeps that constant right, so each :meth:`PreviewController.step`
+is exactly the first element of the optimal sequence from the state it is
+given (the receding horizon of the paper), and the law is shift invariant
+(``G_x[0] + sum_{j>=1} G_p(j) = 0``; the sum beyond ``N`` is ``G_tail =
+-L Bt' (Ac')^N (I - Ac')^-1 P I1``). The integral action is in the
+accumulation of the increments: a constant disturbance leaves no ZMP error.
 
 Period and weights. The gains are computed once, for the period ``dt`` (the
 control period, 1 ms, by default: the state needs no interpolation and the
@@ -102,7 +105,8 @@ class PreviewGains:
     """Gains of the preview law (see the module docstring).
 
     ``integral`` is ``G_i`` (m/s^3 per m of summed error), ``state`` is ``G_x``
-    (3,), ``preview`` is ``G_p(1..N)`` (N,), ``tail`` is ``G_tail``; also the
+    (3,), ``preview`` is ``G_p(1..N)`` (N,), ``tail`` is ``G_tail`` (the sum of
+    the gains beyond N, for checks: it is not used by the law); also the
     Riccati solution ``riccati`` (4, 4), the closed-loop matrix ``closed_loop``
     (4, 4) and the weights actually used, ``q_e``, ``q_x``, ``r``.
     """
@@ -166,19 +170,21 @@ class CartTableState:
     """State of the preview model for both axes.
 
     ``x`` is (3, 2): rows CoM position (m), velocity (m/s), acceleration
-    (m/s^2); columns the world x and y axes. ``error_sum`` (2,) is the sum of
-    past ZMP errors (m), the integral term's memory.
+    (m/s^2); columns the world x and y axes. ``x_previous`` (3, 2) is the state
+    one period earlier and ``jerk_previous`` (2,, m/s^3) the jerk applied since:
+    the memory of the incremental law (it holds the integral action).
     """
 
     x: FloatArray
-    error_sum: FloatArray
+    x_previous: FloatArray
+    jerk_previous: FloatArray
 
     @staticmethod
     def at_rest(com_xy: ArrayLike) -> CartTableState:
-        """The CoM at rest at ``com_xy`` (m) with no past error."""
+        """The CoM at rest at ``com_xy`` (m), at rest one period ago too."""
         x = np.zeros((3, 2))
         x[0] = np.asarray(com_xy, dtype=float).reshape(2)
-        return CartTableState(x, np.zeros(2))
+        return CartTableState(x, x.copy(), np.zeros(2))
 
     @property
     def com(self) -> FloatArray:
@@ -203,15 +209,16 @@ class CartTableState:
     ) -> CartTableState:
         """This state with the CoM position and velocity replaced by measured values.
 
-        The acceleration is kept (the model's, unless given) and so is the
-        error sum: a measured acceleration is usually too noisy to feed back.
+        The acceleration is kept (the model's, unless given: a measured
+        acceleration is usually too noisy to feed back) and so is the memory,
+        so the next step sees the jump as a state increment.
         """
         x = self.x.copy()
         x[0] = np.asarray(com, dtype=float).reshape(2)
         x[1] = np.asarray(com_velocity, dtype=float).reshape(2)
         if com_acceleration is not None:
             x[2] = np.asarray(com_acceleration, dtype=float).reshape(2)
-        return CartTableState(x, self.error_sum.copy())
+        return CartTableState(x, self.x_previous.copy(), self.jerk_previous.copy())
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,9 +276,10 @@ class PreviewController:
         self.horizon = float(horizon)
         self.n_preview = max(1, round(horizon / dt))
         self.gains = preview_gains(self.model, self.n_preview, q_e, q_x * scale, r * scale)
-        # The tail gain acts on the last row, so the whole preview is one product.
-        self._g_window = self.gains.preview.copy()
-        self._g_window[-1] += self.gains.tail
+        # sum_j G(j) (w[j] - w[j-1]) = h @ w with h[m] = G(m) - G(m+1), G(0) = G(N+1) = 0:
+        # the whole preview is one product with the window.
+        gp = self.gains.preview
+        self._g_window = np.concatenate([[0.0], gp]) - np.concatenate([gp, [0.0]])
         self._b_column = self.model.b.reshape(3, 1)
 
     @property
@@ -305,12 +313,16 @@ class PreviewController:
         g = self.gains
         zmp = self.model.c @ state.x
         error = zmp - window[0]
-        error_sum = state.error_sum + error
-        jerk = -(g.integral * error_sum + g.state @ state.x + self._g_window @ window[1 : n + 1])
+        increment = -(
+            g.integral * error
+            + g.state @ (state.x - state.x_previous)
+            + self._g_window @ window[: n + 1]
+        )
+        jerk = state.jerk_previous + increment
         x_next = self.model.a @ state.x + self._b_column * jerk
         return PreviewStep(
             jerk=jerk,
-            state=CartTableState(x_next, error_sum),
+            state=CartTableState(x_next, state.x, jerk),
             com_acceleration=state.x[2] + jerk * (0.5 * self.model.dt),
             zmp=zmp,
             zmp_error=error,
