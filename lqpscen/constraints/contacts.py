@@ -1,0 +1,219 @@
+"""Persistent point contacts with linearised friction cones (eqs. 5–6), and
+inactive contacts.
+
+A contact is a set of k points ``pᵢ`` (m) fixed in a robot frame, each able to
+take a force ``fᵢ ∈ R³`` (N, world axes) from the environment.
+
+Persistent contact (eq. 5), ``J_ci v̇ + J̇_ci v = 0`` for every point. For k ≥ 3
+non-collinear points on one rigid body the 3k point rows have rank 6 only, and
+they are even inconsistent when the body rotates (centripetal terms
+``ω × (ω × rᵢ)`` are not a rigid-body acceleration field), which makes the QP
+needlessly hard or infeasible. So such a contact contributes the 6 rows of the
+frame instead::
+
+    J_frame v̇ + J̇_frame v = 0    (6 rows: the frame origin's classical
+                                   acceleration and the angular acceleration)
+
+which, at the zero body velocity a persistent contact has, is exactly eq. 5 for
+every point (``a_i = a_o + α × rᵢ + ω × (ω × rᵢ)`` with ω = 0). Contacts with one
+point, two points, or collinear points keep the 3k point rows (rank 3k or 5).
+
+Forces stay per point, so the friction cone is exactly eq. 6: with the
+environment's normal ``n`` (world) and tangents ``t₁, t₂``, the cone
+``‖f_t‖ ≤ μ f_n`` is replaced by the inscribed pyramid of ``N`` facets::
+
+    (cos θⱼ t₁ + sin θⱼ t₂)ᵀ fᵢ − μ cos(π/N) nᵀ fᵢ ≤ 0,   θⱼ = 2πj/N
+
+(``C fᵢ ≤ 0``; the factor cos(π/N) puts the pyramid's edges inside the true
+cone, so a force the QP accepts is never outside the Coulomb cone). For N ≥ 3
+these rows imply ``nᵀ fᵢ ≥ 0``: the environment can only push.
+
+The forces enter eq. 1 through ``Σᵢ J_ciᵀ fᵢ = J_frameᵀ W f`` with the wrench
+map ``W = [I … I; [r₁]× … [r_k]×]`` (6×3k, ``rᵢ = R pᵢ``), which is the exact
+identity ``J_ci = J_lin − [rᵢ]× J_ang``.
+
+An inactive contact has no force variables at all: its force is eliminated as
+``f = 0`` (lifting off / no contact, the paper's cases 2 and 3), and its points
+are free to move.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen.errors import CompileError
+
+FloatArray = NDArray[np.float64]
+
+_EPS = np.zeros((3, 3, 3))
+_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
+_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
+
+
+def skew_stack(r: FloatArray) -> FloatArray:
+    """(k, 3, 3) cross-product matrices ``[rᵢ]×`` of the rows of ``r`` (k, 3)."""
+    return -np.einsum("abc,kc->kab", _EPS, r)
+
+
+class FrameKinematics(Protocol):
+    """What contacts and closures read from the robot model (``lqpscen.model.Robot``)."""
+
+    def frame_pose(self, name: str) -> object: ...
+    def frame_jacobian(self, name: str) -> FloatArray: ...
+    def frame_drift(self, name: str) -> FloatArray: ...
+    def frame_velocity(self, name: str) -> FloatArray: ...
+
+
+@dataclass
+class ContactSpec:
+    """A contact of the robot with the environment (plain, mutable data).
+
+    ``name`` the contact's name; ``frame`` the robot frame the ``points`` (k×3, m)
+    are fixed in; ``friction`` Coulomb coefficient μ; ``facets`` N of the
+    linearised cone (≥ 3); ``active`` whether it carries force now; ``weight``
+    multiplies the controller's force regularisation αf for this contact's
+    forces (raised before lift-off so the forces move to the other contacts
+    smoothly); ``normal`` the environment's surface normal, world axes.
+    """
+
+    name: str
+    frame: str
+    points: FloatArray
+    friction: float = 0.8
+    facets: int = 4
+    active: bool = True
+    weight: float = 1.0
+    normal: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+
+    def __post_init__(self) -> None:
+        self.points = np.atleast_2d(np.asarray(self.points, dtype=float))
+        self.normal = np.asarray(self.normal, dtype=float)
+        if self.points.ndim != 2 or self.points.shape[1] != 3 or len(self.points) == 0:
+            raise CompileError(
+                f"contact '{self.name}': points must be a non-empty k×3 array, got shape "
+                f"{self.points.shape}"
+            )
+        if not (np.isfinite(self.friction) and self.friction > 0):
+            raise CompileError(
+                f"contact '{self.name}': friction must be positive, got {self.friction!r}"
+            )
+        if int(self.facets) != self.facets or self.facets < 3:
+            raise CompileError(
+                f"contact '{self.name}': facets must be an integer ≥ 3, got {self.facets!r}"
+            )
+        if not (np.isfinite(self.weight) and self.weight >= 0):
+            raise CompileError(f"contact '{self.name}': weight must be ≥ 0, got {self.weight!r}")
+        norm = float(np.linalg.norm(self.normal))
+        if self.normal.shape != (3,) or not norm > 1e-9:
+            raise CompileError(f"contact '{self.name}': normal must be a non-zero 3-vector")
+        self.normal = self.normal / norm
+
+    @property
+    def n_points(self) -> int:
+        return int(self.points.shape[0])
+
+
+def friction_pyramid(friction: float, facets: int, normal: FloatArray) -> FloatArray:
+    """``C`` (facets×3) of eq. 6: ``C f ≤ 0`` ⇔ f inside the inscribed pyramid."""
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    seed = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(n, seed)
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    theta = 2.0 * np.pi * np.arange(facets) / facets
+    tangents = np.cos(theta)[:, None] * t1 + np.sin(theta)[:, None] * t2
+    return tangents - friction * np.cos(np.pi / facets) * n
+
+
+class ContactRows(NamedTuple):
+    """One active contact at the current state.
+
+    ``J`` (m×nv), ``drift`` (m,): the acceleration rows ``J v̇ + drift = 0``
+    (m = 6, or 3k for point rows); ``force_map`` (nv×3k): ``Σ J_ciᵀ fᵢ = force_map f``;
+    ``cone`` (k·N×3k): ``cone f ≤ 0``; ``points`` (k×3) world positions (m).
+    """
+
+    J: FloatArray
+    drift: FloatArray
+    force_map: FloatArray
+    cone: FloatArray
+    points: FloatArray
+
+
+class PointContact:
+    """Eqs. 5–6 for one :class:`ContactSpec` (see the module docstring)."""
+
+    def __init__(self, spec: ContactSpec) -> None:
+        self.spec = spec
+        k = spec.n_points
+        centred = spec.points - spec.points.mean(axis=0)
+        sv = np.linalg.svd(centred, compute_uv=False) if k > 1 else np.zeros(1)
+        scale = max(float(np.max(np.abs(centred), initial=0.0)), 1e-12)
+        #: 6 frame rows for a planar/volumetric point set, else one 3-row block per point
+        self.frame_rows = k >= 3 and int(np.sum(sv > 1e-9 * scale)) >= 2
+        self._cone_key: tuple[float, int, bytes] | None = None
+        self._cone: FloatArray = np.zeros((0, 0))
+        # W = W0 + L·vec(r): the wrench map is affine in the world offsets r (k×3);
+        # precomputing W0 and L turns its per-step construction into one product.
+        self._W0 = np.zeros((6, 3 * k))
+        self._W0[:3] = np.tile(np.eye(3), k)
+        L = np.zeros((6, 3 * k, k, 3))
+        for i in range(k):
+            # rows 3..5, columns 3i..3i+2 hold [rᵢ]×: entry (a, b) = −ε_abc rᵢ_c
+            L[3:, 3 * i : 3 * i + 3, i, :] = -_EPS
+        self._L = L.reshape(6 * 3 * k, 3 * k)
+
+    @property
+    def n_forces(self) -> int:
+        return 3 * self.spec.n_points
+
+    def cone(self) -> FloatArray:
+        """Block-diagonal ``kron(I_k, C)`` (k·N × 3k), cached while μ, N, n are unchanged."""
+        s = self.spec
+        key = (float(s.friction), int(s.facets), s.normal.tobytes())
+        if key != self._cone_key:
+            C = friction_pyramid(s.friction, s.facets, s.normal)
+            self._cone = np.asarray(np.kron(np.eye(s.n_points), C), dtype=np.float64)
+            self._cone_key = key
+        return self._cone
+
+    def wrench_map(self, r: FloatArray) -> FloatArray:
+        """``W = [I … I; [r₁]× … [r_k]×]`` (6×3k) for world offsets ``r`` (k×3)."""
+        return self._W0 + (self._L @ r.ravel()).reshape(6, -1)
+
+    def rows(self, robot: FrameKinematics) -> ContactRows:
+        """Acceleration rows, force map, cone and world points at the robot's current state."""
+        s = self.spec
+        pose = robot.frame_pose(s.frame)
+        R = pose.rotation  # type: ignore[attr-defined]
+        J6 = robot.frame_jacobian(s.frame)
+        a6 = robot.frame_drift(s.frame)
+        r = s.points @ R.T  # (k, 3) world-aligned offsets from the frame origin
+        force_map = J6.T @ self.wrench_map(r)
+        if self.frame_rows:
+            J, drift = J6, a6
+        else:
+            # J_ci = J_lin − [rᵢ]× J_ang ; a_i = a_o + α × rᵢ + ω × (ω × rᵢ)
+            sk = skew_stack(r)
+            k = s.n_points
+            J = (J6[None, :3] - sk @ J6[None, 3:]).reshape(3 * k, -1)
+            w = robot.frame_velocity(s.frame)[3:]
+            drift = (a6[:3] + np.cross(a6[3:], r) + np.cross(w, np.cross(w, r))).reshape(-1)
+        return ContactRows(J, drift, force_map, self.cone(), r + pose.translation)  # type: ignore[attr-defined]
+
+
+class InactiveContact:
+    """A contact that carries no force (f = 0, the paper's "lifting" and "no
+    contact" cases): its forces are eliminated from the QP, and its points are
+    unconstrained. :meth:`forces` gives the (zero) forces the solution reports."""
+
+    def __init__(self, spec: ContactSpec) -> None:
+        self.spec = spec
+
+    def forces(self) -> FloatArray:
+        return np.zeros((self.spec.n_points, 3))

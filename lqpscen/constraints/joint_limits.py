@@ -1,0 +1,124 @@
+"""Joint position limits with an anticipation horizon (eq. 3) and joint velocity
+limits (eq. 4), both as bounds on the joint accelerations v̇ⱼ.
+
+Both constraints are linear in v̇ⱼ alone, so they become simple variable bounds
+``x_l ≤ v̇ⱼ ≤ x_u`` of the QP (which PIQP treats far more cheaply than general
+inequality rows) and never need a matrix.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen.errors import CompileError
+
+FloatArray = NDArray[np.float64]
+
+
+class Bounds(NamedTuple):
+    """``lo ≤ v̇ⱼ ≤ hi`` (rad/s²), one entry per actuated joint."""
+
+    lo: FloatArray
+    hi: FloatArray
+
+
+class JointPositionLimits:
+    """Eq. 3: ``q_min ≤ q + v h + v̇ h²/2 ≤ q_max`` — the position reached after
+    the horizon ``h`` (s) at constant acceleration stays within the limits (rad)::
+
+        2 (q_min − q − v h) / h²  ≤  v̇  ≤  2 (q_max − q − v h) / h²
+
+    The paper's trick is the horizon: looking ``h`` ahead instead of one period
+    makes the joint brake early and gently (a long h) or late and hard (a short
+    h), at the cost of a conservative bound far from the limit.
+
+    Feasibility. The two bounds of eq. 3 never cross each other, but the upper
+    bound grows like ``−2 v / h`` and ``−2 (q − q_max) / h²``: with a short
+    horizon and a joint already moving fast towards its limit (or already past
+    it after a disturbance) eq. 3 demands a deceleration that no torque within
+    eq. 2 can give, and the whole QP becomes infeasible — the controller would
+    stop exactly when it is most needed. So the demanded deceleration is
+    capped at stopping the joint within one control period ``dt``::
+
+        v̇ ≤ max(2 (q_max − q − v h)/h², −max(v, 0)/dt)
+        v̇ ≥ min(2 (q_min − q − v h)/h², max(−v, 0)/dt)
+
+    The cap never allows motion further past a limit (the joint may at most keep
+    its speed away from it, or stop), and it only ever binds when the joint is
+    already past the limit or, for ``h < 2 dt``, predicted to pass it within the
+    period. ``h < dt`` is refused: the bound is then a one-period prediction
+    with the ``h²/2`` coefficient, while the simulator's semi-implicit Euler
+    moves a joint by ``v̇ dt²`` per period, so it would under-predict by half.
+    """
+
+    def __init__(self, q_min: FloatArray, q_max: FloatArray, horizon: float, dt: float) -> None:
+        if not dt > 0:
+            raise CompileError(f"control period dt must be positive, got {dt!r} s")
+        if not horizon >= dt:
+            raise CompileError(
+                f"joint-limit horizon h = {horizon!r} s is shorter than the control period "
+                f"dt = {dt!r} s; use h ≥ dt (h ≥ 2 dt recommended)"
+            )
+        self.q_min = np.asarray(q_min, dtype=float)
+        self.q_max = np.asarray(q_max, dtype=float)
+        self.horizon = float(horizon)
+        self.dt = float(dt)
+
+    def bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
+        """Bounds on v̇ⱼ (rad/s²) at joint positions ``q`` and rates ``v``."""
+        h, dt = self.horizon, self.dt
+        k = 2.0 / (h * h)
+        lo = k * (self.q_min - q - v * h)
+        hi = k * (self.q_max - q - v * h)
+        hi = np.maximum(hi, -np.maximum(v, 0.0) / dt)
+        lo = np.minimum(lo, np.maximum(-v, 0.0) / dt)
+        return Bounds(lo, hi)
+
+    def predicted(self, q: FloatArray, v: FloatArray, vdot: FloatArray) -> FloatArray:
+        """``q + v h + v̇ h²/2``: the quantity eq. 3 bounds (rad)."""
+        h = self.horizon
+        return q + v * h + 0.5 * vdot * h * h
+
+
+class JointVelocityLimits:
+    """Eq. 4: ``−v_max ≤ v + v̇ dt ≤ v_max`` (rad/s) — the velocity after one
+    control period stays within the limits, i.e.
+    ``(−v_max − v)/dt ≤ v̇ ≤ (v_max − v)/dt``. Always feasible on its own
+    (``v_max ≥ 0``), which is why it wins where it conflicts with eq. 3
+    (see :func:`combine`)."""
+
+    def __init__(self, v_max: FloatArray, dt: float) -> None:
+        if not dt > 0:
+            raise CompileError(f"control period dt must be positive, got {dt!r} s")
+        self.v_max = np.asarray(v_max, dtype=float)
+        self.dt = float(dt)
+
+    def bounds(self, v: FloatArray) -> Bounds:
+        dt = self.dt
+        return Bounds((-self.v_max - v) / dt, (self.v_max - v) / dt)
+
+
+def combine(position: Bounds | None, velocity: Bounds | None, na: int) -> Bounds:
+    """Intersection of the eq. 3 and eq. 4 bounds on v̇ⱼ.
+
+    Where the intersection is empty (only possible when a joint is already past
+    a position or velocity limit), that joint keeps the velocity bounds alone:
+    they are always non-empty and keep the one-period linearisation of eq. 1
+    valid, while the capped eq. 3 bound would otherwise make the QP infeasible.
+    """
+    lo = np.full(na, -np.inf)
+    hi = np.full(na, np.inf)
+    if position is not None:
+        lo = np.maximum(lo, position.lo)
+        hi = np.minimum(hi, position.hi)
+    if velocity is not None:
+        lo = np.maximum(lo, velocity.lo)
+        hi = np.minimum(hi, velocity.hi)
+        crossed = lo > hi
+        if crossed.any():
+            lo[crossed] = velocity.lo[crossed]
+            hi[crossed] = velocity.hi[crossed]
+    return Bounds(lo, hi)

@@ -1,0 +1,49 @@
+"""Torque bounds (paper eq. 2) through the eliminated torque.
+
+``−τ_max ≤ τ ≤ τ_max`` (N·m) with ``τ = T x + t₀`` (see
+:mod:`lqpscen.constraints.dynamics`) becomes the inequality rows
+
+    −τ_max − t₀ ≤ T x ≤ τ_max − t₀.
+
+Joints whose bound is infinite contribute no row (PIQP must not see rows with
+both bounds infinite).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen.constraints.dynamics import TorqueMap
+
+FloatArray = NDArray[np.float64]
+
+
+class InequalityRows(NamedTuple):
+    """``lo ≤ G x ≤ hi``."""
+
+    G: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+
+
+class TorqueBounds:
+    """Eq. 2 on the actuated joints; ``tau_max`` (na,) N·m, symmetric bounds."""
+
+    def __init__(self, tau_max: FloatArray) -> None:
+        self.tau_max = np.asarray(tau_max, dtype=float)
+        self._rows = np.flatnonzero(np.isfinite(self.tau_max))
+        self._all = self._rows.size == self.tau_max.size
+
+    def rows(self, torque: TorqueMap) -> InequalityRows:
+        T, t0 = torque
+        if self._all:
+            return InequalityRows(T, -self.tau_max - t0, self.tau_max - t0)
+        r = self._rows
+        return InequalityRows(T[r], -self.tau_max[r] - t0[r], self.tau_max[r] - t0[r])
+
+    def violation(self, tau: FloatArray) -> float:
+        """Largest |τ| − τ_max (≤ 0 when satisfied), N·m."""
+        return float(np.max(np.abs(tau) - self.tau_max, initial=-np.inf))

@@ -1,0 +1,622 @@
+"""The LQP controller: weighted (eq. 12, §4.1) and hierarchical (§4.2) QPs,
+assembled from the robot's current state, the tasks and the constraints.
+
+Variables of every QP: ``x = (v̇ ∈ R^nv, f)`` where ``f`` stacks the point
+forces of the active contacts (3 per point, N, world axes) and the forces of
+the active loop closures (3 or 6 each). τ is not a variable: it is eliminated
+through the actuated rows of eq. 1, ``τ = T x + t₀``
+(:mod:`lqpscen.constraints.dynamics`), and recovered from the solution.
+
+Constraints (in every level): the base rows of eq. 1 and the contact (eq. 5)
+and closure (eq. 8) acceleration rows as equalities; torque bounds (eq. 2)
+through ``T x + t₀`` and the friction pyramids (eq. 6) as inequality rows; the
+joint position (eq. 3) and velocity (eq. 4) limits as bounds on v̇ⱼ.
+
+Cost of a level, written ``½ xᵀPx + cᵀx`` up to a constant::
+
+    Σᵢ ‖√wᵢ ∘ (Jᵢ v̇ + J̇ᵢ v − v̇desᵢ)‖² + ατ ‖τ‖² + αf Σ_c w_c ‖f_c‖² + αv ‖v̇‖²
+
+(wᵢ a task weight, a scalar or one per row; w_c a contact's or closure's
+force weight). In weighted mode all tasks of all levels are in one QP. In
+hierarchical mode level k's QP holds its own tasks, and the optimal task
+residuals of every level above it as equalities ``δ = δ*`` (§4.2). Those rows,
+``Jᵢ v̇ = Jᵢ v̇*``, are redundant with each other and with the physical
+equalities as soon as tasks overlap (a posture and a hand task, a foot task
+and its contact); they are therefore reduced to an orthonormal basis of the new
+directions they constrain (SVD of the rows projected off the equalities
+already present), which is the same affine set without the rank deficiency
+that slows an interior-point solver down.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal, NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen.constraints.closure import ClosureSpec, LoopClosure
+from lqpscen.constraints.contacts import ContactSpec, PointContact
+from lqpscen.constraints.dynamics import EquationOfMotion, TorqueMap
+from lqpscen.constraints.joint_limits import (
+    Bounds,
+    JointPositionLimits,
+    JointVelocityLimits,
+    combine,
+)
+from lqpscen.constraints.torque_limits import TorqueBounds
+from lqpscen.errors import CompileError, unknown_name
+from lqpscen.solve import QP, Solver, SolverSettings
+
+FloatArray = NDArray[np.float64]
+Weight = float | FloatArray
+MODES: tuple[str, ...] = ("weighted", "hierarchical")
+
+
+class TermLike(Protocol):
+    """A task at one instant (``lqpscen.tasks.TaskTerm``): cost ``‖J v̇ + drift − vdot_des‖²``."""
+
+    @property
+    def J(self) -> FloatArray: ...
+    @property
+    def drift(self) -> FloatArray: ...
+    @property
+    def vdot_des(self) -> FloatArray: ...
+
+
+Level = Sequence[tuple[TermLike, Weight]]
+
+
+class RobotLike(Protocol):
+    """What the controller reads from ``lqpscen.model.Robot`` after ``update(state)``."""
+
+    nv: int
+    na: int
+    n_base: int
+    M: FloatArray
+    h: FloatArray
+    S: FloatArray
+
+    @property
+    def limits(self) -> Any: ...
+    def joint_positions(self, state: Any) -> FloatArray: ...
+    def joint_velocities(self, state: Any) -> FloatArray: ...
+    def frame_pose(self, name: str) -> Any: ...
+    def frame_jacobian(self, name: str) -> FloatArray: ...
+    def frame_drift(self, name: str) -> FloatArray: ...
+    def frame_velocity(self, name: str) -> FloatArray: ...
+    def point_jacobian(self, frame: str, offset: FloatArray | None = None) -> FloatArray: ...
+    def point_drift(self, frame: str, offset: FloatArray | None = None) -> FloatArray: ...
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """``mode`` weighted | hierarchical; ``dt`` control period (s); ``horizon``
+    h of eq. 3 (s); ``joint_limits`` / ``velocity_limits`` / ``torque_limits``
+    switch eqs. 3 / 4 / 2; ``torque_regularisation`` ατ (1/(N·m)² in units of
+    the task costs) and ``force_regularisation`` αf (1/N²);
+    ``acceleration_regularisation`` αv (s⁴/rad²) adds αv‖v̇‖²: ατ‖τ‖² alone
+    barely sees the accelerations of light distal joints (‖S M v̇‖ with inertias
+    of 10⁻³ kg·m²), which leaves the Hessian with eigenvalues near 10⁻¹⁰ in
+    levels without a posture task and costs PIQP many iterations; a tiny αv
+    bounds them away from zero without changing what the tasks achieve.
+    ``solver`` the PIQP settings, shared by every level."""
+
+    mode: Literal["weighted", "hierarchical"] = "weighted"
+    dt: float = 1e-3
+    horizon: float = 0.15
+    joint_limits: bool = True
+    velocity_limits: bool = True
+    torque_limits: bool = True
+    torque_regularisation: float = 1e-4
+    force_regularisation: float = 1e-5
+    acceleration_regularisation: float = 1e-6
+    solver: SolverSettings = field(default_factory=SolverSettings)
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise CompileError(
+                f"{unknown_name('controller mode', str(self.mode), MODES)}; "
+                f"valid modes: {', '.join(MODES)}"
+            )
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise CompileError(f"control period dt must be positive, got {self.dt!r} s")
+        for key in (
+            "torque_regularisation",
+            "force_regularisation",
+            "acceleration_regularisation",
+        ):
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value >= 0):
+                raise CompileError(f"{key} must be a finite number ≥ 0, got {value!r}")
+
+
+class LevelReport(NamedTuple):
+    """How one QP level went: ``status``, PIQP ``iterations``, ``solve_ms``
+    (update + solve, wall), ``cost`` (the level's full objective, constant
+    included), ``task_cost`` (its weighted task residuals only), QP sizes."""
+
+    name: str
+    status: str
+    iterations: int
+    solve_ms: float
+    cost: float
+    task_cost: float
+    n: int
+    n_eq: int
+    n_in: int
+
+
+@dataclass
+class Solution:
+    """The controller's answer at one state.
+
+    ``vdot`` (nv,) rad/s² (base: m/s², rad/s²); ``tau`` (na,) N·m;
+    ``contact_forces`` name → (k, 3) N, world axes, zeros for inactive contacts;
+    ``contact_points`` name → (k, 3) world positions (m) of active contacts;
+    ``closure_forces`` name → (3,) or (6,) (N, N·m), zeros for inactive ones;
+    ``generalised_forces`` (nv,) ``Σ Jᵀ f`` of all of them; ``levels``
+    per-level reports; ``qps`` the problems solved, in level order; ``x`` the
+    last level's solution; ``assemble_ms`` assembly time (all levels, wall).
+    """
+
+    vdot: FloatArray
+    tau: FloatArray
+    contact_forces: dict[str, FloatArray]
+    contact_points: dict[str, FloatArray]
+    closure_forces: dict[str, FloatArray]
+    generalised_forces: FloatArray
+    levels: list[LevelReport]
+    qps: list[QP]
+    x: FloatArray
+    assemble_ms: float
+
+    @property
+    def solve_ms(self) -> float:
+        return float(sum(r.solve_ms for r in self.levels))
+
+    @property
+    def iterations(self) -> int:
+        return int(sum(r.iterations for r in self.levels))
+
+
+class _Layout(NamedTuple):
+    """The variable layout for one set of active contacts and closures."""
+
+    key: tuple[object, ...]
+    n: int
+    blocks: dict[str, slice]
+    contacts: tuple[tuple[str, PointContact], ...]
+    closures: tuple[tuple[str, LoopClosure], ...]
+    sizes: NDArray[np.intp]
+    cone_G: FloatArray
+    cone_lo: FloatArray
+    cone_hi: FloatArray
+
+
+class _Physics(NamedTuple):
+    """Everything that is the same in every level of one control step."""
+
+    n: int
+    blocks: dict[str, slice]
+    A: FloatArray
+    b: FloatArray
+    G: FloatArray
+    h_l: FloatArray
+    h_u: FloatArray
+    x_l: FloatArray
+    x_u: FloatArray
+    P_reg: FloatArray
+    c_reg: FloatArray
+    k_reg: float  # constant of the regularisation: ατ ‖t₀‖²
+    torque: TorqueMap
+    Phi: FloatArray
+    points: dict[str, FloatArray]
+
+
+class Controller:
+    """Builds and solves the LQP of every control step for one robot.
+
+    Build once with the robot, its contacts and closures and the settings;
+    then, at every step, ``robot.update(state)``, evaluate the tasks, and call
+    :meth:`solve` with ``levels`` — a list of levels, each a list of
+    ``(TaskTerm, weight)``. Contacts and closures are mutable at run time
+    (``controller.contacts[name].active`` / ``.weight``, same for
+    ``closures``); one PIQP solver per level persists and is updated in place
+    while the QP dimensions stay the same.
+    """
+
+    def __init__(
+        self,
+        robot: RobotLike,
+        contacts: Sequence[ContactSpec] = (),
+        closures: Sequence[ClosureSpec] = (),
+        settings: ControllerSettings | None = None,
+    ) -> None:
+        self.robot = robot
+        self.settings = settings if settings is not None else ControllerSettings()
+        s = self.settings
+        self.contacts: dict[str, ContactSpec] = {}
+        self._contact_models: dict[str, PointContact] = {}
+        for spec in contacts:
+            if spec.name in self.contacts:
+                raise CompileError(f"contact '{spec.name}' is defined twice")
+            self.contacts[spec.name] = spec
+            self._contact_models[spec.name] = PointContact(spec)
+        self.closures: dict[str, ClosureSpec] = {}
+        self._closure_models: dict[str, LoopClosure] = {}
+        for cspec in closures:
+            if cspec.name in self.closures or cspec.name in self.contacts:
+                raise CompileError(f"closure '{cspec.name}' reuses the name of another constraint")
+            self.closures[cspec.name] = cspec
+            self._closure_models[cspec.name] = LoopClosure(cspec)
+
+        lim = robot.limits
+        self.eom = EquationOfMotion(robot.nv, robot.n_base)
+        self.torque_bounds = TorqueBounds(lim.tau_max) if s.torque_limits else None
+        self.position_limits = (
+            JointPositionLimits(lim.q_min, lim.q_max, s.horizon, s.dt) if s.joint_limits else None
+        )
+        self.velocity_limits = JointVelocityLimits(lim.v_max, s.dt) if s.velocity_limits else None
+        self._solvers: dict[str, Solver] = {}
+        self._layout_cache: _Layout | None = None
+
+    # ------------------------------------------------------------------ public API
+    def set_contact(
+        self, name: str, *, active: bool | None = None, weight: float | None = None
+    ) -> None:
+        """Activate/deactivate a contact or change its force weight."""
+        if name not in self.contacts:
+            raise CompileError(unknown_name("contact", name, self.contacts))
+        if active is not None:
+            self.contacts[name].active = bool(active)
+        if weight is not None:
+            if not (np.isfinite(weight) and weight >= 0):
+                raise CompileError(f"contact '{name}': weight must be ≥ 0, got {weight!r}")
+            self.contacts[name].weight = float(weight)
+
+    def set_closure(
+        self, name: str, *, active: bool | None = None, weight: float | None = None
+    ) -> None:
+        """Activate/deactivate a loop closure or change its force weight."""
+        if name not in self.closures:
+            raise CompileError(unknown_name("closure", name, self.closures))
+        if active is not None:
+            self.closures[name].active = bool(active)
+        if weight is not None:
+            if not (np.isfinite(weight) and weight >= 0):
+                raise CompileError(f"closure '{name}': weight must be ≥ 0, got {weight!r}")
+            self.closures[name].weight = float(weight)
+
+    def build(
+        self, state: Any, levels: Sequence[Level], *, meta: Mapping[str, Any] | None = None
+    ) -> list[QP]:
+        """The QPs of this step, in level order (for ``lqpscen compile --save``).
+
+        In hierarchical mode level k+1's QP depends on level k's solution, so the
+        levels are solved in turn; a level that fails raises ``SolverError``
+        with its QP attached."""
+        return self.solve(state, levels, meta=meta).qps
+
+    def solve(
+        self, state: Any, levels: Sequence[Level], *, meta: Mapping[str, Any] | None = None
+    ) -> Solution:
+        """Solve this step's QP(s) at ``state`` (the robot must be updated at it)."""
+        t_start = time.perf_counter()
+        phys = self._physics(state)
+        nv = self.robot.nv
+        solve_s = 0.0
+        reports: list[LevelReport] = []
+        qps: list[QP] = []
+        base_meta = dict(meta or {})
+
+        if self.settings.mode == "weighted":
+            flat = [term for level in levels for term in level]
+            Jt, dt, w = _stack_tasks(flat, nv)
+            qp = self._level_qp(phys, Jt, dt, w, phys.A, phys.b, "weighted", base_meta)
+            res = self._solver("weighted").solve(qp)
+            solve_s += res.solve_time
+            x = res.x
+            reports.append(self._report(qp, res, Jt, dt, w, phys))
+            qps.append(qp)
+        else:
+            if not levels:
+                raise CompileError("hierarchical mode needs at least one level of tasks")
+            A, b = phys.A, phys.b
+            basis = _row_basis(A)
+            x = np.zeros(phys.n)
+            for k, level in enumerate(levels):
+                Jt, dt, w = _stack_tasks(level, nv)
+                name = f"level {k}"
+                qp = self._level_qp(phys, Jt, dt, w, A, b, name, {**base_meta, "index": k})
+                res = self._solver(name).solve(qp)
+                solve_s += res.solve_time
+                x = res.x
+                reports.append(self._report(qp, res, Jt, dt, w, phys))
+                qps.append(qp)
+                if k + 1 < len(levels) and Jt.shape[0] > 0:
+                    # δ = δ*: this level's task rows, reduced to the new directions
+                    E = np.zeros((Jt.shape[0], phys.n))
+                    E[:, :nv] = Jt
+                    new = _new_directions(E, basis)
+                    if new.shape[0]:
+                        A = np.vstack((A, new))
+                        b = np.concatenate((b, new @ x))
+                        basis = np.vstack((basis, new))
+
+        solution = self._solution(x, phys, reports, qps)
+        solution.assemble_ms = (time.perf_counter() - t_start - solve_s) * 1e3
+        return solution
+
+    # ------------------------------------------------------------------ assembly
+    def _solver(self, name: str) -> Solver:
+        solver = self._solvers.get(name)
+        if solver is None:
+            solver = Solver(self.settings.solver, name)
+            self._solvers[name] = solver
+        return solver
+
+    @property
+    def solvers(self) -> dict[str, Solver]:
+        """The persistent solver of each level (read-only use: setup counts)."""
+        return dict(self._solvers)
+
+    def _layout(self) -> _Layout:
+        """Variable layout and the constant parts of the constraints for the current
+        set of active contacts/closures (rebuilt only when that set or a cone changes)."""
+        nv = self.robot.nv
+        key: list[object] = []
+        for name, spec in self.contacts.items():
+            if spec.active:
+                key.append((name, float(spec.friction), int(spec.facets), spec.normal.tobytes()))
+        for name, cspec in self.closures.items():
+            if cspec.active:
+                key.append((name, int(cspec.dofs)))
+        tkey = tuple(key)
+        if self._layout_cache is not None and self._layout_cache.key == tkey:
+            return self._layout_cache
+        blocks: dict[str, slice] = {"vdot": slice(0, nv)}
+        contacts: list[tuple[str, PointContact]] = []
+        closures: list[tuple[str, LoopClosure]] = []
+        sizes: list[int] = []
+        cones: list[FloatArray] = []
+        offset = nv
+        for name, spec in self.contacts.items():
+            if spec.active:
+                model = self._contact_models[name]
+                contacts.append((name, model))
+                blocks[f"f/{name}"] = slice(offset, offset + model.n_forces)
+                sizes.append(model.n_forces)
+                cones.append(model.cone())
+                offset += model.n_forces
+        for name, cspec in self.closures.items():
+            if cspec.active:
+                cmodel = self._closure_models[name]
+                closures.append((name, cmodel))
+                blocks[f"closure/{name}"] = slice(offset, offset + cmodel.n_forces)
+                sizes.append(cmodel.n_forces)
+                offset += cmodel.n_forces
+        n = offset
+        m_cone = sum(c.shape[0] for c in cones)
+        cone_G = np.zeros((m_cone, n), order="F")
+        r, col = 0, nv
+        for cone in cones:
+            cone_G[r : r + cone.shape[0], col : col + cone.shape[1]] = cone
+            r += cone.shape[0]
+            col += cone.shape[1]
+        layout = _Layout(
+            tkey,
+            n,
+            blocks,
+            tuple(contacts),
+            tuple(closures),
+            np.array(sizes, dtype=np.intp),
+            cone_G,
+            np.full(m_cone, -np.inf),
+            np.zeros(m_cone),
+        )
+        self._layout_cache = layout
+        return layout
+
+    def _physics(self, state: Any) -> _Physics:
+        robot, s = self.robot, self.settings
+        nv, nb = robot.nv, robot.n_base
+        lay = self._layout()
+        n = lay.n
+        acc_J: list[FloatArray] = []
+        acc_d: list[FloatArray] = []
+        maps: list[FloatArray] = []
+        points: dict[str, FloatArray] = {}
+        weights: list[float] = []
+        for name, model in lay.contacts:
+            rows = model.rows(robot)
+            acc_J.append(rows.J)
+            acc_d.append(rows.drift)
+            maps.append(rows.force_map)
+            points[name] = rows.points
+            weights.append(model.spec.weight)
+        for _, cmodel in lay.closures:
+            crow = cmodel.rows(robot)
+            acc_J.append(crow.J)
+            acc_d.append(crow.drift)
+            maps.append(crow.J.T)
+            weights.append(cmodel.spec.weight)
+        M, h = robot.M, robot.h
+        Phi = np.hstack(maps) if maps else np.zeros((nv, 0))
+
+        # τ = T x + t₀ (eq. 1, actuated rows) and the base rows A_b x = b_b
+        T = np.empty((nv - nb, n), order="F")
+        T[:, :nv] = M[nb:]
+        T[:, nv:] = -Phi[nb:]
+        t0 = h[nb:]
+        torque = TorqueMap(T, t0)
+        m_acc = sum(j.shape[0] for j in acc_J)
+        A = np.empty((nb + m_acc, n), order="F")
+        A[:nb, :nv] = M[:nb]
+        A[:nb, nv:] = -Phi[:nb]
+        if m_acc:
+            A[nb:, :nv] = np.vstack(acc_J)
+            A[nb:, nv:] = 0.0
+            b = -np.concatenate([h[:nb], *acc_d])
+        else:
+            b = -h[:nb]
+
+        if self.torque_bounds is not None:
+            trows = self.torque_bounds.rows(torque)
+            G = np.vstack((trows.G, lay.cone_G))
+            h_l = np.concatenate((trows.lo, lay.cone_lo))
+            h_u = np.concatenate((trows.hi, lay.cone_hi))
+        else:
+            G, h_l, h_u = lay.cone_G, lay.cone_lo, lay.cone_hi
+
+        x_l = np.full(n, -np.inf)
+        x_u = np.full(n, np.inf)
+        if self.position_limits is not None or self.velocity_limits is not None:
+            qj = robot.joint_positions(state)
+            vj = robot.joint_velocities(state)
+            pos = self.position_limits.bounds(qj, vj) if self.position_limits else None
+            vel = self.velocity_limits.bounds(vj) if self.velocity_limits else None
+            jb: Bounds = combine(pos, vel, nv - nb)
+            x_l[nb:nv] = jb.lo
+            x_u[nb:nv] = jb.hi
+
+        # ατ ‖T x + t₀‖² + αf Σ w_c ‖f_c‖², as ½xᵀPx + cᵀx + k
+        a_tau, a_f = s.torque_regularisation, s.force_regularisation
+        P_reg = T.T @ T
+        P_reg *= 2.0 * a_tau
+        if s.acceleration_regularisation:
+            P_reg.reshape(-1)[: nv * n : n + 1] += 2.0 * s.acceleration_regularisation
+        c_reg = T.T @ t0
+        c_reg *= 2.0 * a_tau
+        if n > nv:
+            diag = P_reg.reshape(-1)[nv * n + nv :: n + 1]  # diagonal of the force block
+            diag += (2.0 * a_f) * np.repeat(np.asarray(weights), lay.sizes)
+            P_reg.reshape(-1)[nv * n + nv :: n + 1] = diag
+        return _Physics(
+            n, lay.blocks, A, b, G, h_l, h_u, x_l, x_u, P_reg, c_reg,
+            float(a_tau * (t0 @ t0)), torque, Phi, points,
+        )  # fmt: skip
+
+    def _level_qp(
+        self,
+        phys: _Physics,
+        Jt: FloatArray,
+        dt: FloatArray,
+        w: FloatArray,
+        A: FloatArray,
+        b: FloatArray,
+        name: str,
+        meta: dict[str, Any],
+    ) -> QP:
+        nv = self.robot.nv
+        P = phys.P_reg.copy()
+        c = phys.c_reg.copy()
+        if Jt.shape[0]:
+            Jw = Jt * w[:, None]
+            P[:nv, :nv] += 2.0 * (Jt.T @ Jw)
+            c[:nv] += 2.0 * (Jw.T @ dt)
+        meta = {**meta, "level": name, "mode": self.settings.mode}
+        meta["cost_constant"] = float(phys.k_reg + dt @ (w * dt))
+        return QP(
+            P, c, A, b, phys.G, phys.h_l, phys.h_u, phys.x_l, phys.x_u,
+            blocks=dict(phys.blocks), meta=meta,
+        )  # fmt: skip
+
+    def _report(
+        self,
+        qp: QP,
+        res: Any,
+        Jt: FloatArray,
+        dt: FloatArray,
+        w: FloatArray,
+        phys: _Physics,
+    ) -> LevelReport:
+        nv = self.robot.nv
+        delta = Jt @ res.x[:nv] + dt
+        return LevelReport(
+            qp.name,
+            res.status,
+            res.iterations,
+            res.solve_time * 1e3,
+            float(res.objective + qp.meta["cost_constant"]),
+            float(delta @ (w * delta)),
+            qp.n,
+            qp.n_eq,
+            int(np.count_nonzero(~(np.isneginf(qp.h_l) & np.isposinf(qp.h_u)))),
+        )
+
+    def _solution(
+        self, x: FloatArray, phys: _Physics, reports: list[LevelReport], qps: list[QP]
+    ) -> Solution:
+        nv = self.robot.nv
+        T, t0 = phys.torque
+        tau = T @ x + t0
+        contact_forces: dict[str, FloatArray] = {}
+        for name, spec in self.contacts.items():
+            sl = phys.blocks.get(f"f/{name}")
+            contact_forces[name] = (
+                x[sl].reshape(-1, 3).copy() if sl is not None else np.zeros((spec.n_points, 3))
+            )
+        closure_forces: dict[str, FloatArray] = {}
+        for name, cspec in self.closures.items():
+            sl = phys.blocks.get(f"closure/{name}")
+            closure_forces[name] = x[sl].copy() if sl is not None else np.zeros(cspec.dofs)
+        return Solution(
+            vdot=x[:nv].copy(),
+            tau=tau,
+            contact_forces=contact_forces,
+            contact_points=phys.points,
+            closure_forces=closure_forces,
+            generalised_forces=phys.Phi @ x[nv:],
+            levels=reports,
+            qps=qps,
+            x=x,
+            assemble_ms=0.0,
+        )
+
+
+def _stack_tasks(
+    terms: Sequence[tuple[TermLike, Weight]], nv: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """All tasks of a level as one ``(J, drift − vdot_des, w)`` with per-row weights."""
+    if not terms:
+        return np.zeros((0, nv)), np.zeros(0), np.zeros(0)
+    J = np.vstack([t.J for t, _ in terms])
+    if J.shape[1] != nv:
+        raise CompileError(f"task Jacobians have {J.shape[1]} columns, the robot has nv = {nv}")
+    d = np.concatenate([t.drift for t, _ in terms])
+    d -= np.concatenate([t.vdot_des for t, _ in terms])
+    if all(isinstance(wt, float | int) for _, wt in terms):
+        sizes = [len(t.drift) for t, _ in terms]
+        w = np.repeat(np.array([float(wt) for _, wt in terms]), sizes)
+    else:
+        w = np.concatenate(
+            [np.broadcast_to(np.asarray(wt, dtype=float), (len(t.drift),)) for t, wt in terms]
+        )
+    if not w.min() >= 0.0 or not np.isfinite(w.max()):
+        raise CompileError(f"task weights must be finite and ≥ 0, got {[wt for _, wt in terms]}")
+    return J, d, w
+
+
+def _row_basis(A: FloatArray, rtol: float = 1e-10) -> FloatArray:
+    """Orthonormal basis (r×n) of the row space of ``A``."""
+    if A.shape[0] == 0:
+        return np.zeros((0, A.shape[1]))
+    _, sv, Vt = np.linalg.svd(A, full_matrices=False)
+    keep = sv > rtol * max(float(sv[0]), 1.0)
+    return Vt[keep]
+
+
+def _new_directions(E: FloatArray, basis: FloatArray, rtol: float = 1e-9) -> FloatArray:
+    """Orthonormal rows spanning ``rowspace(E)`` minus ``rowspace(basis)``
+    (``basis`` orthonormal rows)."""
+    if basis.shape[0]:
+        E = E - (E @ basis.T) @ basis
+    if E.shape[0] == 0:
+        return E
+    _, sv, Vt = np.linalg.svd(E, full_matrices=False)
+    scale = max(float(np.max(np.abs(E), initial=0.0)), 1.0)
+    return Vt[sv > rtol * scale * max(E.shape)]

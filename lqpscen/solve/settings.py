@@ -1,0 +1,85 @@
+"""Solver settings: a small dataclass, built from a mapping that may only name
+known settings (unknown names are rejected with the valid ones listed)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any, Literal
+
+from lqpscen.errors import CompileError, unknown_name
+
+Backend = Literal["dense", "sparse"]
+BACKENDS: tuple[str, ...] = ("dense", "sparse")
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Settings of the PIQP back-end.
+
+    ``backend``: ``"dense"`` (Cholesky of the reduced KKT matrix; best for the
+    whole-body QPs of ~60 variables, whose Hessian is dense through M) or
+    ``"sparse"`` (sparse LDLᵀ). ``eps_abs``/``eps_rel``: absolute and relative
+    residual tolerances (dimensionless, in the problem's own units).
+    ``max_iter``: interior-point iterations before ``max_iter_reached``.
+    ``preconditioner_iter``: Ruiz equilibration passes; ``preconditioner_reuse``:
+    keep the equilibration of the first problem across in-place updates (the
+    structure of consecutive control steps barely changes, so this is safe and
+    saves time). ``check_duality_gap``: also require a small duality gap.
+    ``screening``: first solve the problem with its equality constraints only
+    (one linear KKT solve); when that point satisfies every inequality and bound
+    within ``eps_abs`` it is the optimum of the full convex QP (the relaxation's
+    optimum is feasible, hence optimal) and PIQP is skipped; otherwise PIQP
+    solves the full problem. Exact, and much faster whenever no inequality is
+    active (standing, tasks far from limits).
+    """
+
+    backend: Backend = "dense"
+    eps_abs: float = 1e-8
+    eps_rel: float = 1e-9
+    max_iter: int = 250
+    preconditioner_iter: int = 10
+    preconditioner_reuse: bool = False
+    check_duality_gap: bool = True
+    verbose: bool = False
+    screening: bool = True
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> SolverSettings:
+        """Settings from a mapping (e.g. the scenario's ``controller.solver``
+        table without its ``name``); unknown keys raise :class:`CompileError`."""
+        return cls().updated(**dict(values))
+
+    def updated(self, **values: Any) -> SolverSettings:
+        """A copy with some settings changed; unknown names and bad values raise
+        :class:`CompileError` naming the valid choices."""
+        known = self.names()
+        for key in values:
+            if key not in known:
+                raise CompileError(
+                    f"{unknown_name('solver setting', key, known)}; "
+                    f"valid settings: {', '.join(known)}"
+                )
+        new = replace(self, **values)
+        if new.backend not in BACKENDS:
+            raise CompileError(
+                f"{unknown_name('solver backend', str(new.backend), BACKENDS)}; "
+                f"valid backends: {', '.join(BACKENDS)}"
+            )
+        for key in ("eps_abs", "eps_rel"):
+            value = getattr(new, key)
+            if not isinstance(value, int | float) or not value > 0:
+                raise CompileError(
+                    f"solver setting '{key}' must be a positive number, got {value!r}"
+                )
+        for key in ("max_iter", "preconditioner_iter"):
+            value = getattr(new, key)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise CompileError(
+                    f"solver setting '{key}' must be a non-negative integer, got {value!r}"
+                )
+        return new
