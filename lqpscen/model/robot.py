@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -36,8 +36,37 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _NO_OVERRIDES: Mapping[str, LimitOverride] = {}
 
 
+class FrameKinematics(NamedTuple):
+    """A frame at the last update: world pose, ``[ṗ; ω]`` (6,), J (6, nv) and J̇v (6,),
+    LOCAL_WORLD_ALIGNED."""
+
+    pose: pin.SE3
+    velocity: NDArray[np.float64]
+    jacobian: NDArray[np.float64]
+    drift: NDArray[np.float64]
+
+
+class PointsKinematics(NamedTuple):
+    """k points fixed on a frame: positions (k, 3) m, velocities (k, 3) m/s,
+    stacked Jacobian (3k, nv) and drift (3k,) m/s² (classical acceleration at v̇ = 0)."""
+
+    positions: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    jacobian: NDArray[np.float64]
+    drift: NDArray[np.float64]
+
+
+# (3, 9): r @ _SKEW_BASIS is the row-major flattening of [r]×.
+_SKEW_BASIS = np.stack([pin.skew(e).reshape(9) for e in np.eye(3)])
+
+
 def _skew(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    return pin.skew(r)
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    # np.cross costs ~40 µs per call on 3-vectors here (numpy 2); [a]× b costs ~2 µs.
+    return pin.skew(a) @ b
 
 
 class Robot:
@@ -287,7 +316,7 @@ class Robot:
             n_mean = np.mean(normals, axis=0)
             n_mean /= np.linalg.norm(n_mean)
             target = np.array([0.0, 0.0, -1.0])
-            axis = np.cross(n_mean, target)
+            axis = _cross(n_mean, target)
             s, c = np.linalg.norm(axis), float(n_mean @ target)
             if s > 1e-12:
                 R = pin.exp3(axis / s * np.arctan2(s, c))
@@ -405,7 +434,7 @@ class Robot:
         fid = self.frame_id(frame)
         _, r = self._lever(fid, off)
         vel = pin.getFrameVelocity(self.model, self.data, fid, _LWA).vector
-        return vel[:3] + np.cross(vel[3:], r)
+        return vel[:3] + _cross(vel[3:], r)
 
     def point_drift(
         self, frame: str, offset: NDArray[np.float64] | None = None
@@ -418,7 +447,45 @@ class Robot:
         _, r = self._lever(fid, off)
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, fid, _LWA).vector
         w = pin.getFrameVelocity(self.model, self.data, fid, _LWA).angular
-        return acc[:3] + np.cross(acc[3:], r) + np.cross(w, np.cross(w, r))
+        return acc[:3] + _cross(acc[3:], r) + _cross(w, _cross(w, r))
+
+    def frame_kinematics(self, name: str) -> FrameKinematics:
+        """Pose, velocity, Jacobian and drift of a frame in one call (the same values as
+        ``frame_pose``, ``frame_velocity``, ``frame_jacobian``, ``frame_drift``)."""
+        self._check_updated()
+        model, data, fid = self.model, self.data, self.frame_id(name)
+        pose = pin.SE3(pin.updateFramePlacement(model, data, fid))
+        return FrameKinematics(
+            pose,
+            pin.getFrameVelocity(model, data, fid, _LWA).vector,
+            pin.getFrameJacobian(model, data, fid, _LWA),
+            pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector,
+        )
+
+    def points_kinematics(self, frame: str, offsets: NDArray[np.float64]) -> PointsKinematics:
+        """World positions, velocities, stacked Jacobian and drift of k points fixed in ``frame``.
+
+        ``offsets`` (k, 3) in m, in the frame. Returns positions (k, 3), velocities
+        (k, 3), J (3k, nv) with rows ``[x0 y0 z0 x1 ...]`` and drift (3k,) — the same
+        values as the single-point accessors, in one vectorised pass (contacts use it).
+        """
+        self._check_updated()
+        model, data, fid = self.model, self.data, self.frame_id(frame)
+        off = np.asarray(offsets, dtype=float).reshape(-1, 3)
+        k = off.shape[0]
+        oMf = pin.updateFramePlacement(model, data, fid)
+        r = off @ oMf.rotation.T  # (k, 3) lever arms in world axes
+        J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+        vel = pin.getFrameVelocity(model, data, fid, _LWA).vector
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
+        w, alpha = vel[3:], acc[3:]
+        # J_i = J_lin − [r_i]× J_ang for every point at once; [r_i]× = (r_i · _SKEW_BASIS)
+        skews = (r @ _SKEW_BASIS).reshape(k, 3, 3)
+        J = (J6[:3] - skews @ J6[3:]).reshape(3 * k, self.nv)
+        W = pin.skew(w)
+        velocities = vel[:3] + r @ W.T
+        drift = acc[:3] + r @ (pin.skew(alpha) + W @ W).T
+        return PointsKinematics(oMf.translation + r, velocities, J, drift.reshape(-1))
 
     # ------------------------------------------------------------------ centre of mass
     def com(self) -> NDArray[np.float64]:

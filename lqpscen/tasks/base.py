@@ -18,7 +18,8 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import CompileError
 from lqpscen.tasks.references import Reference, RefSample
@@ -49,6 +50,20 @@ class FullTerm(NamedTuple):
     error: NDArray[np.float64]
     error_dot: NDArray[np.float64]
     acc_ref: NDArray[np.float64]
+
+
+def _vector_target(target: ArrayLike | pin.SE3, task: str) -> NDArray[np.float64]:
+    """A retarget value for a vector task; an SE3 makes no sense there."""
+    if isinstance(target, pin.SE3):
+        raise CompileError(f"task '{task}': the target must be a vector, not a pose")
+    return np.asarray(target, dtype=float)
+
+
+def _rotation_target(target: ArrayLike | pin.SE3, task: str) -> NDArray[np.float64]:
+    """A retarget value for an orientation task: a rotation matrix, or an SE3's rotation."""
+    if isinstance(target, pin.SE3):
+        return np.asarray(target.rotation)
+    return np.asarray(target, dtype=float)
 
 
 def _gain(value: float, what: str, task: str) -> float:
@@ -157,6 +172,24 @@ class Task(ABC):
     @abstractmethod
     def current(self, robot: Robot) -> NDArray[np.float64]:
         """The controlled quantity's current value (robot already updated)."""
+
+    @abstractmethod
+    def retarget(
+        self,
+        robot: Robot,
+        t: float,
+        target: ArrayLike | pin.SE3,
+        duration: float,
+        profile: str = "min_jerk",
+    ) -> None:
+        """Replace the reference by a trajectory from the current value (at rest) to
+        ``target``, starting at time t and lasting ``duration`` (s); used when an event
+        changes a target. The target's type is the task's: a vector (joint angles in rad,
+        a position in m), a rotation matrix (orientation) or an SE3 / 4×4 matrix (pose)."""
+
+    @abstractmethod
+    def hold(self, robot: Robot) -> None:
+        """Replace the reference by the current value, fixed."""
 
     def evaluate(self, robot: Robot, t: float) -> TaskTerm:
         """J, J̇v, v̇des (eq. 11), err_p, err_d at time t; ``robot.update`` already called."""

@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.base import FullTerm, Task, _rotation_target
 from lqpscen.tasks.references import FixedRotation, Reference, RotationTrajectory
 
 if TYPE_CHECKING:
@@ -65,18 +65,25 @@ class FrameOrientationTask(Task):
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
         ref = self._sample(t)
-        R = robot.frame_pose(self.frame).rotation
-        err = orientation_error(ref.value, R)
-        err_d = ref.velocity - robot.frame_velocity(self.frame)[3:]
-        J = robot.frame_jacobian(self.frame)[3:]
-        drift = robot.frame_drift(self.frame)[3:]
-        return FullTerm(J, drift, err, err_d, ref.acceleration)
+        fk = robot.frame_kinematics(self.frame)
+        err = orientation_error(ref.value, fk.pose.rotation)
+        err_d = ref.velocity - fk.velocity[3:]
+        return FullTerm(fk.jacobian[3:], fk.drift[3:], err, err_d, ref.acceleration)
 
     def retarget(
-        self, robot: Robot, t: float, target: ArrayLike, duration: float, profile: str = "min_jerk"
+        self,
+        robot: Robot,
+        t: float,
+        target: ArrayLike | pin.SE3,
+        duration: float,
+        profile: str = "min_jerk",
     ) -> None:
         """SLERP from the current orientation to ``target`` (3, 3) over ``duration`` (s)."""
-        self.set_reference(RotationTrajectory(self.current(robot), target, t, duration, profile))
+        self.set_reference(
+            RotationTrajectory(
+                self.current(robot), _rotation_target(target, self.name), t, duration, profile
+            )
+        )
 
     def hold(self, robot: Robot) -> None:
         """Reference = the current orientation."""

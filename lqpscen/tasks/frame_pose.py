@@ -100,6 +100,7 @@ class FramePoseTask(Task):
         robot.frame_id(frame)
         self.frame = frame
         self.offset = np.array(offset, dtype=float).reshape(3)
+        self._offsets = self.offset.reshape(1, 3)
         super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
 
     def current(self, robot: Robot) -> NDArray[np.float64]:
@@ -111,17 +112,17 @@ class FramePoseTask(Task):
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
         ref = self._sample(t)
-        f, off = self.frame, self.offset
-        R = robot.frame_pose(f).rotation
+        fk = robot.frame_kinematics(self.frame)
+        pk = robot.points_kinematics(self.frame, self._offsets)
         err = np.concatenate(
             (
-                ref.value[:3, 3] - robot.point_position(f, off),
-                orientation_error(ref.value[:3, :3], R),
+                ref.value[:3, 3] - pk.positions[0],
+                orientation_error(ref.value[:3, :3], fk.pose.rotation),
             )
         )
-        vel = np.concatenate((robot.point_velocity(f, off), robot.frame_velocity(f)[3:]))
-        J = np.vstack((robot.point_jacobian(f, off), robot.frame_jacobian(f)[3:]))
-        drift = np.concatenate((robot.point_drift(f, off), robot.frame_drift(f)[3:]))
+        vel = np.concatenate((pk.velocities[0], fk.velocity[3:]))
+        J = np.vstack((pk.jacobian, fk.jacobian[3:]))
+        drift = np.concatenate((pk.drift, fk.drift[3:]))
         return FullTerm(J, drift, err, ref.velocity - vel, ref.acceleration)
 
     def retarget(

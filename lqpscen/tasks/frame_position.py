@@ -6,9 +6,10 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.base import FullTerm, Task, _vector_target
 from lqpscen.tasks.references import Fixed, Reference, Trajectory
 
 if TYPE_CHECKING:
@@ -44,6 +45,7 @@ class FramePositionTask(Task):
         robot.frame_id(frame)  # fail now, with did-you-mean, on an unknown frame
         self.frame = frame
         self.offset = np.array(offset, dtype=float).reshape(3)
+        self._offsets = self.offset.reshape(1, 3)
         super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
 
     def current(self, robot: Robot) -> NDArray[np.float64]:
@@ -52,17 +54,23 @@ class FramePositionTask(Task):
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
         ref = self._sample(t)
-        err = ref.value - robot.point_position(self.frame, self.offset)
-        err_d = ref.velocity - robot.point_velocity(self.frame, self.offset)
-        J = robot.point_jacobian(self.frame, self.offset)
-        drift = robot.point_drift(self.frame, self.offset)
-        return FullTerm(J, drift, err, err_d, ref.acceleration)
+        pk = robot.points_kinematics(self.frame, self._offsets)
+        err = ref.value - pk.positions[0]
+        err_d = ref.velocity - pk.velocities[0]
+        return FullTerm(pk.jacobian, pk.drift, err, err_d, ref.acceleration)
 
     def retarget(
-        self, robot: Robot, t: float, target: ArrayLike, duration: float, profile: str = "min_jerk"
+        self,
+        robot: Robot,
+        t: float,
+        target: ArrayLike | pin.SE3,
+        duration: float,
+        profile: str = "min_jerk",
     ) -> None:
         """Move from the current position to ``target`` (m) over ``duration`` (s) from t."""
-        self.set_reference(Trajectory(self.current(robot), target, t, duration, profile))
+        self.set_reference(
+            Trajectory(self.current(robot), _vector_target(target, self.name), t, duration, profile)
+        )
 
     def hold(self, robot: Robot) -> None:
         """Reference = the current position."""

@@ -170,3 +170,24 @@ def test_accessors_before_update_raise() -> None:
         fresh.frame_jacobian("l_hand")
     with pytest.raises(ModelError, match="shapes"):
         fresh.update(State(np.zeros(3), np.zeros(3)))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_batched_accessors_equal_the_single_ones(icub: Robot, seed: int, random_state: RS) -> None:
+    """points_kinematics/frame_kinematics are vectorised forms of the FD-checked accessors."""
+    icub.update(random_state(icub, seed))
+    pts = icub.contact_points("l_foot").points
+    pk = icub.points_kinematics("l_foot", pts)
+    for i, off in enumerate(pts):
+        np.testing.assert_allclose(pk.positions[i], icub.point_position("l_foot", off), atol=1e-14)
+        np.testing.assert_allclose(pk.velocities[i], icub.point_velocity("l_foot", off), atol=1e-12)
+        rows = slice(3 * i, 3 * i + 3)
+        np.testing.assert_allclose(
+            pk.jacobian[rows], icub.point_jacobian("l_foot", off), atol=1e-14
+        )
+        np.testing.assert_allclose(pk.drift[rows], icub.point_drift("l_foot", off), atol=1e-10)
+    fk = icub.frame_kinematics("chest")
+    assert fk.pose.isApprox(icub.frame_pose("chest"))
+    np.testing.assert_array_equal(fk.velocity, icub.frame_velocity("chest"))
+    np.testing.assert_array_equal(fk.jacobian, icub.frame_jacobian("chest"))
+    np.testing.assert_array_equal(fk.drift, icub.frame_drift("chest"))
