@@ -75,9 +75,10 @@ class Robot:
     Attributes: ``urdf_path``, ``model`` / ``data`` (Pinocchio), ``nq``, ``nv``,
     ``na`` (actuated joints), ``n_base`` (6 with a free-flyer, 0 fixed),
     ``joint_names`` (actuated, velocity order), ``frame_names``, ``body_names``,
-    ``bodies_with_collision``, ``q`` / ``v`` (the state of the last update), ``limits`` (:class:`JointLimits`), ``S`` (na, nv)
-    the actuation selection (``v_joints = S v``), ``M`` (nv, nv) and ``h`` (nv,)
-    after :meth:`update` (overwritten in place by every update: copy them to keep them).
+    ``bodies_with_collision``, ``limits`` (:class:`JointLimits`), ``S`` (na, nv)
+    the actuation selection (``v_joints = S v``); after :meth:`update`: ``q`` / ``v``
+    (the state it was given), ``M`` (nv, nv) and ``h`` (nv,) — all overwritten in
+    place by every update: copy them to keep them.
     """
 
     _ZERO_OFFSET: ClassVar[NDArray[np.float64]] = np.zeros(3)
