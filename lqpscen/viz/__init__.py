@@ -1,0 +1,1 @@
+"""Outputs derived from a trace: PNG plots (matplotlib, Agg) and rerun recordings."""
