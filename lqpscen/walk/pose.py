@@ -7,7 +7,6 @@ the world z axis): the walk keeps the soles flat, so roll and pitch are zero.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -61,30 +60,43 @@ def as_vector(value: ArrayLike, sizes: tuple[int, ...], what: str) -> FloatArray
     return array
 
 
-@dataclass(frozen=True, eq=False)
 class FootPose:
-    """World pose of a sole frame on flat ground.
+    """World pose of a sole frame on flat ground (immutable).
 
     ``position`` (3,) in m, world frame; ``yaw`` in rad about world z.
     """
 
-    position: FloatArray
-    yaw: float = 0.0
-    _rotation: FloatArray = field(init=False, repr=False)
+    __slots__ = ("_position", "_rotation", "_yaw")
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "position", as_vector(self.position, (3,), "foot pose position"))
-        if not math.isfinite(self.yaw):
-            raise CompileError(f"foot pose yaw: must be finite, got {self.yaw}")
-        object.__setattr__(self, "yaw", float(self.yaw))
-        object.__setattr__(self, "_rotation", rotation_z(self.yaw))
+    def __init__(self, position: ArrayLike, yaw: float = 0.0) -> None:
+        xyz = as_vector(position, (3,), "foot pose position")
+        xyz.flags.writeable = False
+        if not math.isfinite(yaw):
+            raise CompileError(f"foot pose yaw: must be finite, got {yaw}")
+        self._position = xyz
+        self._yaw = float(yaw)
+        self._rotation = rotation_z(self._yaw)
+        self._rotation.flags.writeable = False
+
+    def __repr__(self) -> str:
+        return f"FootPose(position={self._position.tolist()}, yaw={self._yaw})"
+
+    @property
+    def position(self) -> FloatArray:
+        """(3,) world position of the sole frame (m), read-only."""
+        return self._position
+
+    @property
+    def yaw(self) -> float:
+        """Yaw about world z (rad)."""
+        return self._yaw
 
     @property
     def rotation(self) -> FloatArray:
-        """3x3 world rotation of the sole frame."""
+        """3x3 world rotation of the sole frame, read-only."""
         return self._rotation
 
     def to_world_xy(self, local_xy: ArrayLike) -> FloatArray:
         """World (x, y) of a point given in the sole frame's (x forward, y left) axes (m)."""
         local = np.asarray(local_xy, dtype=float)
-        return self.position[:2] + self._rotation[:2, :2] @ local
+        return self._position[:2] + self._rotation[:2, :2] @ local

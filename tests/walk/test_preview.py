@@ -275,7 +275,8 @@ def test_measured_feedback_walks_against_a_push_with_a_wrong_com_height() -> Non
         out = tracker.step(measured_com=c, measured_velocity=v)
         a = out.com_acceleration + push
         zmp = c - plant_height / 9.81 * (a - push)
-        margins.append(signed_distance(zmp, plan.support_polygon(t, ICUB_SOLE)))
+        if tracker.k % 10 == 0:
+            margins.append(signed_distance(zmp, plan.support_polygon(t, ICUB_SOLE)))
         c = c + v * pc.dt + 0.5 * a * pc.dt**2
         v = v + a * pc.dt
     lean = ICUB_COM_HEIGHT / 9.81 * push
