@@ -1,0 +1,101 @@
+"""``lqpscen run FILE``: validate, compile, simulate, write a run directory."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from lqpscen.cli import app
+
+
+@app.command("run")
+def run_command(
+    file: Annotated[Path, typer.Argument(help="scenario file (.toml, .yaml)")],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="run directory (default runs/<name>-<time>)")
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option("--duration", help="stop after this simulated time (s)")
+    ] = None,
+    no_recording: Annotated[
+        bool, typer.Option("--no-recording", help="do not write recording.rrd")
+    ] = False,
+    no_plots: Annotated[bool, typer.Option("--no-plots", help="do not write plots/*.png")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="print summary.json to stdout")] = False,
+) -> int:
+    """Simulate a scenario. Exit codes: 0 ok, 1 invalid scenario, 3 the robot fell or
+    lost a contact, 4 a QP was not solved, 5 non-finite numbers, 130 interrupted."""
+    from lqpscen import spec
+    from lqpscen.control.loop import RunOptions
+    from lqpscen.control.run import default_run_dir, run_scenario
+
+    if duration is not None and duration <= 0:
+        print(f"error: --duration must be > 0 s, got {duration}", file=sys.stderr)
+        return 2
+    scenario = spec.validate(file)
+    out_dir = out if out is not None else default_run_dir(scenario)
+    total = (
+        scenario.scenario.duration
+        if duration is None
+        else min(duration, scenario.scenario.duration)
+    )
+    show = not (quiet or as_json)
+
+    if show:
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        console = Console(stderr=True)
+        bar = Progress(
+            TextColumn(f"[bold]{scenario.scenario.name}"),
+            BarColumn(),
+            TextColumn("{task.completed:.2f}/{task.total:.2f} s"),
+            TextColumn("rtf {task.fields[rtf]:.2f}"),
+            TimeElapsedColumn(),
+            console=console,
+            transient=False,
+        )
+        task = bar.add_task("sim", total=total, rtf=0.0)
+
+        def progress(sim_t: float, wall: float) -> None:
+            bar.update(task, completed=sim_t, rtf=sim_t / wall if wall > 0 else 0.0)
+
+        with bar:
+            output = run_scenario(
+                scenario,
+                out_dir,
+                options=RunOptions(duration=duration),
+                recording=not no_recording,
+                plots=not no_plots,
+                progress=progress,
+            )
+            bar.update(task, completed=output.result.sim_time)
+    else:
+        output = run_scenario(
+            scenario,
+            out_dir,
+            options=RunOptions(duration=duration),
+            recording=not no_recording,
+            plots=not no_plots,
+        )
+    result = output.result
+    if as_json:
+        print(json.dumps(result.summary(), indent=2))
+    else:
+        print(
+            f"{scenario.scenario.name}: {result.status} — {result.sim_time:.3f} s simulated in "
+            f"{result.wall_time:.2f} s (real-time factor {result.real_time_factor:.2f}), "
+            f"run directory {output.directory}"
+        )
+    if result.failure is not None:
+        print(
+            f"{file}: {result.failure.kind} at t={result.failure.time:.3f} s: "
+            f"{result.failure.message}",
+            file=sys.stderr,
+        )
+    return result.exit_code

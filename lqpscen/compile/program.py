@@ -1,0 +1,589 @@
+"""Scenario + robot → :class:`Program`: the tasks of each level with their
+weight and stiffness schedules, the contacts, the events, the initial state.
+
+The program is the runtime form of a scenario. At every control step the loop
+(:mod:`lqpscen.control`) calls, in this order:
+
+1. ``robot.update(state)`` and :meth:`Program.observe` with what the simulator
+   measured (object poses, contact normal forces);
+2. :meth:`Program.fire_events` — each event whose trigger holds fires once and
+   applies its actions at that time (ramps start from the current values, so
+   weights stay continuous);
+3. :meth:`Program.levels` — the active tasks evaluated at ``t``, grouped by
+   level (all in one group in weighted mode), each with its weight at ``t``;
+   then :meth:`Program.sync_contacts` pushes contact activations and force
+   weights into the controller.
+
+Weights, stiffnesses and force weights at ``t`` are a pure function of ``t``
+and of the events fired so far (:mod:`lqpscen.compile.schedule`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from lqpscen.compile.references import rotation_reference, rpy_matrix, vector_reference
+from lqpscen.compile.schedule import ScalarSchedule
+from lqpscen.constraints.contacts import ContactSpec
+from lqpscen.errors import CompileError, unknown_name
+from lqpscen.model import LimitOverride, Robot, State
+from lqpscen.qp.controller import ControllerSettings
+from lqpscen.solve import SolverSettings
+from lqpscen.spec import models as sm
+from lqpscen.tasks import (
+    ComTask,
+    FrameOrientationTask,
+    FramePoseTask,
+    FramePositionTask,
+    JointTask,
+    PostureTask,
+    Task,
+    TaskTerm,
+)
+from lqpscen.tasks.frame_pose import PoseReference
+from lqpscen.tasks.references import Fixed, FixedRotation
+
+FloatArray = NDArray[np.float64]
+
+#: Force weight a contact is ramped to before it is deactivated (and from which an
+#: activated one starts): αf·W on its forces makes the QP move the load elsewhere.
+RELEASE_FORCE_WEIGHT = 1e4
+
+
+# --------------------------------------------------------------------------- robot
+
+
+def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
+    """The scenario's robot in Pinocchio, with its limit overrides applied."""
+    spec = scenario.robot
+    overrides = {
+        joint: LimitOverride(
+            q_min=None if lim.position is None else lim.position[0],
+            q_max=None if lim.position is None else lim.position[1],
+            v_max=lim.velocity,
+            tau_max=lim.torque,
+        )
+        for joint, lim in spec.limits.items()
+    }
+    floating = spec.base == "floating"
+    if spec.urdf is not None:
+        path = Path(spec.urdf)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        return Robot.from_urdf(path, floating_base=floating, limit_overrides=overrides)
+    return Robot.icub(floating_base=floating, limit_overrides=overrides)
+
+
+def _quat_xyzw(R: FloatArray) -> FloatArray:
+    q = pin.Quaternion(R)
+    q.normalize()
+    return np.array([q.x, q.y, q.z, q.w])
+
+
+def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
+    """The state at t = 0: the posture, and the base as ``robot.initial_base`` says.
+
+    ``on_ground``: the posture is stood on the bodies of the initially active
+    contacts (soles made flat), turned by ``rpy`` about the world z axis through
+    the origin (only the yaw is used), moved to ``position``'s x, y, and lowered
+    until the lowest active contact point is at the ground height.
+    """
+    spec = scenario.robot
+    base = spec.initial_base
+    posture = dict(spec.initial_posture)
+    if not robot.floating_base:
+        return robot.state_from_posture(posture)
+    R_cmd = rpy_matrix(base.rpy)
+    if not base.on_ground:
+        return robot.state_from_posture(posture, base.position, _quat_xyzw(R_cmd))
+    ground = scenario.simulation.ground.height
+    feet = [c.body for c in scenario.contacts.values() if c.active]
+    if not feet:
+        raise CompileError(
+            "robot.initial_base.on_ground needs at least one initially active contact "
+            "(the bodies the robot stands on)"
+        )
+    state = robot.standing_state(posture, feet=tuple(dict.fromkeys(feet)), ground_height=ground)
+    yaw = float(base.rpy[2])
+    Rz = rpy_matrix([0.0, 0.0, yaw])
+    q = state.q.copy()
+    R0 = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+    q[3:7] = _quat_xyzw(Rz @ R0)
+    q[:3] = Rz @ q[:3]
+    q[0] += base.position[0]
+    q[1] += base.position[1]
+    turned = State(q, state.v.copy())
+    # re-lower: the turn about z keeps heights, but be exact about the lowest point
+    robot.update(turned)
+    lowest = min(
+        float(np.min(robot.points_kinematics(cps.frame, cps.points).positions[:, 2]))
+        for cps in (robot.contact_points(b) for b in dict.fromkeys(feet))
+    )
+    q[2] += ground - lowest
+    return State(q, np.zeros(robot.nv))
+
+
+# --------------------------------------------------------------------------- world
+
+
+@dataclass
+class WorldState:
+    """What the simulator measured this step that tasks and conditions read.
+
+    ``objects``: name → (position (3,), rotation (3, 3), linear velocity (3,),
+    angular velocity (3,)), world axes; ``contact_fz``: contact name → total
+    normal force the simulator applies on that contact's body (N).
+    """
+
+    objects: dict[str, tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = field(
+        default_factory=dict
+    )
+    contact_fz: dict[str, float] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- tasks
+
+
+@dataclass
+class TaskSlot:
+    """One task of the program: its runtime object, level, schedules and state."""
+
+    name: str
+    kind: str
+    task: Task
+    level: int
+    weight: ScalarSchedule
+    stiffness: ScalarSchedule
+    active: bool
+    nominal_weight: float
+    frames: tuple[str, ...] = ()
+    deactivate_at: float | None = None
+
+    def is_active(self, t: float) -> bool:
+        if self.deactivate_at is not None and t >= self.deactivate_at:
+            self.active = False
+            self.deactivate_at = None
+        return self.active
+
+
+@dataclass
+class ContactSlot:
+    """A contact's runtime state: its controller spec, activation and force weight."""
+
+    name: str
+    spec: ContactSpec
+    body: str
+    active: bool
+    weight: ScalarSchedule
+    deactivate_at: float | None = None
+
+
+@dataclass(frozen=True)
+class FiredEvent:
+    """An event that fired: when, its label and a text per action applied."""
+
+    time: float
+    name: str
+    actions: tuple[str, ...]
+
+
+@dataclass
+class _EventSlot:
+    index: int
+    label: str
+    spec: sm.Event
+    fired: bool = False
+
+
+class Program:
+    """The compiled scenario; see the module docstring for the per-step protocol."""
+
+    def __init__(self, scenario: sm.Scenario, robot: Robot, base_dir: Path | None = None):
+        self.scenario = scenario
+        self.robot = robot
+        self.world = WorldState()
+        ctrl = scenario.controller
+        self.mode = ctrl.mode
+        self.settings = ControllerSettings(
+            mode=ctrl.mode,
+            dt=ctrl.dt,
+            horizon=ctrl.joint_limits.horizon,
+            joint_limits=ctrl.joint_limits.enabled,
+            velocity_limits=ctrl.velocity_limits.enabled,
+            torque_regularisation=ctrl.regularisation.torque,
+            force_regularisation=ctrl.regularisation.force,
+            solver=SolverSettings.from_mapping(
+                {
+                    "backend": ctrl.solver.backend,
+                    "eps_abs": ctrl.solver.eps_abs,
+                    "eps_rel": ctrl.solver.eps_rel,
+                    "max_iter": ctrl.solver.max_iter,
+                }
+            ),
+        )
+        sim_dt = scenario.simulation.dt
+        ratio = ctrl.dt / sim_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise CompileError(
+                f"controller.dt ({ctrl.dt} s) must be a whole multiple of simulation.dt "
+                f"({sim_dt} s)"
+            )
+        self.substeps = int(round(ratio))
+        self.initial_state = initial_state(scenario, robot)
+        robot.update(self.initial_state)
+        self.contacts: dict[str, ContactSlot] = {}
+        for name, c in scenario.contacts.items():
+            if c.points is not None:
+                frame, points = c.body, np.asarray(c.points, dtype=float)
+                robot.frame_id(frame)
+            else:
+                cps = robot.contact_points(c.body)
+                frame, points = cps.frame, cps.points
+            spec = ContactSpec(
+                name=name,
+                frame=frame,
+                points=points,
+                friction=c.friction,
+                facets=c.facets,
+                active=c.active,
+                normal=np.asarray(c.normal, dtype=float),
+            )
+            self.contacts[name] = ContactSlot(name, spec, c.body, c.active, ScalarSchedule(1.0))
+        self.tasks: dict[str, TaskSlot] = {}
+        for name, t in scenario.tasks.items():
+            self.tasks[name] = self._build_task(name, t)
+        self._events = [
+            _EventSlot(i, e.name or f"event{i}", e) for i, e in enumerate(scenario.events)
+        ]
+
+    # ------------------------------------------------------------------ building
+    def _build_task(self, name: str, spec: Any) -> TaskSlot:
+        robot = self.robot
+        kp, kd = spec.stiffness, spec.damping
+        frames: tuple[str, ...] = ()
+        task: Task
+        if isinstance(spec, sm.PostureTask | sm.JointTask):
+            joints = (
+                [spec.joint]
+                if isinstance(spec, sm.JointTask)
+                else list(spec.joints or robot.joint_names)
+            )
+            q0 = robot.joint_positions(self.initial_state)[robot.joint_indices(joints)].copy()
+            ref = self._joint_reference(spec.position, joints, q0, 0.0)
+            if isinstance(spec, sm.JointTask):
+                task = JointTask(name, robot, ref, joint=spec.joint, kp=kp, kd=kd)
+            else:
+                task = PostureTask(name, robot, ref, joints=joints, kp=kp, kd=kd)
+        elif isinstance(spec, sm.FrameTask):
+            frames = (spec.frame,)
+            task = self._frame_task(name, spec, kp, kd)
+        elif isinstance(spec, sm.ComTask):
+            c0 = robot.com().copy()
+            ref = (
+                Fixed(c0)
+                if spec.position is None
+                else vector_reference(spec.position, current=c0, t0=0.0, resolve=self.point)
+            )
+            task = ComTask(name, robot, ref, kp=kp, kd=kd, mask=[a in spec.axes for a in "xyz"])
+        elif isinstance(spec, sm.WalkTask):
+            raise CompileError(
+                f"task '{name}': kind 'walk' (ZMP preview walking) is not compiled by this "
+                "version of lqpscen yet; the preview controller and footstep planner exist in "
+                "lqpscen.walk but are not wired into the program"
+            )
+        else:  # pragma: no cover - the language's union is closed
+            raise CompileError(f"task '{name}': unsupported kind {getattr(spec, 'kind', '?')}")
+        return TaskSlot(
+            name=name,
+            kind=spec.kind,
+            task=task,
+            level=spec.level,
+            weight=ScalarSchedule(spec.weight),
+            stiffness=ScalarSchedule(spec.stiffness),
+            active=spec.active,
+            nominal_weight=spec.weight,
+            frames=frames,
+        )
+
+    def _joint_reference(
+        self, ref: Any, joints: Sequence[str], current: FloatArray, t0: float
+    ) -> Any:
+        if ref is None:
+            return Fixed(current)
+        index = {j: i for i, j in enumerate(joints)}
+
+        def convert(value: Any) -> FloatArray:
+            if isinstance(value, Mapping):
+                out = current.copy()
+                for joint, angle in value.items():
+                    if joint not in index:
+                        raise CompileError(unknown_name("joint of this task", joint, joints))
+                    out[index[joint]] = float(angle)
+                return out
+            return np.atleast_1d(np.asarray(value, dtype=float))
+
+        return vector_reference(ref, current=current, t0=t0, convert=convert)
+
+    def _frame_task(self, name: str, spec: sm.FrameTask, kp: float, kd: float | None) -> Task:
+        robot = self.robot
+        pose = robot.frame_pose(spec.frame)
+        p0, R0 = pose.translation.copy(), pose.rotation.copy()
+        pmask = [a in spec.position_axes for a in "xyz"]
+        omask = [a in spec.orientation_axes for a in "xyz"]
+        if spec.position is not None and spec.orientation is not None:
+            ref = PoseReference(
+                vector_reference(spec.position, current=p0, t0=0.0, resolve=self.point),
+                rotation_reference(spec.orientation, current=R0, t0=0.0, resolve=self.rotation),
+            )
+            return FramePoseTask(
+                name, robot, ref, frame=spec.frame, kp=kp, kd=kd, mask=pmask + omask
+            )
+        if spec.position is not None:
+            pref = vector_reference(spec.position, current=p0, t0=0.0, resolve=self.point)
+            return FramePositionTask(name, robot, pref, frame=spec.frame, kp=kp, kd=kd, mask=pmask)
+        oref = rotation_reference(spec.orientation, current=R0, t0=0.0, resolve=self.rotation)
+        return FrameOrientationTask(name, robot, oref, frame=spec.frame, kp=kp, kd=kd, mask=omask)
+
+    # ------------------------------------------------------------------ points
+    def point(self, name: str) -> tuple[FloatArray, FloatArray]:
+        """Position and velocity (world, m, m/s) of a robot frame, an object or an
+        object point ('box.left_handle'), as measured this step."""
+        obj, _, pt = name.partition(".")
+        spec = self.scenario.world.object(obj)
+        if spec is None:
+            pose = self.robot.frame_pose(name)
+            return pose.translation.copy(), self.robot.frame_velocity(name)[:3].copy()
+        p, R, v, w = self._object(obj)
+        if not pt:
+            return p, v
+        if pt not in spec.points:
+            raise CompileError(unknown_name(f"point of object '{obj}'", pt, spec.points))
+        r = R @ np.asarray(spec.points[pt], dtype=float)
+        return p + r, v + np.cross(w, r)
+
+    def rotation(self, name: str) -> tuple[FloatArray, FloatArray]:
+        """Rotation and angular velocity (world) of a robot frame or an object."""
+        if self.scenario.world.object(name) is not None:
+            _, R, _, w = self._object(name)
+            return R, w
+        pose = self.robot.frame_pose(name)
+        return pose.rotation.copy(), self.robot.frame_velocity(name)[3:].copy()
+
+    def _object(self, name: str) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        if name in self.world.objects:
+            return self.world.objects[name]
+        spec = self.scenario.world.object(name)
+        if spec is None:
+            raise CompileError(
+                unknown_name("object", name, [o.name for o in self.scenario.world.objects])
+            )
+        zero = np.zeros(3)
+        return np.asarray(spec.pose.position, dtype=float), rpy_matrix(spec.pose.rpy), zero, zero
+
+    # ------------------------------------------------------------------ per step
+    def observe(self, world: WorldState) -> None:
+        """This step's measurements of the world (robot already updated)."""
+        self.world = world
+
+    def fire_events(self, t: float) -> list[FiredEvent]:
+        """Fire, once each, the events whose trigger holds at ``t``; apply their actions."""
+        fired: list[FiredEvent] = []
+        for ev in self._events:
+            if ev.fired:
+                continue
+            spec = ev.spec
+            due = (spec.at is not None and t >= spec.at - 1e-9) or (
+                spec.when is not None and self._holds(spec.when, t)
+            )
+            if due:
+                ev.fired = True
+                fired.append(FiredEvent(t, ev.label, tuple(self._apply(spec, t))))
+        return fired
+
+    def _holds(self, cond: Any, t: float) -> bool:
+        if isinstance(cond, sm.AllCondition):
+            return all(self._holds(c, t) for c in cond.all)
+        if isinstance(cond, sm.AnyCondition):
+            return any(self._holds(c, t) for c in cond.any)
+        if isinstance(cond, sm.AfterCondition):
+            return t >= cond.after
+        if isinstance(cond, sm.DistanceCondition):
+            a, b = (self.point(n)[0] for n in cond.distance)
+            d = float(np.linalg.norm(a - b))
+            return d < cond.below if cond.below is not None else d > float(cond.above or 0.0)
+        if isinstance(cond, sm.TaskErrorCondition):
+            slot = self.tasks[cond.task_error]
+            term = slot.task.evaluate(self.robot, t)
+            return float(np.linalg.norm(term.error)) < cond.below
+        if isinstance(cond, sm.ContactForceCondition):
+            fz = self.world.contact_fz.get(cond.contact_force, 0.0)
+            return fz > cond.above if cond.above is not None else fz < float(cond.below or 0.0)
+        raise CompileError(f"unsupported condition {type(cond).__name__}")  # pragma: no cover
+
+    def _apply(self, ev: sm.Event, t: float) -> list[str]:
+        done: list[str] = []
+        if ev.release or ev.grasp:
+            raise CompileError(
+                "grasp/release events are not supported by this version of lqpscen yet "
+                "(held objects must join the controller's model, issue 6)"
+            )
+        for item in ev.deactivate or []:
+            name, over, easing = _switch(item)
+            done.append(self._switch(name, False, t, over, easing))
+        for item in ev.activate or []:
+            name, over, easing = _switch(item)
+            done.append(self._switch(name, True, t, over, easing))
+        for name, level in (ev.set_level or {}).items():
+            self.tasks[name].level = level
+            done.append(f"level {name} = {level}")
+        for name, ramp in (ev.set_weight or {}).items():
+            slot = self.tasks[name]
+            slot.weight.ramp_to(t, ramp.to, ramp.over, ramp.ease)
+            slot.nominal_weight = ramp.to
+            done.append(f"weight {name} → {ramp.to:g} over {ramp.over:g} s ({ramp.ease})")
+        for name, ramp in (ev.set_stiffness or {}).items():
+            self.tasks[name].stiffness.ramp_to(t, ramp.to, ramp.over, ramp.ease)
+            done.append(f"stiffness {name} → {ramp.to:g} over {ramp.over:g} s ({ramp.ease})")
+        for name, change in (ev.set_target or {}).items():
+            self._retarget(self.tasks[name], change, t)
+            done.append(f"target {name}")
+        return done
+
+    def _switch(self, name: str, on: bool, t: float, over: float, easing: str) -> str:
+        if name in self.tasks:
+            slot = self.tasks[name]
+            if on:
+                if not slot.active:
+                    slot.weight.ramp_to(t, 0.0, 0.0)
+                slot.active, slot.deactivate_at = True, None
+                slot.weight.ramp_to(t, slot.nominal_weight, over, easing)
+            else:
+                slot.weight.ramp_to(t, 0.0, over, easing)
+                slot.deactivate_at = t + over
+            return f"{'activate' if on else 'deactivate'} task {name} over {over:g} s"
+        c = self.contacts[name]
+        log = "log" if easing == "log" else easing
+        if on:
+            c.active, c.deactivate_at = True, None
+            c.weight.ramp_to(t, RELEASE_FORCE_WEIGHT if over > 0 else 1.0, 0.0)
+            c.weight.ramp_to(t, 1.0, over, log)
+        else:
+            c.weight.ramp_to(t, RELEASE_FORCE_WEIGHT, over, log)
+            c.deactivate_at = t + over
+            if over == 0.0:
+                c.active, c.deactivate_at = False, None
+        return f"{'activate' if on else 'deactivate'} contact {name} over {over:g} s"
+
+    def _retarget(self, slot: TaskSlot, change: Any, t: float) -> None:
+        task, robot = slot.task, self.robot
+        if isinstance(task, PostureTask):  # JointTask is one
+            joints = list(task.joints)
+            current = task.current(robot)
+            task.set_reference(self._joint_reference(change.position, joints, current, t))
+            return
+        if isinstance(task, ComTask):
+            ref = _parse_ref(change.position, sm.PositionRef, slot.name)
+            task.set_reference(
+                vector_reference(ref, current=task.current(robot), t0=t, resolve=self.point)
+            )
+            return
+        frame = slot.frames[0]
+        pose = robot.frame_pose(frame)
+        pos = ori = None
+        if change.position is not None:
+            ref = _parse_ref(change.position, sm.PositionRef, slot.name)
+            pos = vector_reference(ref, current=pose.translation.copy(), t0=t, resolve=self.point)
+        if change.orientation is not None:
+            ref = _parse_ref(change.orientation, sm.OrientationRef, slot.name)
+            ori = rotation_reference(ref, current=pose.rotation.copy(), t0=t, resolve=self.rotation)
+        if isinstance(task, FramePoseTask):
+            old = task.reference
+            if not isinstance(old, PoseReference):  # pragma: no cover
+                raise CompileError(f"task '{slot.name}': pose task without a pose reference")
+            task.set_reference(PoseReference(pos or old.position, ori or old.orientation))
+        elif isinstance(task, FramePositionTask) and pos is not None:
+            task.set_reference(pos)
+        elif isinstance(task, FrameOrientationTask) and ori is not None:
+            task.set_reference(ori)
+        else:
+            raise CompileError(
+                f"task '{slot.name}': set_target gives "
+                f"{'position' if pos is not None else 'orientation'}, which this task does not "
+                "control"
+            )
+
+    def levels(self, t: float) -> tuple[list[list[tuple[TaskTerm, float]]], dict[str, TaskTerm]]:
+        """The active tasks at ``t``, evaluated, grouped by level (one group in weighted
+        mode); also every active task's term by name (for the trace)."""
+        by_level: dict[int, list[tuple[TaskTerm, float]]] = {}
+        terms: dict[str, TaskTerm] = {}
+        for slot in self.tasks.values():
+            if not slot.is_active(t):
+                continue
+            slot.task.kp = slot.stiffness.value(t)
+            term = slot.task.evaluate(self.robot, t)
+            terms[slot.name] = term
+            w = slot.weight.value(t)
+            if w <= 0.0:
+                continue
+            level = 0 if self.mode == "weighted" else slot.level
+            by_level.setdefault(level, []).append((term, w))
+        if self.mode == "weighted":
+            return [by_level.get(0, [])], terms
+        # empty levels (all their tasks inactive) are dropped: they constrain nothing
+        return [by_level[k] for k in sorted(by_level)], terms
+
+    def sync_contacts(self, controller: Any, t: float) -> None:
+        """Push contact activations and force weights at ``t`` into the controller."""
+        for c in self.contacts.values():
+            if c.deactivate_at is not None and t >= c.deactivate_at:
+                c.active, c.deactivate_at = False, None
+            controller.set_contact(c.name, active=c.active, weight=c.weight.value(t))
+
+    @property
+    def duration(self) -> float:
+        return self.scenario.scenario.duration
+
+
+def _switch(item: Any) -> tuple[str, float, str]:
+    if isinstance(item, str):
+        return item, 0.0, "smoothstep"
+    return item.name, item.over, item.ease
+
+
+def _parse_ref(value: Any, union: Any, task: str) -> Any:
+    """Validate a raw target change against the reference union of the task's kind."""
+    from pydantic import TypeAdapter, ValidationError
+
+    if not isinstance(value, Mapping):
+        value = {"target": value}
+    try:
+        return TypeAdapter(union).validate_python(dict(value))
+    except ValidationError as exc:  # semantic validation should have caught it
+        raise CompileError(f"task '{task}': bad set_target reference: {exc}") from None
+
+
+def quat_angle(qa: FloatArray, qb: FloatArray) -> float:
+    """Angle (rad) between two unit quaternions (x, y, z, w)."""
+    d = abs(float(np.dot(qa, qb)))
+    return 2.0 * math.acos(min(1.0, d))
+
+
+__all__ = [
+    "ContactSlot",
+    "FiredEvent",
+    "FixedRotation",
+    "Program",
+    "TaskSlot",
+    "WorldState",
+    "initial_state",
+    "load_robot",
+]

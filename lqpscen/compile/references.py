@@ -1,0 +1,165 @@
+"""Scenario references → task references (:mod:`lqpscen.tasks.references`).
+
+The language's reference forms (``lqpscen.spec.models``) are data; here they
+become objects that give value, velocity and acceleration at any time:
+
+- fixed ``target``            → :class:`Fixed` / :class:`FixedRotation`;
+- ``target`` + ``duration``   → a trajectory from the task's value *at
+  activation* (t0) to the target (a frame or object point is read once, at t0);
+- ``waypoints``               → through the value at activation, then the
+  waypoints, whose times count from activation;
+- ``target = "initial"``       → the task's value at activation, held (plus
+  ``offset`` for positions);
+- ``target = "frame"`` or ``"object.point"`` without duration → attached: the
+  reference follows that point (position and velocity measured every step,
+  acceleration taken as zero — the feedback terms of eq. 11 absorb it).
+
+Orientations are roll-pitch-yaw ``[r, p, y]`` (rad), ``R = Rz(y)·Ry(p)·Rx(r)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from lqpscen.errors import CompileError
+from lqpscen.tasks.references import (
+    Attached,
+    Fixed,
+    FixedRotation,
+    Reference,
+    RefSample,
+    RotationTrajectory,
+    RotationWaypoints,
+    Trajectory,
+    Waypoints,
+)
+
+FloatArray = NDArray[np.float64]
+#: The reserved target name: the value the task has when it becomes active.
+INITIAL = "initial"
+#: Resolves a point name ('l_hand', 'box', 'box.left_handle') to (position, velocity) now.
+PointResolver = Callable[[str], tuple[FloatArray, FloatArray]]
+#: Resolves a frame/object name to (rotation (3, 3), angular velocity (3,)) now.
+RotationResolver = Callable[[str], tuple[FloatArray, FloatArray]]
+
+
+def rpy_matrix(rpy: Any) -> FloatArray:
+    """Rotation matrix of roll-pitch-yaw angles (rad): ``Rz(y)·Ry(p)·Rx(r)``."""
+    r, p, y = (float(a) for a in rpy)
+    return np.asarray(pin.rpy.rpyToMatrix(r, p, y), dtype=float)
+
+
+def _kind(ref: Any) -> str:
+    name = type(ref).__name__
+    for prefix in ("Fixed", "Trajectory", "Waypoints", "Attached"):
+        if name.startswith(prefix):
+            return prefix.lower()
+    raise CompileError(f"unsupported reference {name}")
+
+
+def _waypoint_profile(profile: str) -> str:
+    # the language's waypoint profiles are the task library's (min_jerk, linear)
+    return profile
+
+
+def vector_reference(
+    ref: Any,
+    *,
+    current: FloatArray,
+    t0: float,
+    resolve: PointResolver | None = None,
+    convert: Callable[[Any], FloatArray] | None = None,
+) -> Reference:
+    """A vector reference (positions, joint angles) starting at time ``t0``.
+
+    ``current`` is the task's value at ``t0`` (the start of trajectories and
+    waypoints); ``convert`` turns a language value into a vector (e.g. a
+    posture dict into joint angles); ``resolve`` gives a named point's
+    position and velocity now.
+    """
+    conv = convert if convert is not None else (lambda v: np.asarray(v, dtype=float))
+    kind = _kind(ref)
+    if kind == "fixed":
+        return Fixed(conv(ref.target))
+    if kind == "trajectory":
+        target = ref.target
+        if target == INITIAL:
+            goal = current + np.asarray(ref.offset, dtype=float)
+        elif isinstance(target, str):
+            if resolve is None:
+                raise CompileError(f"target '{target}' cannot be resolved here")
+            goal = resolve(target)[0] + np.asarray(ref.offset, dtype=float)
+        else:
+            goal = conv(target)
+        return Trajectory(current, goal, t0, ref.duration, ref.profile)
+    if kind == "waypoints":
+        times = [t0] + [t0 + w.time for w in ref.waypoints]
+        values = [current] + [conv(w.value) for w in ref.waypoints]
+        if ref.waypoints[0].time == 0.0:  # the first waypoint replaces the start value
+            times, values = times[1:], values[1:]
+        if len(times) == 1:
+            return Fixed(values[0])
+        return Waypoints(times, values, _waypoint_profile(ref.profile))
+    # attached
+    if ref.target == INITIAL:
+        return Fixed(current + np.asarray(ref.offset, dtype=float))
+    if resolve is None:
+        raise CompileError(f"target '{ref.target}' cannot be resolved here")
+    name = ref.target
+    offset = np.asarray(ref.offset, dtype=float)
+    zero = np.zeros(3)
+
+    def follow(t: float) -> RefSample:
+        p, v = resolve(name)
+        return RefSample(p + offset, v, zero)
+
+    return Attached(follow, shape=(3,))
+
+
+def rotation_reference(
+    ref: Any,
+    *,
+    current: FloatArray,
+    t0: float,
+    resolve: RotationResolver | None = None,
+) -> Reference:
+    """An orientation reference (rotation matrices) starting at ``t0`` from ``current``."""
+    kind = _kind(ref)
+    if kind == "fixed":
+        return FixedRotation(rpy_matrix(ref.target))
+    if kind == "trajectory":
+        if ref.target == INITIAL:
+            goal = current
+        elif isinstance(ref.target, str):
+            if resolve is None:
+                raise CompileError(f"orientation target '{ref.target}' cannot be resolved here")
+            goal = resolve(ref.target)[0]
+        else:
+            goal = rpy_matrix(ref.target)
+        return RotationTrajectory(current, goal, t0, ref.duration, ref.profile)
+    if kind == "waypoints":
+        times = [t0] + [t0 + w.time for w in ref.waypoints]
+        rots = [current] + [rpy_matrix(w.value) for w in ref.waypoints]
+        if ref.waypoints[0].time == 0.0:
+            times, rots = times[1:], rots[1:]
+        if len(times) == 1:
+            return FixedRotation(rots[0])
+        profile = "min_jerk" if ref.profile == "spline" else ref.profile
+        return RotationWaypoints(times, rots, profile)
+    if ref.target == INITIAL:
+        return FixedRotation(current)
+    if resolve is None:
+        raise CompileError(f"orientation target '{ref.target}' cannot be resolved here")
+    name = ref.target
+    zero = np.zeros(3)
+
+    def follow(t: float) -> RefSample:
+        R, w = resolve(name)
+        return RefSample(R, w, zero)
+
+    return Attached(follow, shape=(3, 3))

@@ -1,0 +1,1 @@
+"""The control loop (the one place where time advances) and whole runs."""
