@@ -97,7 +97,7 @@ def synthetic_writer(
     }
     for k, t in enumerate(tasks):
         values[f"task/{t}/error"] = 0.05 * np.exp(-time / (0.3 + k)) + 1e-4
-        values[f"task/{t}/weight"] = 1.0 + k * np.clip(time / max(time[-1], dt), 0, 1)
+        values[f"task/{t}/weight"] = 1.0 + k * np.clip(time / max(steps * dt, dt), 0, 1)
         values[f"task/{t}/level"] = np.full(steps, float(k))
     for f in frames:
         for a, base in zip("xyz", (0.3, 0.1, 0.8), strict=True):
@@ -107,7 +107,7 @@ def synthetic_writer(
             ("x", "y", "z", "qx", "qy", "qz", "qw"), (0.35, 0, 0.55, 0, 0, 0, 1), strict=True
         ):
             values[f"object/{o}/{a}"] = np.full(steps, float(base))
-        values[f"object/{o}/z"] = 0.55 + 0.1 * np.clip(time - time[-1] / 2, 0, None)
+        values[f"object/{o}/z"] = 0.55 + 0.1 * np.clip(time - steps * dt / 2, 0, None)
     for i, c in enumerate(contacts):
         y = 0.07 if i % 2 == 0 else -0.07
         values[f"contact/{c}/active"] = np.ones(steps)
