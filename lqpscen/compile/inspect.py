@@ -1,0 +1,149 @@
+"""What the compiler builds at a time t: the levels, their tasks, the QPs.
+
+Used by ``lqpscen compile FILE --at T``. The program is evaluated at the
+scenario's *initial state* and at time ``T``: timed events up to ``T`` have
+fired (in time order), condition events fire if their condition holds in that
+state. The QPs of that step are solved so each level's report is real.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lqpscen.compile.program import FiredEvent, Program, WorldState
+from lqpscen.compile.references import rpy_matrix
+from lqpscen.qp.controller import Controller, Solution
+from lqpscen.solve import QP
+
+
+@dataclass(frozen=True)
+class TaskLine:
+    name: str
+    kind: str
+    level: int
+    weight: float
+    stiffness: float
+    rows: int
+    error: float
+
+
+@dataclass
+class Snapshot:
+    """The program's levels at time ``t`` and the solution of that step."""
+
+    t: float
+    mode: str
+    levels: list[list[TaskLine]]
+    inactive_tasks: list[str]
+    active_contacts: list[str]
+    inactive_contacts: list[str]
+    constraints: list[str]
+    events: list[FiredEvent]
+    solution: Solution
+    qps: list[QP] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "t": self.t,
+            "mode": self.mode,
+            "events": [
+                {"time": e.time, "event": e.name, "actions": list(e.actions)} for e in self.events
+            ],
+            "contacts": {"active": self.active_contacts, "inactive": self.inactive_contacts},
+            "constraints": self.constraints,
+            "inactive_tasks": self.inactive_tasks,
+            "levels": [
+                {
+                    "tasks": [line.__dict__ for line in level],
+                    "qp": {"n": r.n, "n_eq": r.n_eq, "n_in": r.n_in},
+                    "status": r.status,
+                    "iterations": r.iterations,
+                    "solve_ms": r.solve_ms,
+                    "task_cost": r.task_cost,
+                }
+                for level, r in zip(self.levels, self.solution.levels, strict=False)
+            ],
+        }
+
+
+def snapshot(program: Program, t: float) -> Snapshot:
+    """Evaluate ``program`` at its initial state and time ``t`` and solve that step."""
+    robot = program.robot
+    state = program.initial_state
+    robot.update(state)
+    zero = np.zeros(3)
+    program.observe(
+        WorldState(
+            objects={
+                o.name: (np.asarray(o.pose.position, float), rpy_matrix(o.pose.rpy), zero, zero)
+                for o in program.scenario.world.objects
+            },
+            contact_fz={},
+        )
+    )
+    fired: list[FiredEvent] = []
+    times = sorted({e.at for e in program.scenario.events if e.at is not None and e.at <= t})
+    for te in times:
+        fired += program.fire_events(te)
+    fired += program.fire_events(t)
+    controller = Controller(
+        robot, [c.spec for c in program.contacts.values()], settings=program.settings
+    )
+    levels, terms = program.levels(t)
+    program.sync_contacts(controller, t)
+    solution = controller.solve(state, levels, meta={"t": t})
+    lines: list[list[TaskLine]] = []
+    by_level: dict[int, list[TaskLine]] = {}
+    for slot in program.tasks.values():
+        term = terms.get(slot.name)
+        if term is None:
+            continue
+        w = slot.weight.value(t)
+        if w <= 0.0:
+            continue
+        level = 0 if program.mode == "weighted" else slot.level
+        by_level.setdefault(level, []).append(
+            TaskLine(
+                slot.name,
+                slot.kind,
+                slot.level,
+                w,
+                slot.stiffness.value(t),
+                int(term.J.shape[0]),
+                float(np.linalg.norm(term.error)),
+            )
+        )
+    lines = [by_level[k] for k in sorted(by_level)]
+    s = program.settings
+    constraints = ["equation of motion (eq. 1, base rows)"]
+    if s.torque_limits:
+        constraints.append("torque bounds (eq. 2)")
+    if s.joint_limits:
+        constraints.append(f"joint position limits, horizon h = {s.horizon:g} s (eq. 3)")
+    if s.velocity_limits:
+        constraints.append(f"joint velocity limits, dt = {s.dt:g} s (eq. 4)")
+    active = [n for n, c in program.contacts.items() if c.active]
+    if active:
+        constraints.append(f"point contacts + friction cones (eqs. 5-6): {', '.join(active)}")
+    return Snapshot(
+        t=t,
+        mode=program.mode,
+        levels=lines,
+        inactive_tasks=[n for n in program.tasks if n not in terms],
+        active_contacts=active,
+        inactive_contacts=[n for n, c in program.contacts.items() if not c.active],
+        constraints=constraints,
+        events=fired,
+        solution=solution,
+        qps=list(solution.qps),
+    )
+
+
+def save_qps(snap: Snapshot, directory: Path) -> list[Path]:
+    """Write each level's QP to ``directory/level<k>.npz`` (replay with ``QP.load``)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    return [qp.save(directory / f"level{k}.npz") for k, qp in enumerate(snap.qps)]
