@@ -47,7 +47,7 @@ from lqpscen.walk.pose import (
     check_foot,
     other_foot,
 )
-from lqpscen.walk.profiles import Profile, check_profile, progress
+from lqpscen.walk.profiles import Profile, check_profile, progress, progress_scalar
 from lqpscen.walk.support import Footprint, convex_hull
 from lqpscen.walk.swing import SwingSample, SwingTrajectory
 
@@ -62,6 +62,13 @@ def _check_duration(value: float, what: str, *, allow_zero: bool = False) -> flo
         bound = ">= 0" if allow_zero else "> 0"
         raise CompileError(f"{what}: must be a finite duration {bound} s, got {value}")
     return float(value)
+
+
+def _tick(t: float) -> float:
+    """Round a phase boundary to 1e-12 s, so sums of durations land on the instants one
+    writes (0.6 + 0.2 * 11 is 2.8, not 2.8000000000000003) and a control clock at
+    ``k * dt`` sees each switch at the step one expects."""
+    return round(t, 12)
 
 
 @dataclass(frozen=True, eq=False)
@@ -297,7 +304,7 @@ class FootstepPlan:
         t = self.start_time
         phases = [Phase("double", "hold", -math.inf, t, dict(poses), centre, centre)]
         first_stance = other_foot(self.steps[0].foot)
-        t_next = t + self.initial_double_support
+        t_next = _tick(t + self.initial_double_support)
         phases.append(Phase("double", "initial", t, t_next, dict(poses), centre, on(first_stance)))
         t = t_next
         last = len(self.steps) - 1
@@ -308,39 +315,41 @@ class FootstepPlan:
             start = poses[swing_foot]
             end = step.landing_pose(start)
             height = self.swing_height if step.swing_height is None else step.swing_height
-            swing = SwingTrajectory(start, end, t, t + single, height, self.lift_fraction)
+            t_next = _tick(t + single)
+            swing = SwingTrajectory(start, end, t, t_next, height, self.lift_fraction)
             phases.append(
                 Phase(
-                    "single", "single", t, t + single, dict(poses), on(stance), on(stance),
+                    "single", "single", t, t_next, dict(poses), on(stance), on(stance),
                     swing_foot=swing_foot, swing=swing, step_index=i,
                 )
             )  # fmt: skip
-            t += single
+            t = t_next
             poses[swing_foot] = end
             if i < last:
                 double = step.double_support or self.double_support
                 next_stance = other_foot(self.steps[i + 1].foot)
+                t_next = _tick(t + double)
                 phases.append(
                     Phase(
-                        "double", "double", t, t + double, dict(poses), on(stance),
+                        "double", "double", t, t_next, dict(poses), on(stance),
                         on(next_stance), step_index=i,
                     )
                 )  # fmt: skip
-                t += double
+                t = t_next
             else:
                 double = self.final_double_support
+                t_next = _tick(t + double)
                 phases.append(
                     Phase(
-                        "double", "final", t, t + double, dict(poses), on(stance), centre,
+                        "double", "final", t, t_next, dict(poses), on(stance), centre,
                         step_index=i,
                     )
                 )  # fmt: skip
-                t += double
+                t = t_next
         if self.settle_time > 0.0:
-            phases.append(
-                Phase("double", "settle", t, t + self.settle_time, dict(poses), centre, centre)
-            )
-            t += self.settle_time
+            t_next = _tick(t + self.settle_time)
+            phases.append(Phase("double", "settle", t, t_next, dict(poses), centre, centre))
+            t = t_next
         phases.append(Phase("double", "hold", t, math.inf, dict(poses), centre, centre))
         return tuple(phases)
 
@@ -414,7 +423,7 @@ class FootstepPlan:
         a, b = phase.share_begin[name], phase.share_end[name]
         if a == b:
             return a
-        s = float(progress(self.zmp_transition, (t - phase.t_begin) / phase.duration)[0])
+        s = progress_scalar(self.zmp_transition, (t - phase.t_begin) / phase.duration)
         return a + (b - a) * s
 
     def contact_switches(self) -> tuple[ContactSwitch, ...]:

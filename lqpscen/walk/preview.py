@@ -333,8 +333,15 @@ class PreviewTracker:
     """The preview controller running along a footstep plan, one period per call.
 
     Samples the plan's ZMP reference once at ``t0 + k dt`` (k = 0 ... past the
-    plan's end plus the horizon) and slides the window. ``com_xy`` defaults to
-    the reference at ``t0`` (the CoM at rest over the centre of the feet).
+    plan's end plus the horizon) and slides the window. The model starts at
+    rest at ``com_xy`` (default: the reference at ``t0``, the centre of the
+    feet), or from ``state`` if given (e.g. the measured CoM after getting up).
+
+    Start the tracker at least 1 s (better a horizon) before the plan's
+    ``start_time``: the CoM must begin to move before the ZMP does, and with
+    less lead the first shift is tracked worse (measured with z_c = 0.53 m,
+    1.6 s horizon: peak ZMP error 0.6 mm with 1 s of lead, 5 mm with 0.5 s,
+    42 mm with none).
     """
 
     def __init__(
@@ -343,6 +350,7 @@ class PreviewTracker:
         plan: FootstepPlan,
         t0: float,
         com_xy: ArrayLike | None = None,
+        state: CartTableState | None = None,
     ) -> None:
         self.controller = controller
         self.plan = plan
@@ -353,7 +361,7 @@ class PreviewTracker:
             self.t0 + dt * np.arange(n_plan + controller.n_preview + 1)
         )
         start = self.reference[0] if com_xy is None else com_xy
-        self.state = CartTableState.at_rest(start)
+        self.state = CartTableState.at_rest(start) if state is None else state
         self.k = 0
 
     @property

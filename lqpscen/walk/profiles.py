@@ -74,3 +74,36 @@ def bump(tau: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
     # d/dt [t^2 u^2 (1 - 2t)] = 2t u^2 (1-2t) - 2 t^2 u (1-2t) - 2 t^2 u^2
     d2b = 192.0 * (2.0 * t * u * (u - t) ** 2 - 2.0 * t**2 * u**2)
     return b, db, d2b
+
+
+def min_jerk_scalar(tau: float) -> tuple[float, float, float]:
+    """:func:`min_jerk` for one float, without numpy (the control loop calls it every step)."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0
+    u = 1.0 - tau
+    return (
+        tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau)),
+        30.0 * tau * tau * u * u,
+        60.0 * tau * u * (1.0 - 2.0 * tau),
+    )
+
+
+def bump_scalar(tau: float) -> tuple[float, float, float]:
+    """:func:`bump` for one float, without numpy."""
+    if tau <= 0.0 or tau >= 1.0:
+        return 0.0, 0.0, 0.0
+    u = 1.0 - tau
+    return (
+        64.0 * tau**3 * u**3,
+        192.0 * tau * tau * u * u * (u - tau),
+        192.0 * (2.0 * tau * u * (u - tau) ** 2 - 2.0 * tau * tau * u * u),
+    )
+
+
+def progress_scalar(profile: Profile, tau: float) -> float:
+    """Progress ``s`` of :func:`progress` for one float, without numpy."""
+    if profile == "min_jerk":
+        return min_jerk_scalar(tau)[0]
+    return min(max(tau, 0.0), 1.0)

@@ -91,7 +91,7 @@ def convex_hull(points: ArrayLike) -> FloatArray:
     xy = _points(points, "support points", (2, 3))[:, :2]
     if xy.shape[0] == 0:
         raise CompileError("support polygon: needs at least one contact point, got none")
-    pts = sorted({(float(x), float(y)) for x, y in xy})
+    pts: list[tuple[float, float]] = sorted({(x, y) for x, y in xy.tolist()})
     if len(pts) <= 2:
         return np.array(pts)
 
@@ -135,13 +135,21 @@ def signed_distance(point: ArrayLike, polygon: ArrayLike) -> float:
         return -float(np.linalg.norm(p - poly[0]))
     if m == 2:
         return -_segment_distance(p, poly[0], poly[1])
-    edges = np.roll(poly, -1, axis=0) - poly
-    lengths = np.linalg.norm(edges, axis=1)
-    # Left-hand normal of a counter-clockwise edge points inside.
-    inward = np.stack([-edges[:, 1], edges[:, 0]], axis=1) / lengths[:, None]
-    heights = np.einsum("ij,ij->i", p - poly, inward)
-    if np.all(heights >= 0.0):
-        return float(heights.min())
+    # Plain floats: a handful of vertices, called every control step.
+    px, py = float(p[0]), float(p[1])
+    verts: list[tuple[float, float]] = [(x, y) for x, y in poly.tolist()]
+    margin = math.inf
+    outside = False
+    for i in range(m):
+        ax, ay = verts[i]
+        bx, by = verts[(i + 1) % m]
+        ex, ey = bx - ax, by - ay
+        # Left-hand normal of a counter-clockwise edge points inside.
+        height = ((px - ax) * -ey + (py - ay) * ex) / math.hypot(ex, ey)
+        outside = outside or height < 0.0
+        margin = min(margin, height)
+    if not outside:
+        return margin
     return -min(_segment_distance(p, poly[i], poly[(i + 1) % m]) for i in range(m))
 
 
@@ -167,4 +175,4 @@ class Footprint:
         hx, hy = 0.5 * self.length, 0.5 * self.width
         ox, oy = self.offset
         local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) + [ox, oy]
-        return np.array([pose.to_world_xy(c) for c in local])
+        return pose.position[:2] + local @ pose.rotation[:2, :2].T

@@ -28,7 +28,7 @@ import numpy as np
 
 from lqpscen.errors import CompileError
 from lqpscen.walk.pose import FloatArray, FootPose, rotation_z, wrap_angle
-from lqpscen.walk.profiles import bump, min_jerk
+from lqpscen.walk.profiles import bump_scalar, min_jerk_scalar
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,8 +119,8 @@ class SwingTrajectory:
         tau = (t - self.t_begin) / duration
         travel = 1.0 - 2.0 * self.lift_fraction
         sigma = (tau - self.lift_fraction) / travel
-        s, ds, d2s = (float(v) for v in min_jerk(sigma))
-        b, db, d2b = (float(v) for v in bump(tau))
+        s, ds, d2s = min_jerk_scalar(sigma)
+        b, db, d2b = bump_scalar(tau)
         t_travel = travel * duration
         vel_scale, acc_scale = 1.0 / t_travel, 1.0 / t_travel**2
 

@@ -118,6 +118,8 @@ def test_timeline_is_contiguous_and_timed_as_asked() -> None:
         if i < 3:
             assert switches[2 * i + 2].time - touch.time == pytest.approx(0.2)
     assert switches[0].time == pytest.approx(1.0)
+    # Boundaries are the decimal sums one wrote, not float drift (2.8, not 2.8000000000000003).
+    assert [s.time for s in switches][-3:] == [3.2, 3.4, 4.0]
 
 
 def test_support_swing_and_shares_at_every_instant() -> None:
