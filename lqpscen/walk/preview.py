@@ -36,8 +36,8 @@ given (the receding horizon of the paper), and the law is shift invariant
 accumulation of the increments: a constant disturbance leaves no ZMP error.
 
 Period and weights. The gains are computed once, for the period ``dt`` (the
-control period, 1 ms, by default: the state needs no interpolation and the
-preview sum of 1600 gains for 1.6 s costs a few microseconds). The weights are
+control period, 1 ms, by default: the state needs no interpolation, and one
+step with 1600 preview gains for 1.6 s costs about 30 us in Python). The weights are
 given as for Kajita's period ``weights_period = 5 ms`` (``Qe = 1``,
 ``R = 1e-6``) and rescaled to ``dt``: the sums above approximate
 ``(1/T) int (Qe e^2 + T^2 R u'^2 + T^2 Qx x'^2) dt``, so ``R`` and ``Qx`` are
@@ -45,16 +45,27 @@ multiplied by ``(weights_period / dt)^2``, which keeps the closed-loop poles in
 continuous time (and the motion) the same whatever ``dt``. Set
 ``weights_period = dt`` to pass raw weights.
 
-Closing the loop on the robot (recommended). Run the preview model open loop,
-its state advanced by :meth:`step` each control period, and give the CoM task
-its state as reference: ``c''_des = c''_model + Kp (c_model - c) + Kd (c'_model - c')``
-(paper eq. 11). The preview's state gains are large (``G_x`` ~ 1e5 at 1 ms),
-so feeding the measured ``c, c'`` into the model at every step makes the
-commanded acceleration follow the measurement noise. If the robot drifts from
-the model (push, model error), re-initialise the model from the measurement
-with :meth:`CartTableState.with_measurement` (keeping the model's ``c''`` and
-the error sum) when the error exceeds a threshold, or every step with a
-filtered measurement; the integral term then absorbs constant biases.
+Closing the loop on the robot. Two ways, both supported:
+
+- open loop (recommended to start with): run the preview model on its own,
+  its state advanced by :meth:`PreviewController.step` each control period, and
+  give the CoM task that state as reference,
+  ``c''_des = c''_model + Kp (c_model - c) + Kd (c'_model - c')`` (paper
+  eq. 11), with the step's ``com``, ``com_velocity`` (the model at the start
+  of the period) and ``com_acceleration``. The reference is
+  smooth whatever the sensors do, and the CoM task's gains set the stiffness;
+  but a push or a model error is only fought by the PD, the plan is not
+  re-optimised.
+- measured: re-initialise the model from the measured CoM and CoM velocity
+  before every step (:meth:`CartTableState.with_measurement`, or
+  ``PreviewTracker.step(measured_com, measured_velocity)``), keeping the
+  model's ``c''`` and memory, and use ``com_acceleration`` directly (with a
+  small PD on top if wished). The preview then re-plans from where the robot
+  is; the increments carry integral action, so a constant push or a 10% CoM
+  height error still ends with the ZMP centred (tested). It feeds measurement
+  noise through like a PD of roughly Kp = 180 1/s^2 and Kd = 42 1/s (measured
+  at 1 ms, z_c = 0.53 m: 0.1 mm of CoM noise gives 0.018 m/s^2 rms of
+  acceleration, 1 mm/s of velocity noise 0.042 m/s^2).
 """
 
 from __future__ import annotations
@@ -229,8 +240,10 @@ class PreviewStep:
     period; ``state`` the model state one period later; ``com_acceleration``
     (m/s^2) the mean CoM acceleration over the period, ``c'' + u T / 2`` — the
     constant acceleration that reproduces the model's velocity change, to use as
-    the CoM task's desired acceleration; ``zmp`` (m) the model ZMP ``C x_k`` at
-    the start of the period and ``zmp_error`` ``C x_k - p_ref,k``.
+    the CoM task's desired acceleration; ``com`` (m) and ``com_velocity``
+    (m/s) the model state at the start of the period (the CoM task's reference
+    position and velocity for this control step); ``zmp`` (m) the model ZMP
+    ``C x_k`` at the start of the period and ``zmp_error`` ``C x_k - p_ref,k``.
     """
 
     jerk: FloatArray
@@ -238,6 +251,8 @@ class PreviewStep:
     com_acceleration: FloatArray
     zmp: FloatArray
     zmp_error: FloatArray
+    com: FloatArray
+    com_velocity: FloatArray
 
 
 class PreviewController:
@@ -326,6 +341,8 @@ class PreviewController:
             com_acceleration=state.x[2] + jerk * (0.5 * self.model.dt),
             zmp=zmp,
             zmp_error=error,
+            com=state.x[0].copy(),
+            com_velocity=state.x[1].copy(),
         )
 
 

@@ -251,6 +251,8 @@ def test_mean_acceleration_reproduces_the_model_velocity() -> None:
         np.testing.assert_allclose(
             out.state.com_velocity, before.com_velocity + out.com_acceleration * pc.dt, atol=1e-12
         )
+        np.testing.assert_array_equal(out.com, before.com)
+        np.testing.assert_array_equal(out.com_velocity, before.com_velocity)
 
 
 def test_measured_feedback_walks_against_a_push_with_a_wrong_com_height() -> None:
