@@ -8,12 +8,18 @@ exceptions to exit codes in one place (:func:`main`).
 from __future__ import annotations
 
 import importlib
+import os
 import pkgutil
 import sys
 
-import typer
+# Runs must be bit-identical on one machine: one BLAS/OpenMP thread, set before
+# numpy (or anything linking BLAS) is imported by a command.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from lqpscen.errors import LqpscenError
+import typer  # noqa: E402
+
+from lqpscen.errors import LqpscenError  # noqa: E402
 
 app = typer.Typer(
     name="lqpscen",
