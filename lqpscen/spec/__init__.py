@@ -54,5 +54,9 @@ def dumps(scenario: Scenario, fmt: Format = "toml") -> str:
     from ruamel.yaml import YAML
 
     buf = io.StringIO()
-    YAML(typ="safe", pure=True).dump(data, buf)
+    yaml = YAML(typ="safe", pure=True)
+    yaml.default_flow_style = False
+    # Keep the document's order: task order is the order the compiler sees.
+    yaml.representer.sort_base_mapping_type_on_output = False  # type: ignore[attr-defined]
+    yaml.dump(data, buf)
     return buf.getvalue()

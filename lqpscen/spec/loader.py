@@ -33,7 +33,7 @@ def dotted(path: Key) -> str:
             out += f"[{p}]"
         else:
             out += f".{p}" if out else str(p)
-    return out or "(document)"
+    return out or "top level"
 
 
 def describe(value: Any) -> str:
@@ -98,7 +98,7 @@ def _step(tp: Any, elem: str | int) -> Any:
             inner = _union_members(m)
             for mm in [m, *inner]:
                 if _tag_of(mm) == elem:
-                    return _unwrap(mm)
+                    return mm  # keep its metadata (lengths, bounds) for the messages
         return None
     for m in members:
         m = _unwrap(m)
@@ -120,8 +120,8 @@ def _step(tp: Any, elem: str | int) -> Any:
     return None
 
 
-def _type_at(loc: tuple[Any, ...]) -> Any:
-    tp: Any = models.Scenario
+def _type_at(loc: tuple[Any, ...], root: Any = None) -> Any:
+    tp: Any = models.Scenario if root is None else root
     for elem in loc:
         if tp is None:
             return None
@@ -130,8 +130,8 @@ def _type_at(loc: tuple[Any, ...]) -> Any:
     return tp
 
 
-def _model_at(loc: tuple[Any, ...]) -> type[BaseModel] | None:
-    tp = _type_at(loc)
+def _model_at(loc: tuple[Any, ...], root: Any = None) -> type[BaseModel] | None:
+    tp = _type_at(loc, root)
     for m in _union_members(tp) if tp is not None else []:
         m = _unwrap(m)
         if isinstance(m, type) and issubclass(m, BaseModel):
@@ -173,20 +173,24 @@ def _choices(expected: str) -> list[str]:
     return re.findall(r"'([^']*)'", expected)
 
 
-def _message(err: Any, path: Key, data: Any) -> tuple[str, bool | Key]:
+def _message(err: Any, path: Key, root: Any = None, prefix: Key = ()) -> tuple[str, bool | Key]:
     """(message, where to point) for one pydantic error: True = at the key,
-    False = at the value, or the key path whose value to point at."""
+    False = at the value, or the key path whose value to point at. ``root`` is the
+    validated type (default: Scenario) and ``prefix`` the key path of its value."""
     typ = err["type"]
     ctx = err.get("ctx") or {}
     inp = err.get("input")
     loc = tuple(err["loc"])
+    path = (*prefix, *path)
     where = dotted(path)
     if typ == "missing":
         return f"{dotted(path[:-1])}: missing required key '{path[-1]}'", True
     if typ == "extra_forbidden":
-        model = _model_at(loc[:-1])
+        model = _model_at(loc[:-1], root)
         valid = sorted(model.model_fields) if model is not None else []
         hint = did_you_mean(str(path[-1]), valid)
+        if not hint and valid:
+            hint = f"; valid: {', '.join(valid)}"
         return f"{dotted(path[:-1])}: unknown key '{path[-1]}'{hint}", True
     if typ == "literal_error":
         valid = _choices(str(ctx.get("expected", "")))
@@ -194,7 +198,7 @@ def _message(err: Any, path: Key, data: Any) -> tuple[str, bool | Key]:
         hint = did_you_mean(inp, valid) if isinstance(inp, str) else ""
         return f"{where}: unknown value {shown}{hint}; valid: {', '.join(valid)}", False
     if typ in ("union_tag_not_found", "union_tag_invalid"):
-        fn = _discriminator_of(_type_at(loc))
+        fn = _discriminator_of(_type_at(loc, root))
         if fn is models._task_tag:
             kinds = ", ".join(models.TASK_KINDS)
             if not isinstance(inp, dict):
@@ -231,11 +235,12 @@ def _message(err: Any, path: Key, data: Any) -> tuple[str, bool | Key]:
     if typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<"}.get(typ, "<=")
         bound = next(iter(ctx.values())) if ctx else "?"
-        return f"{where}: must be {op} {bound}, got {inp}", False
+        shown = f"{bound:g}" if isinstance(bound, int | float) else str(bound)
+        return f"{where}: must be {op} {shown}, got {inp}", False
     if typ in ("too_short", "too_long"):
         lo, actual = ctx.get("min_length"), ctx.get("actual_length")
         hi = ctx.get("max_length")
-        model = _type_at(loc)
+        model = _type_at(loc, root)
         lo = lo if lo is not None else _len_bound(model, "min_length")
         hi = hi if hi is not None else _len_bound(model, "max_length")
         if lo is not None and lo == hi:
@@ -249,8 +254,8 @@ def _message(err: Any, path: Key, data: Any) -> tuple[str, bool | Key]:
     if typ == "string_pattern_mismatch":
         if "[key]" in loc:
             return (
-                f"{dotted(path)}: invalid name '{path[-1]}': use letters, digits, '_' or '-', "
-                "starting with a letter or '_'",
+                f"{dotted(path[:-1])}: invalid name '{path[-1]}': use letters, digits, '_' or "
+                "'-', starting with a letter or '_'",
                 True,
             )
         if str(ctx.get("pattern", "")).startswith("^x?y?z?"):
@@ -284,7 +289,7 @@ def diagnostics_from(exc: ValidationError, doc: Document) -> list[Diagnostic]:
     seen: set[tuple[int, int, str]] = set()
     for err in exc.errors(include_url=False):
         path, _missing = _raw_path(tuple(err["loc"]), doc.data)
-        msg, at_key = _message(err, path, doc.data)
+        msg, at_key = _message(err, path)
         if isinstance(at_key, tuple):
             line, col = doc.positions.value(at_key)
         else:

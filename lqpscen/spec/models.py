@@ -204,10 +204,16 @@ class ControllerSpec(SpecModel):
         description="'weighted': one QP, Σ αᵢδᵢ² (§4.1); 'hierarchical': one QP per level (§4.2)",
     )
     dt: float = Field(default=0.002, gt=0, description="control period (s)")
-    joint_limits: JointLimitSettings = Field(default_factory=JointLimitSettings)
-    velocity_limits: VelocityLimitSettings = Field(default_factory=VelocityLimitSettings)
-    regularisation: Regularisation = Field(default_factory=Regularisation)
-    solver: SolverSettings = Field(default_factory=SolverSettings)
+    joint_limits: JointLimitSettings = Field(
+        default_factory=JointLimitSettings, description="joint position limits (eq. 3)"
+    )
+    velocity_limits: VelocityLimitSettings = Field(
+        default_factory=VelocityLimitSettings, description="joint velocity limits (eq. 4)"
+    )
+    regularisation: Regularisation = Field(
+        default_factory=Regularisation, description="torque and force regularisation (eq. 12)"
+    )
+    solver: SolverSettings = Field(default_factory=SolverSettings, description="QP solver")
 
 
 # --------------------------------------------------------------------------- simulation
@@ -229,7 +235,7 @@ class SimulationSpec(SpecModel):
         default=0.001, gt=0, description="simulation step (s); controller.dt is a multiple"
     )
     gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="gravity (m/s²)")
-    ground: Ground = Field(default_factory=Ground)
+    ground: Ground = Field(default_factory=Ground, description="ground plane")
 
 
 # --------------------------------------------------------------------------- world
@@ -275,7 +281,7 @@ class WorldObject(SpecModel):
     Free objects have the uniform-density inertia of their shape."""
 
     name: Name = Field(description="object name, referred to as 'name' or 'name.point'")
-    shape: Shape
+    shape: Shape = Field(description="geometry (m)")
     mass: float | None = Field(default=None, gt=0, description="mass (kg); required unless fixed")
     fixed: bool = Field(default=False, description="welded to the world")
     pose: Pose = Field(description="initial pose of the object's centre (m, rad)")
@@ -359,6 +365,10 @@ def _ref_tag(v: Any) -> str | None:
     return "ref=fixed"
 
 
+def _value_or_name_tag(v: Any) -> str:
+    return "ref=name" if isinstance(v, str) else "ref=value"
+
+
 def _zero3() -> list[float]:
     return [0.0, 0.0, 0.0]
 
@@ -377,7 +387,12 @@ def _make_refs(
         __doc__=f"A constant target ({unit}).",
         target=(value_type, Field(description=target_desc)),
     )
-    traj_target: Any = (value_type | str) if attached else value_type
+    traj_target: Any = value_type
+    if attached:
+        traj_target = Annotated[
+            Union[Annotated[value_type, Tag("ref=value")], Annotated[PointName, Tag("ref=name")]],  # noqa: UP007
+            Discriminator(_value_or_name_tag),
+        ]
     trajectory = create_model(
         f"Trajectory{suffix}",
         __base__=SpecModel,
@@ -455,7 +470,7 @@ class PostureTask(TaskBase):
     """Joint-space posture: ``err_p = q_ref − q`` on the listed joints (all actuated joints
     when omitted); the reference defaults to the initial posture (rad)."""
 
-    kind: Literal["posture"] = "posture"
+    kind: Literal["posture"] = Field(default="posture", description="task kind")
     joints: list[str] | None = Field(default=None, description="controlled joints; omitted: all")
     position: PostureRef | None = Field(  # type: ignore[valid-type]
         None,
@@ -466,7 +481,7 @@ class PostureTask(TaskBase):
 class JointTask(TaskBase):
     """One joint: ``err_p = q_ref − q`` (rad)."""
 
-    kind: Literal["joint"] = "joint"
+    kind: Literal["joint"] = Field(default="joint", description="task kind")
     joint: str = Field(description="controlled joint")
     position: JointRef | None = Field(  # type: ignore[valid-type]
         None, description="reference (rad); omitted: the initial position"
@@ -477,7 +492,7 @@ class FrameTask(TaskBase):
     """A robot frame's position (m, world axes) and/or orientation; the orientation error
     is the imaginary part of the error quaternion (paper §3.2). Axis masks select rows."""
 
-    kind: Literal["frame"] = "frame"
+    kind: Literal["frame"] = Field(default="frame", description="task kind")
     frame: str = Field(description="controlled robot frame")
     position: PositionRef | None = Field(default=None, description="position reference (m)")  # type: ignore[valid-type]
     orientation: OrientationRef | None = Field(  # type: ignore[valid-type]
@@ -496,7 +511,7 @@ class FrameTask(TaskBase):
 class ComTask(TaskBase):
     """The centre of mass: ``err_p = c_ref − c`` (m, world axes)."""
 
-    kind: Literal["com"] = "com"
+    kind: Literal["com"] = Field(default="com", description="task kind")
     position: PositionRef | None = Field(  # type: ignore[valid-type]
         None, description="reference (m); omitted: the initial CoM"
     )
@@ -550,8 +565,14 @@ class FootSpec(SpecModel):
 class Feet(SpecModel):
     """Both feet."""
 
-    left: FootSpec = Field(default_factory=lambda: FootSpec(frame="l_sole", contact="left_foot"))
-    right: FootSpec = Field(default_factory=lambda: FootSpec(frame="r_sole", contact="right_foot"))
+    left: FootSpec = Field(
+        default_factory=lambda: FootSpec(frame="l_sole", contact="left_foot"),
+        description="left foot (default: frame l_sole, contact left_foot)",
+    )
+    right: FootSpec = Field(
+        default_factory=lambda: FootSpec(frame="r_sole", contact="right_foot"),
+        description="right foot (default: frame r_sole, contact right_foot)",
+    )
 
 
 class SwingSettings(SpecModel):
@@ -578,7 +599,7 @@ class WalkTask(TaskBase):
     may give their own touch-down ``time``). The ZMP reference moves to the stance foot
     during each double support (Kajita et al. 2003)."""
 
-    kind: Literal["walk"] = "walk"
+    kind: Literal["walk"] = Field(default="walk", description="task kind")
     footsteps: list[Footstep] | None = Field(
         default=None, min_length=1, description="explicit plan"
     )
@@ -600,9 +621,11 @@ class WalkTask(TaskBase):
         gt=0,
         description="cart-table CoM height (m); omitted: the CoM height at activation",
     )
-    preview: PreviewSettings = Field(default_factory=PreviewSettings)
-    swing: SwingSettings = Field(default_factory=SwingSettings)
-    feet: Feet = Field(default_factory=Feet)
+    preview: PreviewSettings = Field(
+        default_factory=PreviewSettings, description="ZMP preview controller"
+    )
+    swing: SwingSettings = Field(default_factory=SwingSettings, description="swing-foot tasks")
+    feet: Feet = Field(default_factory=Feet, description="sole frames and contacts")
 
     @model_validator(mode="after")
     def _one_plan(self) -> WalkTask:

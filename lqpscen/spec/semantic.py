@@ -24,7 +24,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from lqpscen.errors import Diagnostic, ModelError, SpecError, did_you_mean, unknown_name
 from lqpscen.spec import models as m
-from lqpscen.spec.loader import dotted
+from lqpscen.spec.loader import _message, _raw_path, dotted
 from lqpscen.spec.robot_names import RobotNames, builtin_urdf, robot_names
 from lqpscen.spec.source import Document, Key
 
@@ -34,15 +34,17 @@ _REF_ADAPTERS: dict[str, TypeAdapter[Any]] = {}
 INITIAL = "initial"
 
 
+_REF_TYPES: dict[str, Any] = {
+    "position": m.PositionRef,
+    "orientation": m.OrientationRef,
+    "joint": m.JointRef,
+    "posture": m.PostureRef,
+}
+
+
 def _adapter(name: str) -> TypeAdapter[Any]:
     if name not in _REF_ADAPTERS:
-        tp = {
-            "position": m.PositionRef,
-            "orientation": m.OrientationRef,
-            "joint": m.JointRef,
-            "posture": m.PostureRef,
-        }[name]
-        _REF_ADAPTERS[name] = TypeAdapter(tp)
+        _REF_ADAPTERS[name] = TypeAdapter(_REF_TYPES[name])
     return _REF_ADAPTERS[name]
 
 
@@ -70,13 +72,16 @@ class _Checker:
     # ------------------------------------------------------------------ helpers
 
     def err(self, key: Key, message: str, at_key: bool = False) -> None:
+        """A diagnostic at ``key`` whose message starts with the dotted key."""
+        self.emit(key, f"{dotted(key)}: {message}", at_key)
+
+    def emit(self, key: Key, message: str, at_key: bool = False) -> None:
+        """A diagnostic at ``key`` with ``message`` as it is."""
         line, col = (0, 0)
         if self.doc is not None:
             pos = self.doc.positions
             line, col = pos.key(key) if at_key else pos.value(key)
-        self.found.append(
-            Diagnostic(self.path, line, col, f"{dotted(key)}: {message}", dotted(key))
-        )
+        self.found.append(Diagnostic(self.path, line, col, message, dotted(key)))
 
     def joint(self, key: Key, name: str) -> bool:
         if self.robot is not None and name not in self.robot.joints:
@@ -101,9 +106,12 @@ class _Checker:
                 self.err(key, unknown_name("object", obj_name, self.objects))
                 return False
             if pt not in obj.points:
-                msg = unknown_name(f"point of object '{obj_name}':", pt, obj.points)
                 valid = ", ".join(obj.points) or "none defined"
-                self.err(key, f"{msg.replace(': ', ' ', 1)}; valid: {valid}")
+                self.err(
+                    key,
+                    f"unknown point '{pt}' of object '{obj_name}'"
+                    f"{did_you_mean(pt, obj.points)}; valid: {valid}",
+                )
                 return False
             return True
         if object_point_only:
@@ -118,9 +126,9 @@ class _Checker:
             return False
         return True
 
-    def time(self, key: Key, t: float, what: str = "time") -> None:
+    def time(self, key: Key, t: float, what: str = "fires") -> None:
         if t > self.duration + 1e-12:
-            self.err(key, f"{what} {t:g} s is after the end of the scenario ({self.duration:g} s)")
+            self.err(key, f"{what} at {t:g} s, after the end of the scenario ({self.duration:g} s)")
 
     # ------------------------------------------------------------------ sections
 
@@ -185,12 +193,11 @@ class _Checker:
                 if c.body not in self.robot.bodies:
                     self.err((*key, "body"), unknown_name("body", c.body, self.robot.bodies))
                 elif c.points is None and c.body not in self.robot.collision_bodies:
+                    n = len(self.robot.collision_bodies)
                     self.err(
                         (*key, "body"),
                         f"body '{c.body}' has no collision geometry to take contact points from; "
-                        "list 'points' or choose one of "
-                        + ", ".join(sorted(self.robot.collision_bodies)[:6])
-                        + ", ...",
+                        f"list its 'points' or use one of the {n} bodies that have some",
                     )
             if math.sqrt(sum(x * x for x in c.normal)) < 1e-9:
                 self.err((*key, "normal"), "the contact normal must not be zero")
@@ -250,9 +257,9 @@ class _Checker:
             else:
                 self.point((*key, "target"), target)
         if isinstance(ref, m.TrajectoryPosition | m.TrajectoryOrientation | m.TrajectoryJoint):
-            self.time((*key, "duration"), ref.duration, "duration")
+            self.time((*key, "duration"), ref.duration, "the trajectory ends")
         if isinstance(ref, m.TrajectoryPosture):
-            self.time((*key, "duration"), ref.duration, "duration")
+            self.time((*key, "duration"), ref.duration, "the trajectory ends")
         values: list[tuple[Key, Any]] = []
         if hasattr(ref, "waypoints"):
             last = -1.0
@@ -264,7 +271,7 @@ class _Checker:
                         f"waypoint times must increase ({wp.time:g} s ≤ {last:g} s)",
                     )
                 last = wp.time
-                self.time((*wkey, "time"), wp.time, "waypoint time")
+                self.time((*wkey, "time"), wp.time, "the waypoint is")
                 values.append(((*wkey, "value"), wp.value))
             self._check_values(values, kind)
         if kind == "posture" and isinstance(target, dict):
@@ -321,7 +328,7 @@ class _Checker:
             n_end = steps * t.step_duration
         start = self._activation_time(str(key[1]))
         if start is not None:
-            self.time(key, start + t.start + n_end, "the walk's last step ends at")
+            self.time(key, start + t.start + n_end, "the last step ends")
 
     def _activation_time(self, task: str) -> float | None:
         t = self.s.tasks.get(task)
@@ -358,7 +365,7 @@ class _Checker:
                     return
                 intervals.setdefault((kind, name), []).append((at, at + over, k))
                 if over > 0:
-                    self.time((*k, "over"), at + over, "this transition ends at")
+                    self.time((*k, "over"), at + over, "the transition ends")
 
             for j, released in enumerate(ev.release or []):
                 k = (*key, "release", j)
@@ -445,16 +452,17 @@ class _Checker:
             if field not in allowed:
                 self.err(fkey, f"a {t.kind} task has no '{field}' reference", at_key=True)
                 continue
+            adapter = _adapter(allowed[field])
             try:
-                ref = _adapter(allowed[field]).validate_python(raw)
+                ref = adapter.validate_python(raw)
             except ValidationError as exc:
                 for e in exc.errors(include_url=False):
-                    loc = [x for x in e["loc"] if not (isinstance(x, str) and "=" in x)]
-                    msg = str(e.get("msg", "invalid")).removeprefix("Value error, ")
-                    if e["type"] == "extra_forbidden":
-                        msg = f"unknown key '{loc[-1]}'"
-                        loc = loc[:-1]
-                    self.err((*fkey, *loc), msg)
+                    path, _ = _raw_path(tuple(e["loc"]), raw)
+                    msg, at = _message(e, path, root=_REF_TYPES[allowed[field]], prefix=fkey)
+                    if isinstance(at, tuple):
+                        self.emit(at, msg)
+                    else:
+                        self.emit((*fkey, *path), msg, at_key=at)
                 continue
             self.check_ref(fkey, ref, allowed[field], getattr(t, "joints", None))
 
@@ -471,7 +479,7 @@ class _Checker:
                     unknown_name("contact", cond.contact_force, self.s.contacts),
                 )
         elif isinstance(cond, m.AfterCondition):
-            self.time((*key, "after"), cond.after)
+            self.time((*key, "after"), cond.after, "holds from")
         elif isinstance(cond, m.AllCondition | m.AnyCondition):
             subs = cond.all if isinstance(cond, m.AllCondition) else cond.any
             field = "all" if isinstance(cond, m.AllCondition) else "any"
