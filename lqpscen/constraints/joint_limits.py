@@ -33,28 +33,46 @@ class JointPositionLimits:
 
     The paper's trick is the horizon: looking ``h`` ahead instead of one period
     makes the joint brake early and gently (a long h) or late and hard (a short
-    h), at the cost of a conservative bound far from the limit.
+    h). But eq. 3 only bounds the position *at* ``t = h``: when it is active the
+    distance ``x`` to the limit obeys ``ẍ = −(2/h²) x − (2/h) ẋ``, an oscillator
+    with damping ratio 1/√2, and a joint arriving fast overshoots its limit
+    (by about 1 cm for 0.3 rad/s with h = 0.1 s, measured in the closed loop).
 
-    Feasibility. The two bounds of eq. 3 never cross each other, but the upper
-    bound grows like ``−2 v / h`` and ``−2 (q − q_max) / h²``: with a short
-    horizon and a joint already moving fast towards its limit (or already past
-    it after a disturbance) eq. 3 demands a deceleration that no torque within
-    eq. 2 can give, and the whole QP becomes infeasible — the controller would
-    stop exactly when it is most needed. So the demanded deceleration is
-    capped at stopping the joint within one control period ``dt``::
+    Braking (viability) bound, added to eq. 3 so that limits are never crossed:
+    with a braking deceleration ``b`` (rad/s², per joint) the joint must, after
+    one period of semi-implicit Euler (``v⁺ = v + v̇ dt``, ``q⁺ = q + v⁺ dt``),
+    still be able to stop before the limit: ``q⁺ + v⁺²/(2b) ≤ q_max``, i.e.
+    ``v⁺ ≤ −b dt + √(b² dt² + 2 b (q_max − q))`` — linear in v̇, and symmetric at
+    ``q_min``. Its default ``b = v_max / h`` (stop the fastest allowed motion
+    within the horizon) keeps the paper's meaning of h: a short horizon brakes
+    later and harder. Far from the limits eq. 3 is the tighter of the two.
 
-        v̇ ≤ max(2 (q_max − q − v h)/h², −max(v, 0)/dt)
-        v̇ ≥ min(2 (q_min − q − v h)/h², max(−v, 0)/dt)
+    Feasibility. Eq. 3 demands decelerations that grow like ``2 v / h`` and
+    ``2 (q − q_max) / h²``: with a short horizon and a joint already moving fast
+    towards its limit, or already past it after a disturbance, no torque within
+    eq. 2 can deliver them and the whole QP would become infeasible — the
+    controller would stop exactly when it is most needed. So the demanded
+    deceleration is capped at stopping the joint within one period ``dt``::
+
+        v̇ ≤ max(upper bound, −max(v, 0)/dt),   v̇ ≥ min(lower bound, max(−v, 0)/dt)
 
     The cap never allows motion further past a limit (the joint may at most keep
-    its speed away from it, or stop), and it only ever binds when the joint is
-    already past the limit or, for ``h < 2 dt``, predicted to pass it within the
-    period. ``h < dt`` is refused: the bound is then a one-period prediction
-    with the ``h²/2`` coefficient, while the simulator's semi-implicit Euler
-    moves a joint by ``v̇ dt²`` per period, so it would under-predict by half.
+    its speed away from it, or stop), and it only binds when the joint is past
+    the limit or, for ``h < 2 dt``, predicted to pass it within the period.
+    Where eq. 3 and the braking bound cross (possible only in states no
+    controller step should lead to), the braking bound wins. ``h < dt`` is
+    refused: eq. 3 is then a one-period prediction with the ``h²/2``
+    coefficient while the integrator moves a joint by ``v̇ dt²`` per period.
     """
 
-    def __init__(self, q_min: FloatArray, q_max: FloatArray, horizon: float, dt: float) -> None:
+    def __init__(
+        self,
+        q_min: FloatArray,
+        q_max: FloatArray,
+        horizon: float,
+        dt: float,
+        braking: FloatArray | None = None,
+    ) -> None:
         if not dt > 0:
             raise CompileError(f"control period dt must be positive, got {dt!r} s")
         if not horizon >= dt:
@@ -66,13 +84,41 @@ class JointPositionLimits:
         self.q_max = np.asarray(q_max, dtype=float)
         self.horizon = float(horizon)
         self.dt = float(dt)
+        self.braking = None if braking is None else np.asarray(braking, dtype=float)
+        if self.braking is not None and not np.all(self.braking > 0):
+            raise CompileError("joint braking decelerations must be positive (rad/s²)")
+
+    def horizon_bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
+        """Eq. 3 alone, as bounds on v̇ⱼ (rad/s²)."""
+        h = self.horizon
+        k = 2.0 / (h * h)
+        return Bounds(k * (self.q_min - q - v * h), k * (self.q_max - q - v * h))
+
+    def braking_bounds(self, q: FloatArray, v: FloatArray) -> Bounds | None:
+        """The viability bounds on v̇ⱼ (rad/s²), or None without braking decelerations."""
+        b = self.braking
+        if b is None:
+            return None
+        dt = self.dt
+        bdt = b * dt
+        up = np.maximum(self.q_max - q, 0.0)
+        down = np.maximum(q - self.q_min, 0.0)
+        v_hi = -bdt + np.sqrt(bdt * bdt + 2.0 * b * up)
+        v_lo = bdt - np.sqrt(bdt * bdt + 2.0 * b * down)
+        return Bounds((v_lo - v) / dt, (v_hi - v) / dt)
 
     def bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
         """Bounds on v̇ⱼ (rad/s²) at joint positions ``q`` and rates ``v``."""
-        h, dt = self.horizon, self.dt
-        k = 2.0 / (h * h)
-        lo = k * (self.q_min - q - v * h)
-        hi = k * (self.q_max - q - v * h)
+        lo, hi = self.horizon_bounds(q, v)
+        brake = self.braking_bounds(q, v)
+        if brake is not None:
+            lo = np.maximum(lo, brake.lo)
+            hi = np.minimum(hi, brake.hi)
+            crossed = lo > hi
+            if crossed.any():
+                lo[crossed] = brake.lo[crossed]
+                hi[crossed] = brake.hi[crossed]
+        dt = self.dt
         hi = np.maximum(hi, -np.maximum(v, 0.0) / dt)
         lo = np.minimum(lo, np.maximum(-v, 0.0) / dt)
         return Bounds(lo, hi)

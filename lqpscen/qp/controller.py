@@ -103,6 +103,9 @@ class ControllerSettings:
     of 10⁻³ kg·m²), which leaves the Hessian with eigenvalues near 10⁻¹⁰ in
     levels without a posture task and costs PIQP many iterations; a tiny αv
     bounds them away from zero without changing what the tasks achieve.
+    ``braking_time`` (s): the joints' braking deceleration for the viability
+    bound that keeps eq. 3 from overshooting is ``v_max / braking_time``
+    (default: the horizon h; see :class:`JointPositionLimits`).
     ``solver`` the PIQP settings, shared by every level."""
 
     mode: Literal["weighted", "hierarchical"] = "weighted"
@@ -114,6 +117,7 @@ class ControllerSettings:
     torque_regularisation: float = 1e-4
     force_regularisation: float = 1e-5
     acceleration_regularisation: float = 1e-6
+    braking_time: float | None = None
     solver: SolverSettings = field(default_factory=SolverSettings)
 
     def __post_init__(self) -> None:
@@ -257,8 +261,15 @@ class Controller:
         lim = robot.limits
         self.eom = EquationOfMotion(robot.nv, robot.n_base)
         self.torque_bounds = TorqueBounds(lim.tau_max) if s.torque_limits else None
+        braking_time = s.horizon if s.braking_time is None else s.braking_time
+        if not (np.isfinite(braking_time) and braking_time > 0):
+            raise CompileError(f"braking_time must be positive, got {braking_time!r} s")
         self.position_limits = (
-            JointPositionLimits(lim.q_min, lim.q_max, s.horizon, s.dt) if s.joint_limits else None
+            JointPositionLimits(
+                lim.q_min, lim.q_max, s.horizon, s.dt, braking=lim.v_max / braking_time
+            )
+            if s.joint_limits
+            else None
         )
         self.velocity_limits = JointVelocityLimits(lim.v_max, s.dt) if s.velocity_limits else None
         self._solvers: dict[str, Solver] = {}

@@ -1,0 +1,133 @@
+"""Eq. 3 (horizon) and eq. 4 (velocity) as bounds on v̇: the bounds are exactly
+the limits' preimage, the feasibility cap only acts past a limit, and the
+combined interval is never empty."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lqpscen.constraints import JointPositionLimits, JointVelocityLimits, combine
+from lqpscen.errors import CompileError
+
+Q_MIN = np.array([-1.0, -0.5, 0.0])
+Q_MAX = np.array([1.0, 0.5, 2.0])
+V_MAX = np.array([2.0, 5.0, 1.0])
+
+
+def test_bounds_are_the_preimage_of_the_limits() -> None:
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=0.2, dt=0.001)
+    q = np.array([0.3, -0.1, 1.0])
+    v = np.array([0.5, -0.2, 0.1])
+    lo, hi = lim.bounds(q, v)
+    np.testing.assert_allclose(lim.predicted(q, v, hi), Q_MAX, atol=1e-12)
+    np.testing.assert_allclose(lim.predicted(q, v, lo), Q_MIN, atol=1e-12)
+    inside = 0.5 * (lo + hi)
+    pred = lim.predicted(q, v, inside)
+    assert np.all((pred > Q_MIN) & (pred < Q_MAX))
+
+
+def test_velocity_bounds_are_the_preimage_of_the_limits() -> None:
+    dt = 0.002
+    v = np.array([1.5, -4.0, 0.0])
+    lo, hi = JointVelocityLimits(V_MAX, dt).bounds(v)
+    np.testing.assert_allclose(v + hi * dt, V_MAX, atol=1e-12)
+    np.testing.assert_allclose(v + lo * dt, -V_MAX, atol=1e-12)
+
+
+def test_cap_brakes_within_one_period_when_past_the_limit() -> None:
+    dt, h = 0.001, 0.01
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt)
+    q = Q_MAX + 0.2  # past the upper limit
+    v = np.array([3.0, 3.0, 3.0])  # and still moving outwards
+    lo, hi = lim.bounds(q, v)
+    raw = 2 * (Q_MAX - q - v * h) / h**2
+    assert np.all(raw < -v / dt)  # eq. 3 alone asks more than stopping in one period
+    np.testing.assert_allclose(hi, -v / dt)  # capped: stop within the period
+    assert np.all(lo <= hi)
+    # moving back in already: may keep that speed (no further push demanded)
+    lo, hi = lim.bounds(q, -v)
+    assert np.all(hi >= 0.0) and np.all(lo <= hi)
+
+
+def test_cap_is_inactive_inside_the_limits_for_long_horizons() -> None:
+    dt, h = 0.001, 0.15
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        q = rng.uniform(Q_MIN, Q_MAX)
+        v = rng.normal(scale=3.0, size=3)
+        lo, hi = lim.bounds(q, v)
+        np.testing.assert_allclose(hi, 2 * (Q_MAX - q - v * h) / h**2, rtol=1e-12)
+        np.testing.assert_allclose(lo, 2 * (Q_MIN - q - v * h) / h**2, rtol=1e-12)
+
+
+def test_horizon_shorter_than_the_period_is_refused() -> None:
+    with pytest.raises(CompileError, match="horizon"):
+        JointPositionLimits(Q_MIN, Q_MAX, horizon=0.0005, dt=0.001)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    q=st.lists(st.floats(-3, 3), min_size=3, max_size=3),
+    v=st.lists(st.floats(-20, 20), min_size=3, max_size=3),
+    h=st.floats(0.001, 0.5),
+)
+def test_combined_interval_is_never_empty(q: list[float], v: list[float], h: float) -> None:
+    dt = 0.001
+    qa, va = np.array(q), np.array(v)
+    pos = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt).bounds(qa, va)
+    vel = JointVelocityLimits(V_MAX, dt).bounds(va)
+    both = combine(pos, vel, 3)
+    assert np.all(both.lo <= both.hi)
+    # and, within the limits, it is the plain intersection of eqs. 3 and 4
+    ok = (qa >= Q_MIN) & (qa <= Q_MAX) & (np.abs(va) <= V_MAX) & (h >= 2 * dt)
+    inter_lo = np.maximum(pos.lo, vel.lo)
+    inter_hi = np.minimum(pos.hi, vel.hi)
+    nonempty = inter_lo <= inter_hi
+    np.testing.assert_array_equal(both.lo[ok & nonempty], inter_lo[ok & nonempty])
+    np.testing.assert_array_equal(both.hi[ok & nonempty], inter_hi[ok & nonempty])
+    pos_only = combine(pos, None, 3)
+    assert np.all(pos_only.lo <= pos_only.hi)
+    braked = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, braking=V_MAX / h)
+    for both in (combine(braked.bounds(qa, va), vel, 3), combine(braked.bounds(qa, va), None, 3)):
+        assert np.all(both.lo <= both.hi)
+
+
+def greedy_run(lim: JointPositionLimits, q0: float, v0: float, steps: int) -> np.ndarray:
+    """A unit double integrator (semi-implicit Euler) pushed as hard as the
+    bounds allow towards the upper limit; returns the positions visited."""
+    q, v = np.array([q0, 0.0, 1.0]), np.array([v0, 0.0, 0.0])
+    out = []
+    for _ in range(steps):
+        _, hi = lim.bounds(q, v)
+        v = v + hi * lim.dt
+        q = q + v * lim.dt
+        out.append(q[0])
+    return np.array(out)
+
+
+def test_eq3_alone_overshoots_and_the_braking_bound_prevents_it() -> None:
+    dt, h = 0.001, 0.1
+    plain = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt)
+    braked = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, braking=V_MAX / h)
+    # arriving at 1.5 rad/s, 0.1 rad before the limit
+    q_plain = greedy_run(plain, 0.9, 1.5, 1500)
+    q_braked = greedy_run(braked, 0.9, 1.5, 1500)
+    assert q_plain.max() > Q_MAX[0] + 1e-3  # the paper's eq. 3: the limit is passed
+    assert q_braked.max() <= Q_MAX[0] + 1e-12  # with braking: never
+    assert q_braked[-1] > Q_MAX[0] - 1e-3  # and the joint still goes all the way
+
+
+@settings(max_examples=80, deadline=None)
+@given(q0=st.floats(-0.99, 0.99), v0=st.floats(-2.0, 2.0), h=st.floats(0.002, 0.4))
+def test_braking_bound_keeps_viable_states_within_limits(q0: float, v0: float, h: float) -> None:
+    dt = 0.001
+    b = V_MAX / h
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, braking=b)
+    if q0 + max(v0, 0.0) ** 2 / (2 * b[0]) + abs(v0) * dt > Q_MAX[0]:
+        return  # not viable to start with: no guarantee
+    q = greedy_run(lim, q0, v0, 300)
+    assert q.max() <= Q_MAX[0] + 1e-9

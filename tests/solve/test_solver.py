@@ -1,0 +1,185 @@
+"""The QP value object and the PIQP back-end: analytic optima, save/load replay,
+in-place updates, screening, and every failure path raising SolverError."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqpscen.errors import CompileError, SolverError
+from lqpscen.solve import QP, Solver, SolverSettings
+
+INF = np.inf
+
+
+def simplex_qp(a: np.ndarray) -> QP:
+    """min ½‖x − a‖² s.t. Σx = 1, x ≥ 0 (the Euclidean projection onto the simplex)."""
+    n = a.size
+    return QP(
+        P=np.eye(n),
+        c=-a,
+        A=np.ones((1, n)),
+        b=np.ones(1),
+        G=np.zeros((0, n)),
+        h_l=np.zeros(0),
+        h_u=np.zeros(0),
+        x_l=np.zeros(n),
+        x_u=np.full(n, INF),
+        blocks={"x": slice(0, n)},
+        meta={"level": "simplex"},
+    )
+
+
+def simplex_projection(a: np.ndarray) -> np.ndarray:
+    """Closed form (Held et al.): x = max(a − θ, 0) with θ from the sorted values."""
+    u = np.sort(a)[::-1]
+    css = np.cumsum(u)
+    k = np.nonzero(u * np.arange(1, a.size + 1) > css - 1)[0][-1]
+    theta = (css[k] - 1) / (k + 1.0)
+    return np.maximum(a - theta, 0.0)
+
+
+@pytest.mark.parametrize("backend", ["dense", "sparse"])
+@pytest.mark.parametrize("screening", [True, False])
+def test_simplex_projection_matches_closed_form(backend: str, screening: bool) -> None:
+    rng = np.random.default_rng(3)
+    solver = Solver(SolverSettings(backend=backend, screening=screening), "simplex")  # type: ignore[arg-type]
+    for _ in range(5):
+        a = rng.normal(size=7)
+        res = solver.solve(simplex_qp(a))
+        assert res.status == "solved"
+        np.testing.assert_allclose(res.x, simplex_projection(a), atol=1e-7)
+    assert solver.setups == 1  # same dimensions/pattern: updated in place after the first
+
+
+def test_screening_takes_the_kkt_path_only_when_nothing_is_active() -> None:
+    # interior optimum: a already on the simplex with positive entries
+    a = np.array([0.2, 0.3, 0.5])
+    solver = Solver(SolverSettings(), "screen")
+    res = solver.solve(simplex_qp(a))
+    assert res.method == "kkt" and res.iterations == 0
+    np.testing.assert_allclose(res.x, a, atol=1e-12)
+    # an active bound: the equality-only optimum has a negative entry, PIQP must decide
+    b = np.array([1.5, 0.2, -0.9])
+    res = solver.solve(simplex_qp(b))
+    assert res.method == "piqp" and res.iterations > 0
+    np.testing.assert_allclose(res.x, simplex_projection(b), atol=1e-7)
+
+
+def test_save_load_round_trip_resolves_to_the_same_x(tmp_path: Path) -> None:
+    rng = np.random.default_rng(7)
+    n = 12
+    L = rng.normal(size=(n, n))
+    qp = QP(
+        P=L @ L.T + np.eye(n),
+        c=rng.normal(size=n),
+        A=rng.normal(size=(3, n)),
+        b=rng.normal(size=3),
+        G=rng.normal(size=(5, n)),
+        h_l=np.full(5, -INF),
+        h_u=rng.uniform(0.1, 1.0, size=5),
+        x_l=np.full(n, -2.0),
+        x_u=np.full(n, 2.0),
+        blocks={"vdot": slice(0, 8), "f/foot": slice(8, 12)},
+        meta={"level": "level 0", "time": np.float64(1.5), "tasks": ["com", "hand"]},
+    )
+    x1 = Solver(SolverSettings(screening=False)).solve(qp).x
+    path = qp.save(tmp_path / "step")
+    assert path.name == "step.npz" and path.exists()
+    loaded = QP.load(path)
+    assert loaded.blocks == qp.blocks
+    assert loaded.meta == {"level": "level 0", "time": 1.5, "tasks": ["com", "hand"]}
+    for key in ("P", "c", "A", "b", "G", "h_l", "h_u", "x_l", "x_u"):
+        np.testing.assert_array_equal(getattr(loaded, key), getattr(qp, key))
+    x2 = Solver(SolverSettings(screening=False)).solve(loaded).x
+    np.testing.assert_array_equal(x1, x2)
+
+
+def test_unreadable_qp_file_raises_solver_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip file")
+    with pytest.raises(SolverError, match="cannot read QP file"):
+        QP.load(bad)
+
+
+@pytest.mark.parametrize("key", ["P", "c", "A", "G", "b"])
+def test_non_finite_input_is_refused_before_solving(key: str) -> None:
+    qp = simplex_qp(np.array([0.1, 0.2, 0.7]))
+    if key == "G":
+        qp.G, qp.h_l, qp.h_u = np.ones((1, 3)), np.array([-INF]), np.array([1.0])
+    getattr(qp, key).flat[0] = np.nan
+    solver = Solver(SolverSettings(screening=False))
+    with pytest.raises(SolverError) as info:
+        solver.solve(qp)
+    assert info.value.status == "non_finite_input"
+    assert info.value.problem is qp
+    assert key in str(info.value)
+    assert solver.setups == 0  # PIQP never saw it
+
+
+def test_nan_bound_is_refused() -> None:
+    qp = simplex_qp(np.array([0.1, 0.2, 0.7]))
+    qp.x_u[1] = np.nan
+    with pytest.raises(SolverError, match="x_u has NaN"):
+        Solver().solve(qp)
+
+
+def test_infeasible_qp_raises_with_status_and_problem() -> None:
+    # x ≥ 0 (bounds), Σx = 1 and Σx ≤ 0.5: empty
+    qp = simplex_qp(np.array([0.1, 0.2, 0.7]))
+    qp.G, qp.h_l, qp.h_u = np.ones((1, 3)), np.array([-INF]), np.array([0.5])
+    qp.meta["level"] = "level 2"
+    with pytest.raises(SolverError) as info:
+        Solver(SolverSettings(), "level 2").solve(qp)
+    assert info.value.status == "primal_infeasible"
+    assert info.value.problem is qp
+    assert "level 2" in str(info.value) and "primal_infeasible" in str(info.value)
+
+
+def test_rows_with_two_infinite_bounds_are_left_out(capfd: pytest.CaptureFixture[str]) -> None:
+    qp = simplex_qp(np.array([2.0, -1.0, 0.3]))
+    qp.G = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 1.0]])
+    qp.h_l = np.array([-INF, -INF])
+    qp.h_u = np.array([INF, 0.5])
+    res = Solver(SolverSettings(screening=False)).solve(qp)
+    out = capfd.readouterr()
+    assert "zero" not in (out.out + out.err).lower()  # PIQP's warning about such rows
+    # with x2 + x3 ≤ 0.5 inactive at the simplex projection of a
+    np.testing.assert_allclose(res.x, simplex_projection(qp.c * -1), atol=1e-7)
+
+
+def test_shape_mismatch_is_reported() -> None:
+    qp = simplex_qp(np.array([0.1, 0.2, 0.7]))
+    qp.A = np.ones((1, 4))
+    with pytest.raises(SolverError, match="A has shape"):
+        Solver().solve(qp)
+
+
+def test_unknown_setting_is_rejected_with_the_valid_names() -> None:
+    with pytest.raises(CompileError) as info:
+        SolverSettings.from_mapping({"eps_ab": 1e-6})
+    msg = str(info.value)
+    assert "unknown solver setting 'eps_ab'" in msg
+    assert "did you mean 'eps_abs'" in msg
+    for name in SolverSettings.names():
+        assert name in msg
+
+
+def test_bad_setting_values_are_rejected() -> None:
+    with pytest.raises(CompileError, match="backend"):
+        SolverSettings.from_mapping({"backend": "qpoases"})
+    with pytest.raises(CompileError, match="eps_abs"):
+        SolverSettings.from_mapping({"eps_abs": -1.0})
+    with pytest.raises(CompileError, match="max_iter"):
+        SolverSettings.from_mapping({"max_iter": 2.5})
+    assert SolverSettings.from_mapping({"backend": "sparse", "max_iter": 50}).max_iter == 50
+
+
+def test_max_iter_reached_raises() -> None:
+    rng = np.random.default_rng(1)
+    qp = simplex_qp(rng.normal(size=20))
+    with pytest.raises(SolverError) as info:
+        Solver(SolverSettings(max_iter=1, screening=False)).solve(qp)
+    assert info.value.status == "max_iter_reached"
