@@ -192,13 +192,10 @@ class _Checker:
             if self.robot is not None:
                 if c.body not in self.robot.bodies:
                     self.err((*key, "body"), unknown_name("body", c.body, self.robot.bodies))
-                elif c.points is None and c.body not in self.robot.collision_bodies:
-                    n = len(self.robot.collision_bodies)
-                    self.err(
-                        (*key, "body"),
-                        f"body '{c.body}' has no collision geometry to take contact points from; "
-                        f"list its 'points' or use one of the {n} bodies that have some",
-                    )
+                elif c.points is None:
+                    problem = self.robot.contact_problem(c.body)
+                    if problem is not None:
+                        self.err((*key, "body"), f"{problem}; or list the contact's 'points'")
             if math.sqrt(sum(x * x for x in c.normal)) < 1e-9:
                 self.err((*key, "normal"), "the contact normal must not be zero")
 
@@ -517,7 +514,7 @@ def check(scenario: m.Scenario) -> list[Diagnostic]:
     path = scenario.source.path if scenario.source is not None else "<scenario>"
     try:
         urdf = resolve_urdf(scenario)
-        robot = robot_names(urdf, scenario.robot.base == "floating")
+        robot = robot_names(urdf, scenario.robot.base == "floating", scenario.robot.builtin)
     except ModelError as exc:
         doc = scenario._document
         key: Key = ("robot", "urdf") if scenario.robot.urdf is not None else ("robot",)
