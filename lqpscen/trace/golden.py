@@ -27,15 +27,18 @@ frames, objects, contacts; not the solver's status, iterations or timings):
 Why the defaults are stable across machines
 -------------------------------------------
 PIQP picks an AVX2 or AVX-512 build at import and BLAS libraries differ; both
-change results in the last bits. Measured here: the same dense QP solved by the
-AVX2 and the generic build differs by 1e-13 relative. A controller that keeps
-the robot stable contracts such perturbations; an unstable or switching one
-(contacts making and breaking, a fall) amplifies them like ``e^{λt}``, and no
-tolerance survives a long enough horizon. The default tolerances (1e-3 N·m on
-torques, 1e-5 rad on positions, ...) sit seven or more orders of magnitude
-above the per-step differences and well below what a 1 % change in a gain does;
-golden durations should stay short (one to a few seconds, ending before any
-contact switch that is not part of the plan) so that ``e^{λt}·1e-13`` stays
+change results in the last bits. Measured here: one dense QP solved by the AVX2
+and by the generic build differs by 1e-13 relative; in a closed loop of such
+QPs (a 6-joint toy, 0.8 s at 1 kHz) the torques differ by up to 1.1e-8 N·m,
+because each build stops its iterations at a slightly different point within
+the solver's own tolerance. A controller that keeps the robot stable contracts
+such differences; an unstable or switching one (contacts making and breaking,
+a fall) amplifies them like ``e^{λt}``, and no tolerance survives a long enough
+horizon. The default tolerances (1e-3 N·m + 1e-4 relative on torques, 1e-5 rad
+on positions, ...) sit five orders of magnitude above the measured build
+differences and well below what a 1 % change of a gain does; golden durations
+should stay short (one to a few seconds, ending before any contact switch that
+is not part of the plan) so that the amplified differences stay
 below them. ``tests/trace/test_golden.py`` checks both claims: a QP-controlled
 loop solved by PIQP's AVX2 and generic builds passes, a chaotic system
 perturbed at 1e-12 passes over a short horizon and fails over a long one.
