@@ -121,3 +121,24 @@ def test_permission_denied_is_a_located_error(
     with pytest.raises(SpecError) as info:
         load(f)
     assert str(info.value) == f"{f}: permission denied"
+
+
+def test_language_doc_example_is_a_valid_toml_1_0_scenario() -> None:
+    import re
+    import tomllib
+
+    from lqpscen.spec import validate_text
+
+    text = (ROOT / "docs" / "language.md").read_text(encoding="utf-8")
+    block = re.search(r"```toml\n(.*?)```", text, re.S)
+    assert block is not None
+    tomllib.loads(block.group(1))  # strict TOML 1.0, not only toml-rs's dialect
+    s = validate_text(block.group(1), "language.md.toml")
+    assert s.scenario.name == "box" and len(s.events) == 2
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.name)
+def test_bundled_scenarios_are_toml_1_0(path: Path) -> None:
+    import tomllib
+
+    tomllib.loads(path.read_text(encoding="utf-8"))
