@@ -1,0 +1,230 @@
+"""The rerun recording: the file verifies, its link poses are the robot's forward
+kinematics, its entity tree is the documented one; helpers against brute force."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from itertools import combinations
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqpscen.errors import ModelError, TraceError
+from lqpscen.trace import Trace, compare
+from lqpscen.trace.synthetic import synthetic_trace
+from lqpscen.viz.recording import (
+    FORCE_SCALE,
+    convex_hull_2d,
+    parse_visuals,
+    quaternions_xyzw,
+    resolve_uri,
+    write_diff_recording,
+    write_recording,
+)
+
+pin = pytest.importorskip("pinocchio")
+icub_models = pytest.importorskip("icub_models")
+
+
+@pytest.fixture(scope="module")
+def urdf() -> Path:
+    return Path(icub_models.get_model_file("iCubGazeboV2_5"))
+
+
+@pytest.fixture(scope="module")
+def model(urdf: Path) -> object:
+    return pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+
+
+@pytest.fixture(scope="module")
+def trace(model: object) -> Trace:
+    joints = list(model.names[2:])  # type: ignore[attr-defined]
+    return synthetic_trace(joints=joints, steps=60, q_amplitude=0.6, seed=4)
+
+
+@pytest.fixture(scope="module")
+def rrd(tmp_path_factory: pytest.TempPathFactory, trace: Trace, urdf: Path) -> Path:
+    return write_recording(trace, tmp_path_factory.mktemp("rec") / "recording.rrd", urdf)
+
+
+def _chunks(path: Path) -> dict[str, list[object]]:
+    from rerun.chunk import RrdReader
+
+    out: dict[str, list[object]] = {}
+    for chunk in RrdReader(path).stream().to_chunks():
+        out.setdefault(str(chunk.entity_path), []).append(chunk)
+    return out
+
+
+def _column(chunks: list[object], suffix: str) -> tuple[np.ndarray, np.ndarray]:
+    """(sim_time in s, values) of the component column ending in ``suffix``."""
+    for chunk in chunks:
+        if chunk.is_static:  # type: ignore[attr-defined]
+            continue
+        rb = chunk.to_record_batch()  # type: ignore[attr-defined]
+        names = rb.schema.names
+        hits = [n for n in names if n.endswith(suffix)]
+        if hits and "sim_time" in names:
+            times = rb.column("sim_time").cast("int64").to_numpy() * 1e-9
+            values = np.array(rb.column(hits[0]).to_pylist(), dtype=float)
+            if values.ndim == 3 and values.shape[1] == 1:  # one instance per row
+                values = values[:, 0]
+            return times, values
+    raise AssertionError(f"no column {suffix}")
+
+
+def test_rrd_verifies(rrd: Path) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "rerun", "rrd", "verify", str(rrd)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "verified without error" in done.stdout + done.stderr
+    assert not list(rrd.parent.glob(".*.tmp"))
+
+
+def test_link_poses_are_forward_kinematics(rrd: Path, trace: Trace, model: object) -> None:
+    data = model.createData()  # type: ignore[attr-defined]
+    chunks = _chunks(rrd)
+    for link in ("l_hand", "r_foot", "head", "chest"):
+        times, xyz = _column(chunks[f"/world/robot/{link}"], "translation")
+        _, quat = _column(chunks[f"/world/robot/{link}"], "quaternion")
+        assert len(times) == len(trace)
+        fid = model.getFrameId(link, pin.BODY)  # type: ignore[attr-defined]
+        for k in (0, 17, 59):
+            q = pin.neutral(model)
+            q[:7] = [trace.array(f"base/{a}")[k] for a in ("x", "y", "z", "qx", "qy", "qz", "qw")]
+            for j, values in trace.group("q").items():
+                q[model.joints[model.getJointId(j)].idx_q] = values[k]  # type: ignore[attr-defined]
+            pin.framesForwardKinematics(model, data, q)
+            m = data.oMf[fid]
+            assert times[k] == pytest.approx(trace.time[k], abs=1e-9)
+            np.testing.assert_allclose(xyz[k], m.translation, atol=2e-6)  # float32 in rerun
+            expected = pin.Quaternion(m.rotation).coeffs()  # x, y, z, w
+            assert min(np.abs(quat[k] - expected).max(), np.abs(quat[k] + expected).max()) < 2e-6
+
+
+def test_entity_tree(rrd: Path, trace: Trace) -> None:
+    paths = set(_chunks(rrd))
+    expected = {
+        "/world/robot/root_link/visual_0",
+        "/world/objects/box",
+        "/world/objects/box/shape",
+        "/world/frames/l_hand",
+        "/world/com",
+        "/world/zmp",
+        "/world/support_polygon",
+        "/world/contacts/left_foot/points",
+        "/world/contacts/left_foot/sim_force",
+        "/world/contacts/right_foot/qp_force",
+        "/plots/tau/l_knee",
+        "/plots/task/balance/error",
+        "/plots/task/posture/weight",
+        "/plots/com/x",
+        "/plots/zmp/y",
+        "/plots/contact/left_foot/fz",
+        "/plots/solver/solve_ms",
+        "/events",
+    }
+    assert expected <= paths, expected - paths
+    chunks = _chunks(rrd)
+    _, tau = _column(chunks["/plots/tau/l_knee"], "scalars")
+    np.testing.assert_array_equal(tau.ravel(), trace.array("tau/l_knee"))
+    _, vec = _column(chunks["/world/contacts/left_foot/sim_force"], "vectors")
+    f = np.stack([trace.array(f"sim_force/left_foot/{a}") for a in "xyz"], axis=1)
+    np.testing.assert_allclose(vec.reshape(-1, 3), FORCE_SCALE * f, rtol=1e-6)
+
+
+def test_diff_recording_holds_both_runs(tmp_path: Path, trace: Trace, urdf: Path) -> None:
+    data = {c: trace.array(c).copy() for c in trace.columns}
+    data["tau/l_knee"] += 1.0
+    other = Trace(data, trace.metadata, trace.events)
+    report = compare(other, trace)
+    path = write_diff_recording(other, trace, report, tmp_path / "d.rrd", urdf_path=urdf)
+    chunks = _chunks(path)
+    assert {"/a/world/robot/l_hand", "/b/world/robot/l_hand", "/b/world"} <= set(chunks)
+    _, diff = _column(chunks["/diff/tau/l_knee"], "scalars")
+    np.testing.assert_allclose(diff.ravel(), 1.0, atol=1e-12)
+
+
+def test_recording_without_a_urdf(tmp_path: Path) -> None:
+    path = write_recording(synthetic_trace(steps=20), tmp_path / "r.rrd", None)
+    paths = set(_chunks(path))
+    assert "/plots/tau/l_knee" in paths and not any(p.startswith("/world/robot") for p in paths)
+
+
+def test_trace_of_another_robot_is_refused(tmp_path: Path, urdf: Path) -> None:
+    with pytest.raises(TraceError, match=r"joints \['l_knee_typo'\] are not in"):
+        write_recording(synthetic_trace(steps=5, joints=("l_knee_typo",)), tmp_path / "x.rrd", urdf)
+    assert not list(tmp_path.iterdir())  # nothing half-written left behind
+
+
+# --- helpers ------------------------------------------------------------------------------
+
+
+def test_quaternions_match_pinocchio() -> None:
+    rng = np.random.default_rng(0)
+    mats = [pin.Quaternion(*rng.normal(size=4)).normalized().matrix() for _ in range(200)]
+    # Rotations by π about each axis exercise every branch of Shepperd's method.
+    mats += [
+        np.diag([1.0, -1.0, -1.0]),
+        np.diag([-1.0, 1.0, -1.0]),
+        np.diag([-1.0, -1.0, 1.0]),
+        np.eye(3),
+    ]
+    got = quaternions_xyzw(np.array(mats))
+    for q, m in zip(got, mats, strict=True):
+        # A 4-vector builds an Eigen quaternion from its coefficients (x, y, z, w).
+        np.testing.assert_allclose(pin.Quaternion(q).matrix(), m, atol=1e-12)
+
+
+def test_convex_hull_against_brute_force() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        pts = rng.normal(size=(int(rng.integers(3, 16)), 2))
+        hull = convex_hull_2d(pts)
+        n = len(hull)
+        # Counter-clockwise: every point lies left of (or on) every hull edge ...
+        for i in range(n):
+            a, b = hull[i], hull[(i + 1) % n]
+            cross = (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0])
+            assert np.all(cross >= -1e-12)
+        # ... and every vertex is an input point that is extreme in some direction.
+        for v in hull:
+            assert np.any(np.all(pts == v, axis=1))
+
+        # Brute force: a point is a vertex iff it is not inside a triangle of others.
+        def inside(p: np.ndarray, t: tuple[np.ndarray, ...]) -> bool:
+            d = [
+                (t[(k + 1) % 3][0] - t[k][0]) * (p[1] - t[k][1])
+                - (t[(k + 1) % 3][1] - t[k][1]) * (p[0] - t[k][0])
+                for k in range(3)
+            ]
+            return all(x > 0 for x in d) or all(x < 0 for x in d)
+
+        extreme = [
+            i
+            for i, p in enumerate(pts)
+            if not any(
+                inside(p, tuple(pts[list(c)]))
+                for c in combinations([j for j in range(len(pts)) if j != i], 3)
+            )
+        ]
+        assert n == len(extreme)
+
+
+def test_package_uris_resolve_like_icub_models(urdf: Path, tmp_path: Path) -> None:
+    visuals = parse_visuals(urdf)
+    assert len(visuals) == 39 and all(v.mesh is not None and v.mesh.is_file() for v in visuals)
+    assert {v.scale for v in visuals} == {(0.001, 0.001, 0.001)}
+    share = Path(icub_models.get_models_path()).parent.parent
+    uri = "package://iCub/meshes/simmechanics/sim_sea_2-5_root_link_prt-binary.stl"
+    assert (
+        resolve_uri(uri, tmp_path / "x.urdf", [share]) == share / "iCub" / uri.split("iCub/", 1)[1]
+    )
+    with pytest.raises(ModelError, match="mesh 'package://nope/a.stl' not found"):
+        resolve_uri("package://nope/a.stl", tmp_path / "x.urdf", [share])
