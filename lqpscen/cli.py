@@ -34,6 +34,7 @@ app = typer.Typer(
 def _root() -> None:
     """Scenario language and tool for whole-body LQP control of humanoid robots."""
 
+
 #: Exit codes shared by every command (documented in the README).
 EXIT_OK = 0
 EXIT_FAILURE = 1  # invalid input, or a comparison beyond tolerance
@@ -71,7 +72,3 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_USAGE
         raise
     return int(result or 0)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -67,7 +67,7 @@ class RunOptions:
 
     duration: float | None = None
     fall_height: float = 0.25
-    contact_lost_time: float = 0.1
+    contact_lost_time: float = 0.02
     contact_lost_force: float = 1.0
     max_held_steps: int = 5
 

@@ -1,0 +1,229 @@
+"""Whole runs against DART: stand and reach acceptance, determinism, failure kinds.
+
+Short simulated durations keep this file at about a minute of wall time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqpscen import spec
+from lqpscen.cli import main
+from lqpscen.control.loop import FAILURE_EXIT_CODES
+from lqpscen.control.run import run_scenario
+from lqpscen.model import Robot
+from lqpscen.trace import columns as C
+from lqpscen.trace.reader import Trace
+
+from .conftest import SCENARIOS, stand_text  # type: ignore[import-not-found]
+
+
+def _run(path: Path, out: Path, *extra: str) -> int:
+    return main(["run", str(path), "--out", str(out), "--quiet", "--no-recording", *extra])
+
+
+@pytest.fixture(scope="module")
+def stand_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("stand")
+    assert _run(SCENARIOS / "stand.toml", out, "--duration", "1.0") == 0
+    return out
+
+
+def test_stand_keeps_the_com_within_5_mm(stand_run: Path) -> None:
+    trace = Trace.load(stand_run)
+    com = np.stack([trace.array(f"com/{a}") for a in "xy"], axis=1)
+    drift = np.linalg.norm(com - com[0], axis=1)
+    assert drift.max() < 5e-3
+    assert trace.array("base/z").min() > 0.5
+    # both feet carry the robot: total normal force ≈ m g once settled
+    fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
+    assert np.median(fz[len(fz) // 2 :]) == pytest.approx(33.06 * 9.81, rel=0.05)
+
+
+def test_stand_trace_has_the_documented_columns(stand_run: Path) -> None:
+    trace = Trace.load(stand_run)
+    cols = set(trace.columns)
+    robot = Robot.icub()
+    for j in robot.joint_names:
+        assert {f"q/{j}", f"v/{j}", f"tau/{j}"} <= cols
+    required = {
+        "time",
+        *C.base_columns(),
+        *C.com_columns(),
+        *C.zmp_columns(),
+        "task/balance/error",
+        "task/balance/weight",
+        "contact/left_foot/active",
+        "contact/left_foot/fz",
+        "contact/left_foot/p0/x",
+        "qp_force/left_foot/z",
+        "sim_force/left_foot/z",
+        "solver/status",
+        "solver/iterations",
+        "solver/solve_ms",
+    }
+    assert required <= cols
+    assert np.all(trace.array("solver/status") == 0)
+    # the QP's contact forces and the simulator's agree on the load once settled
+    qp = trace.array("qp_force/left_foot/z")[100:]
+    sim = trace.array("sim_force/left_foot/z")[100:]
+    assert np.median(np.abs(qp - sim)) < 0.05 * np.median(sim)
+
+
+def test_stand_summary(stand_run: Path) -> None:
+    summary = json.loads((stand_run / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["failure"] is None
+    assert summary["sim_time"] == pytest.approx(1.0)
+    assert summary["steps"] == 500
+    assert summary["real_time_factor"] > 0
+    assert set(summary["timing"]) == {"step_ms", "solve_ms"}
+    assert (stand_run / "plots").is_dir() and list((stand_run / "plots").glob("*.png"))
+
+
+def test_reach_gets_the_hand_to_the_target_within_limits(tmp_path: Path) -> None:
+    out = tmp_path / "reach"
+    assert _run(SCENARIOS / "reach.toml", out) == 0
+    trace = Trace.load(out)
+    scenario = spec.load(SCENARIOS / "reach.toml")
+    target = np.array(scenario.tasks["reach"].position.target)
+    hand = np.array([trace.array(f"frame/l_hand/{a}")[-1] for a in "xyz"])
+    assert np.linalg.norm(hand - target) < 0.01
+    robot = Robot.icub()
+    lim = robot.limits
+    q = np.stack([trace.array(f"q/{j}") for j in robot.joint_names], axis=1)
+    assert np.all(q >= lim.q_min - 1e-3) and np.all(q <= lim.q_max + 1e-3)
+    assert trace.array("base/z").min() > 0.5
+
+
+def test_same_inputs_give_a_bit_identical_trace(tmp_path: Path) -> None:
+    sc = spec.load(SCENARIOS / "stand.toml")
+    from lqpscen.control.loop import RunOptions
+
+    a = run_scenario(
+        sc, tmp_path / "a", options=RunOptions(duration=0.2), recording=False, plots=False
+    )
+    b = run_scenario(
+        sc, tmp_path / "b", options=RunOptions(duration=0.2), recording=False, plots=False
+    )
+    ta, tb = Trace.load(a.trace), Trace.load(b.trace)
+    assert ta.columns == tb.columns
+    for c in ta.columns:
+        if c in C.TIMING_COLUMNS:
+            continue
+        np.testing.assert_array_equal(ta.array(c), tb.array(c), err_msg=c)
+
+
+def _failed(out: Path, kind: str) -> dict:
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed"
+    assert summary["failure"]["kind"] == kind
+    trace = Trace.load(out)  # written and readable up to the failure
+    assert len(trace.time) == summary["steps"] > 0
+    assert trace.time[-1] <= summary["failure"]["time"] + 1e-9
+    return summary
+
+
+def test_impossible_torque_limits_end_with_a_solver_failure(write_scenario, tmp_path: Path) -> None:
+    legs = ", ".join(
+        f"{s}_{j} = {{ torque = 0.01 }}"
+        for s in "lr"
+        for j in ("hip_pitch", "hip_roll", "knee", "ankle_pitch", "ankle_roll")
+    )
+    path = write_scenario(stand_text(limits=f"limits = {{ {legs} }}"))
+    out = tmp_path / "run"
+    assert _run(path, out) == FAILURE_EXIT_CODES["solver"] == 4
+    summary = _failed(out, "solver")
+    assert "not solved" in summary["failure"]["message"]
+
+
+def test_a_robot_that_topples_ends_with_a_fall(write_scenario, tmp_path: Path) -> None:
+    # tilted 35° forwards, feet just above the ground, no contacts to balance on; joint
+    # limits off so that the impacts' velocities leave the QP feasible until the fall
+    base = "{ position = [0.0, 0.0, 0.62], rpy = [0.0, 0.6, 3.14159265], on_ground = false }"
+    ctrl = "joint_limits = { enabled = false }\nvelocity_limits = { enabled = false }"
+    path = write_scenario(stand_text(duration=3.0, base=base, contacts="", controller=ctrl))
+    out = tmp_path / "run"
+    assert _run(path, out) == FAILURE_EXIT_CODES["fall"] == 3
+    summary = _failed(out, "fall")
+    assert "fell" in summary["failure"]["message"]
+
+
+def test_a_kept_contact_that_carries_nothing_is_lost(write_scenario, tmp_path: Path) -> None:
+    base = "{ position = [0.0, 0.0, 1.2], rpy = [0.0, 0.0, 3.14159265], on_ground = false }"
+    path = write_scenario(stand_text(duration=1.0, base=base))
+    out = tmp_path / "run"
+    assert _run(path, out) == 3
+    summary = _failed(out, "contact_lost")
+    assert (
+        "left_foot" in summary["failure"]["message"]
+        or "right_foot" in summary["failure"]["message"]
+    )
+    assert summary["failure"]["time"] == pytest.approx(0.02, abs=0.005)
+
+
+def test_ctrl_c_ends_the_run_interrupted_with_its_trace(write_scenario, tmp_path: Path) -> None:
+    path = write_scenario(stand_text(duration=120.0))  # far longer than the test waits
+    out = tmp_path / "run"
+    env = {**os.environ, "FORCE_COLOR": ""}
+    cmd = ["run", str(path), "--out", str(out), "--quiet", "--no-recording", "--no-plots"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lqpscen", *cmd],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    # wait until the loop runs (the simulator is built), then interrupt
+    time.sleep(12.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert summary["failure"]["kind"] == "interrupted"
+    trace = Trace.load(out)
+    assert len(trace.time) == summary["steps"]
+
+
+def test_a_non_finite_state_ends_the_run_with_its_trace(tmp_path: Path) -> None:
+    """A simulator that blows up (NaN state) is caught before it reaches the QP."""
+    from lqpscen.control.loop import ControlLoop
+    from lqpscen.control.run import compile_scenario, write_run_directory
+    from lqpscen.model import State
+    from lqpscen.sim.dartsim import DartSimulator
+    from lqpscen.trace.writer import TraceWriter
+
+    class BlowsUp(DartSimulator):
+        steps = 0
+
+        def step(self, n: int = 1) -> None:
+            super().step(n)
+            self.steps += 1
+
+        def state(self) -> State:
+            s = super().state()
+            if self.steps >= 20:
+                s.v[7] = np.nan
+            return s
+
+    sc = spec.load(SCENARIOS / "stand.toml")
+    program = compile_scenario(sc)
+    sim = BlowsUp(
+        program.robot.urdf_path, floating_base=True, joint_names=program.robot.joint_names
+    )
+    loop = ControlLoop(program, sim, lambda cols: TraceWriter(cols, {}))
+    result = loop.run()
+    sim.close()
+    assert result.failure is not None and result.failure.kind == "non_finite"
+    assert result.exit_code == 5 and result.steps == 20
+    out = write_run_directory(loop, result, tmp_path / "run", recording=False, plots=False)
+    assert len(Trace.load(out.trace).time) == 20
+    assert np.all(np.isfinite(Trace.load(out.trace).array("tau/l_knee")))
