@@ -24,7 +24,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -52,6 +52,36 @@ from lqpscen.tasks.frame_pose import PoseReference
 from lqpscen.tasks.references import Fixed, FixedRotation
 
 FloatArray = NDArray[np.float64]
+
+
+class WalkRuntime(Protocol):
+    """What the program needs from a walk task's runtime (:mod:`lqpscen.compile.walk`).
+
+    Built as ``WalkRuntime(name, spec: sm.WalkTask, program)`` while the program is
+    compiled (``program.robot`` updated at the initial state, ``program.contacts``
+    built); ``com_task`` is the task of the walk's own slot (its reference follows
+    the preview controller), ``frames`` the frames it controls (for the trace)."""
+
+    name: str
+    com_task: Task
+    frames: tuple[str, ...]
+
+    def extra_slots(self) -> list[TaskSlot]:
+        """Further tasks the walk adds (swing feet), named ``<walk>/<part>``."""
+        ...
+
+    def start(self, t: float) -> None:
+        """The walk task becomes active at ``t``: its plan's times count from here."""
+        ...
+
+    def update(self, t: float) -> None:
+        """Advance to control time ``t`` (once per step; robot updated, world observed)."""
+        ...
+
+    def contact_overrides(self, t: float) -> dict[str, tuple[bool, float]]:
+        """Feet contacts the plan drives at ``t``: name → (active, force weight)."""
+        ...
+
 
 #: Force weight a contact is ramped to before it is deactivated (and from which an
 #: activated one starts): αf·W on its forces makes the QP move the load elsewhere.
@@ -258,8 +288,15 @@ class Program:
             )
             self.contacts[name] = ContactSlot(name, spec, c.body, c.active, ScalarSchedule(1.0))
         self.tasks: dict[str, TaskSlot] = {}
+        #: walk tasks' runtimes (preview control, swing feet, contact switches), by task name
+        self.walks: dict[str, WalkRuntime] = {}
         for name, t in scenario.tasks.items():
             self.tasks[name] = self._build_task(name, t)
+        for walk in self.walks.values():
+            for slot in walk.extra_slots():
+                self.tasks[slot.name] = slot
+            if self.tasks[walk.name].active:
+                walk.start(0.0)
         self._events = [
             _EventSlot(i, e.name or f"event{i}", e) for i, e in enumerate(scenario.events)
         ]
@@ -294,11 +331,12 @@ class Program:
             )
             task = ComTask(name, robot, ref, kp=kp, kd=kd, mask=[a in spec.axes for a in "xyz"])
         elif isinstance(spec, sm.WalkTask):
-            raise CompileError(
-                f"task '{name}': kind 'walk' (ZMP preview walking) is not compiled by this "
-                "version of lqpscen yet; the preview controller and footstep planner exist in "
-                "lqpscen.walk but are not wired into the program"
-            )
+            from lqpscen.compile.walk import WalkRuntime as _Walk
+
+            walk = _Walk(name, spec, self)
+            self.walks[name] = walk
+            task = walk.com_task
+            frames = walk.frames
         else:  # pragma: no cover - the language's union is closed
             raise CompileError(f"task '{name}': unsupported kind {getattr(spec, 'kind', '?')}")
         return TaskSlot(
@@ -463,6 +501,8 @@ class Program:
             if on:
                 if not slot.active:
                     slot.weight.ramp_to(t, 0.0, 0.0)
+                    if name in self.walks:
+                        self.walks[name].start(t)
                 slot.active, slot.deactivate_at = True, None
                 slot.weight.ramp_to(t, slot.nominal_weight, over, easing)
             else:
@@ -525,6 +565,9 @@ class Program:
         mode); also every active task's term by name (for the trace)."""
         by_level: dict[int, list[tuple[TaskTerm, float]]] = {}
         terms: dict[str, TaskTerm] = {}
+        for name, walk in self.walks.items():
+            if self.tasks[name].is_active(t):
+                walk.update(t)
         for slot in self.tasks.values():
             if not slot.is_active(t):
                 continue
@@ -543,9 +586,17 @@ class Program:
 
     def sync_contacts(self, controller: Any, t: float) -> None:
         """Push contact activations and force weights at ``t`` into the controller."""
+        overrides: dict[str, tuple[bool, float]] = {}
+        for name, walk in self.walks.items():
+            if self.tasks[name].active:
+                overrides.update(walk.contact_overrides(t))
         for c in self.contacts.values():
             if c.deactivate_at is not None and t >= c.deactivate_at:
                 c.active, c.deactivate_at = False, None
+            if c.name in overrides:  # the walk's plan decides its feet's contacts
+                c.active, w = overrides[c.name]
+                controller.set_contact(c.name, active=c.active, weight=w)
+                continue
             controller.set_contact(c.name, active=c.active, weight=c.weight.value(t))
 
     @property
