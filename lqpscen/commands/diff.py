@@ -9,20 +9,23 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from lqpscen.cli import app
 
+if TYPE_CHECKING:
+    from lqpscen.trace.diff import Tolerance
 
-def _group_tolerances(specs: list[str]) -> dict[str, object]:
+
+def _group_tolerances(specs: list[str]) -> dict[str, Tolerance]:
     """``tau=1e-3`` or ``tau=1e-3,1e-4`` (atol[,rtol]) → {group: Tolerance}."""
     from lqpscen.errors import TraceError, unknown_name
     from lqpscen.trace.columns import GROUPS
     from lqpscen.trace.diff import Tolerance
 
-    out: dict[str, object] = {}
+    out: dict[str, Tolerance] = {}
     for spec in specs:
         group, sep, values = spec.partition("=")
         group = group.strip()
@@ -71,7 +74,8 @@ def diff_command(
     tolerances: Annotated[
         Path | None,
         typer.Option(
-            "--tolerances", help='Tolerance file (TOML: atol, rtol, [groups.*], [channels."glob"]).'
+            "--tolerances",
+            help="Tolerance file (TOML: atol, rtol, tables groups.<group> and channels.<glob>).",
         ),
     ] = None,
     resample: Annotated[
@@ -96,7 +100,7 @@ def diff_command(
 
     ta, tb = Trace.load(a), Trace.load(b)
     tol = load_tolerances(tolerances) if tolerances is not None else DEFAULT_TOLERANCES
-    tol = tol.overridden(atol=atol, rtol=rtol, groups=_group_tolerances(group_tol or []))  # type: ignore[arg-type]
+    tol = tol.overridden(atol=atol, rtol=rtol, groups=_group_tolerances(group_tol or []))
     try:
         report = compare(ta, tb, channels, tol, resample=resample)
     except IncompatibleTracesError as exc:

@@ -407,6 +407,40 @@ class ProvenanceDiff:
 
 
 @dataclass(frozen=True)
+class EventDiff:
+    """The i-th fired event of A and of B (``None`` when that run has fewer events)."""
+
+    index: int
+    a: dict[str, Any] | None
+    b: dict[str, Any] | None
+
+    def describe(self) -> str:
+        def one(e: dict[str, Any] | None) -> str:
+            return "none" if e is None else f"'{e.get('event', '')}' at {float(e['time']):.4f} s"
+
+        return f"event #{self.index}: A {one(self.a)}, B {one(self.b)}"
+
+
+def event_diffs(a: Trace, b: Trace) -> list[EventDiff]:
+    """Events that differ by name, actions, or time (beyond :data:`TIME_ATOL`), pairwise
+    in firing order. Informational: their effect on the motion is in the channels."""
+    out = []
+    for i in range(max(len(a.events), len(b.events))):
+        ea = a.events[i] if i < len(a.events) else None
+        eb = b.events[i] if i < len(b.events) else None
+        if ea is not None and eb is not None:
+            same = (
+                ea.get("event") == eb.get("event")
+                and ea.get("actions") == eb.get("actions")
+                and abs(float(ea["time"]) - float(eb["time"])) <= TIME_ATOL
+            )
+            if same:
+                continue
+        out.append(EventDiff(i, ea, eb))
+    return out
+
+
+@dataclass(frozen=True)
 class DiffReport:
     """Result of :func:`compare`: channels worst first, groups, provenance differences."""
 
@@ -417,6 +451,7 @@ class DiffReport:
     resampled: bool
     a: str = "A"
     b: str = "B"
+    events: list[EventDiff] = field(default_factory=list)
 
     @property
     def within(self) -> bool:
@@ -484,6 +519,7 @@ class DiffReport:
                 for c in self.channels
             ],
             "provenance": [{"key": p.key, "a": p.a, "b": p.b} for p in self.provenance],
+            "events": [{"index": e.index, "a": e.a, "b": e.b} for e in self.events],
         }
 
 
@@ -590,4 +626,5 @@ def compare(
         resampled=alignment.resampled,
         a=str(a.path or "A"),
         b=str(b.path or "B"),
+        events=event_diffs(a, b),
     )

@@ -75,6 +75,12 @@ def provenance_lines(report: DiffReport) -> list[str]:
     return lines
 
 
+def event_lines(report: DiffReport) -> list[str]:
+    if not report.events:
+        return []
+    return ["events differ:"] + [f"  {e.describe()}" for e in report.events]
+
+
 def verdict(report: DiffReport) -> str:
     t0, t1, n = report.time
     span = f"{n} samples over [{t0:.6g}, {t1:.6g}] s" + (" (resampled)" if report.resampled else "")
@@ -90,7 +96,7 @@ def verdict(report: DiffReport) -> str:
 def print_report(report: DiffReport, console: Console, top: int = 20) -> None:
     console.print(channel_table(report, top))
     console.print(group_table(report))
-    for line in provenance_lines(report):
+    for line in provenance_lines(report) + event_lines(report):
         console.print(line, highlight=False, markup=False)
     console.print(verdict(report), highlight=False, markup=False)
 

@@ -277,3 +277,26 @@ def test_default_tolerances_are_a_tolerances() -> None:
     from lqpscen.trace.columns import GROUPS
 
     assert set(DEFAULT_TOLERANCES.groups) == set(GROUPS)
+
+
+def test_moved_event_is_reported_and_found_in_the_weights(base: Trace) -> None:
+    """An event moved by 0.1 s: the event list says so, and the weight it ramps
+    departs from the reference at the earlier of the two times."""
+    t = base.time
+    w = base.array("task/posture/weight")
+    t_event = float(base.events[0]["time"])
+    ramp = lambda start: np.where(t >= start, np.minimum((t - start) / 0.5, 1.0), 0.0)  # noqa: E731
+    ref = _edited(base, {"task/posture/weight": w + ramp(t_event)})
+    moved_events = [{**base.events[0], "time": t_event + 0.1}]
+    moved = Trace(
+        {**{c: ref.array(c) for c in ref.columns}, "task/posture/weight": w + ramp(t_event + 0.1)},
+        base.metadata,
+        moved_events,
+    )
+    r = compare(moved, ref, "task")
+    assert [e.describe() for e in r.events] == [
+        f"event #0: A 'lift' at {t_event + 0.1:.4f} s, B 'lift' at {t_event:.4f} s"
+    ]
+    c = r.channel("task/posture/weight")
+    assert c.first_beyond == pytest.approx(t_event, abs=2e-3)
+    assert [x.name for x in r.beyond] == ["task/posture/weight"]

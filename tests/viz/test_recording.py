@@ -228,3 +228,20 @@ def test_package_uris_resolve_like_icub_models(urdf: Path, tmp_path: Path) -> No
     )
     with pytest.raises(ModelError, match="mesh 'package://nope/a.stl' not found"):
         resolve_uri("package://nope/a.stl", tmp_path / "x.urdf", [share])
+
+
+def test_diff_command_writes_a_recording(tmp_path: Path, trace: Trace) -> None:
+    from lqpscen.cli import main
+
+    a = trace.write(tmp_path / "a" / "trace.parquet")
+    data = {c: trace.array(c).copy() for c in trace.columns}
+    data["tau/r_knee"][30:] += 0.2
+    b = Trace(data, trace.metadata, trace.events).write(tmp_path / "b" / "trace.parquet")
+    out = tmp_path / "both.rrd"
+    assert main(["diff", str(a.parent), str(b.parent), "--recording", str(out)]) == 1
+    chunks = _chunks(out)
+    assert "/a/plots/tau/r_knee" in chunks and "/b/plots/tau/r_knee" in chunks
+    _, diff = _column(chunks["/diff/tau/r_knee"], "scalars")
+    np.testing.assert_allclose(
+        diff.ravel(), np.where(np.arange(len(trace)) >= 30, -0.2, 0.0), atol=1e-12
+    )
