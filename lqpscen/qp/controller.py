@@ -22,10 +22,11 @@ hierarchical mode level k's QP holds its own tasks, and the optimal task
 residuals of every level above it as equalities ``δ = δ*`` (§4.2). Those rows,
 ``Jᵢ v̇ = Jᵢ v̇*``, are redundant with each other and with the physical
 equalities as soon as tasks overlap (a posture and a hand task, a foot task
-and its contact); they are therefore reduced to an orthonormal basis of the new
-directions they constrain (SVD of the rows projected off the equalities
-already present), which is the same affine set without the rank deficiency
-that slows an interior-point solver down.
+and its contact); they are therefore reduced to the new directions they
+constrain (the rows projected off the equalities already present, and an
+orthonormal basis of those when they are rank-deficient), which is the same
+affine set without the rank deficiency that slows an interior-point solver
+down and makes the screening's Schur complement singular.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from typing import Any, Literal, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
 from lqpscen.constraints.closure import ClosureSpec, LoopClosure
 from lqpscen.constraints.contacts import ContactSpec, PointContact
@@ -337,7 +339,6 @@ class Controller:
             if not levels:
                 raise CompileError("hierarchical mode needs at least one level of tasks")
             A, b = phys.A, phys.b
-            basis = _row_basis(A)
             x = np.zeros(phys.n)
             for k, level in enumerate(levels):
                 Jt, dt, w = _stack_tasks(level, nv)
@@ -352,11 +353,10 @@ class Controller:
                     # δ = δ*: this level's task rows, reduced to the new directions
                     E = np.zeros((Jt.shape[0], phys.n))
                     E[:, :nv] = Jt
-                    new = _new_directions(E, basis)
+                    new = _independent_rows(E, A)
                     if new.shape[0]:
                         A = np.vstack((A, new))
                         b = np.concatenate((b, new @ x))
-                        basis = np.vstack((basis, new))
 
         solution = self._solution(x, phys, reports, qps)
         solution.assemble_ms = (time.perf_counter() - t_start - solve_s) * 1e3
@@ -613,21 +613,41 @@ def _stack_tasks(
 
 
 def _row_basis(A: FloatArray, rtol: float = 1e-10) -> FloatArray:
-    """Orthonormal basis (r×n) of the row space of ``A``."""
+    """Orthonormal basis (r×n) of the row space of ``A`` (SVD)."""
     if A.shape[0] == 0:
         return np.zeros((0, A.shape[1]))
     _, sv, Vt = np.linalg.svd(A, full_matrices=False)
     keep = sv > rtol * max(float(sv[0]), 1.0)
-    return Vt[keep]
+    return np.asarray(Vt[keep], dtype=np.float64)
 
 
-def _new_directions(E: FloatArray, basis: FloatArray, rtol: float = 1e-9) -> FloatArray:
-    """Orthonormal rows spanning ``rowspace(E)`` minus ``rowspace(basis)``
-    (``basis`` orthonormal rows)."""
-    if basis.shape[0]:
-        E = E - (E @ basis.T) @ basis
-    if E.shape[0] == 0:
+def _independent_rows(E: FloatArray, B: FloatArray, rtol: float = 1e-9) -> FloatArray:
+    """Rows R with ``{x : B x = B x*, R x = R x*} = {x : B x = B x*, E x = E x*}``
+    and ``[B; R]`` of full row rank.
+
+    ``E' = E − E Bᵀ (B Bᵀ)⁻¹ B`` is E with its components along B's rows removed.
+    When E' has full row rank (the usual case: tasks of different levels act on
+    different things) E itself is returned; otherwise an orthonormal basis of
+    the row space of E' (eigendecomposition of E'E'ᵀ). Cholesky factorisations
+    decide the ranks cheaply; a rank-deficient B falls back to SVDs."""
+    m = E.shape[0]
+    if m == 0:
         return E
-    _, sv, Vt = np.linalg.svd(E, full_matrices=False)
-    scale = max(float(np.max(np.abs(E), initial=0.0)), 1.0)
-    return Vt[sv > rtol * scale * max(E.shape)]
+    if B.shape[0]:
+        L, info = lapack.dpotrf(B @ B.T, lower=1, clean=0)
+        if info != 0:  # B itself rank-deficient: orthonormalise it first
+            Q = _row_basis(B)
+            Ep = E - (E @ Q.T) @ Q
+        else:
+            Z, info = lapack.dpotrs(L, B @ E.T, lower=1)
+            Ep = E - Z.T @ B
+    else:
+        Ep = E
+    H = Ep @ Ep.T
+    scale = max(float(np.max(np.abs(E))), 1.0) ** 2
+    Lh, info = lapack.dpotrf(H, lower=1, clean=0)
+    if info == 0 and float(np.min(np.abs(np.diag(Lh)))) ** 2 > rtol * scale * E.shape[1]:
+        return E
+    lam, U = np.linalg.eigh(H)
+    keep = lam > rtol * scale * E.shape[1]
+    return np.asarray((U[:, keep].T @ Ep) / np.sqrt(lam[keep])[:, None], dtype=np.float64)

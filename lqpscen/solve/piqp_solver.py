@@ -22,10 +22,14 @@ from typing import NamedTuple
 import numpy as np
 import piqp
 import scipy.sparse as sp
+from scipy.linalg import lapack
 
 from lqpscen.errors import SolverError
 from lqpscen.solve.problem import QP, FloatArray
 from lqpscen.solve.settings import SolverSettings
+
+_potrf = lapack.dpotrf
+_potrs = lapack.dpotrs
 
 
 class Result(NamedTuple):
@@ -113,31 +117,42 @@ class Solver:
     def _screen(self, qp: QP, G: FloatArray, h_l: FloatArray, h_u: FloatArray) -> FloatArray | None:
         """Optimum of the problem with its equalities only, if it satisfies every
         inequality and bound within ``eps_abs`` (then it is the QP's optimum);
-        else ``None``. KKT system: ``[P Aᵀ; A 0] [x; λ] = [−c; b]``."""
+        else ``None``.
+
+        KKT system ``[P Aᵀ; A 0] [x; λ] = [−c; b]``, solved by its Schur
+        complement: ``P = LLᵀ``, ``(A P⁻¹ Aᵀ) λ = −b − A P⁻¹ c``,
+        ``x = −P⁻¹ (c + Aᵀ λ)`` (LAPACK potrf/potrs, called directly because their
+        Python wrappers' overhead dominates at this size). A P that is not
+        positive definite, or rank-deficient equalities, make a factorisation fail:
+        PIQP then solves the problem."""
         n, m = qp.n, qp.n_eq
-        K = np.empty((n + m, n + m))
-        K[:n, :n] = qp.P
-        K[:n, n:] = qp.A.T
-        K[n:, :n] = qp.A
-        K[n:, n:] = 0.0
-        rhs = np.concatenate((-qp.c, qp.b))
-        try:
-            z = np.linalg.solve(K, rhs)
-        except np.linalg.LinAlgError:  # singular: P not definite on the equalities' null space
+        L, info = _potrf(qp.P, lower=1, clean=0, overwrite_a=0)
+        if info != 0:
             return None
-        scale = 1.0 + float(np.max(np.abs(rhs), initial=0.0))
-        if not float(np.max(np.abs(K @ z - rhs), initial=0.0)) <= 1e-9 * scale:
-            return None  # ill-conditioned: let PIQP decide
-        x = z[:n]
-        eps = self.settings.eps_abs
+        B = np.empty((n, m + 1), order="F")
+        B[:, :m] = qp.A.T
+        B[:, m] = qp.c
+        Y, info = _potrs(L, B, lower=1, overwrite_b=1)
+        if info != 0:
+            return None
+        if m:
+            S = qp.A @ Y[:, :m]
+            Ls, info = _potrf(S, lower=1, clean=0, overwrite_a=1)
+            if info != 0:
+                return None
+            lam, info = _potrs(Ls, -qp.b - qp.A @ Y[:, m], lower=1)
+            if info != 0:
+                return None
+            x = -(Y[:, m] + Y[:, :m] @ lam)
+            scale = 1.0 + float(np.max(np.abs(qp.b)))
+            if not float(np.max(np.abs(qp.A @ x - qp.b))) <= 1e-9 * scale:
+                return None  # ill-conditioned equalities: let PIQP decide
+        else:
+            x = -Y[:, 0]
+        # every inequality and bound as "≤ 0" in one vector: one reduction decides
         gx = G @ x
-        if np.any(gx > h_u + eps * (1.0 + np.abs(h_u))) or np.any(
-            gx < h_l - eps * (1.0 + np.abs(h_l))
-        ):
-            return None
-        if np.any(x > qp.x_u + eps * (1.0 + np.abs(qp.x_u))) or np.any(
-            x < qp.x_l - eps * (1.0 + np.abs(qp.x_l))
-        ):
+        slack = np.concatenate((gx - h_u, h_l - gx, x - qp.x_u, qp.x_l - x))
+        if slack.size and not slack.max() <= self.settings.eps_abs:
             return None
         return np.asarray(x, dtype=np.float64)
 

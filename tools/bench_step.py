@@ -1,0 +1,275 @@
+"""Benchmark of one control step of the LQP controller (issue 3, item 8).
+
+iCub stands on its two soles (8 contact points, 4-facet cones) with a CoM task
+(swaying 2 cm sideways), a posture task, a chest orientation task and a left-hand
+position task (a 6 cm circle). The motion is real: every step the solved v̇ is
+integrated (semi-implicit Euler on the manifold), so consecutive QPs are the
+consecutive states of a closed loop, not one frozen state. Run in weighted mode
+(one QP) and as a 3-level cascade (CoM | chest + hand | posture).
+
+Per step it times the model update, the task evaluation, the assembly and the
+solve; a sample of the very QPs solved is then re-solved with cvxopt (the
+paper's solver) and with PIQP alone (screening off) for the baseline ratios.
+
+    uv run python tools/bench_step.py [--steps 300] [--cvxopt-sample 40] [--backend dense]
+
+Prints one JSON document on stdout. Not a test: figures depend on the machine.
+"""
+
+from __future__ import annotations
+
+import os
+
+# one BLAS / OpenMP thread: the QPs are small and thread hand-offs only add jitter
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+import piqp  # noqa: E402
+
+from lqpscen.constraints import ContactSpec  # noqa: E402
+from lqpscen.model import Robot, State  # noqa: E402
+from lqpscen.qp import Controller, ControllerSettings  # noqa: E402
+from lqpscen.solve import QP, Solver, SolverSettings  # noqa: E402
+from lqpscen.tasks import (  # noqa: E402
+    Attached,
+    ComTask,
+    Fixed,
+    FixedRotation,
+    FrameOrientationTask,
+    FramePositionTask,
+    PostureTask,
+    RefSample,
+)
+
+POSTURE = {
+    "l_hip_pitch": 0.25,
+    "r_hip_pitch": 0.25,
+    "l_knee": -0.5,
+    "r_knee": -0.5,
+    "l_ankle_pitch": -0.25,
+    "r_ankle_pitch": -0.25,
+    "l_shoulder_pitch": -0.3,
+    "r_shoulder_pitch": -0.3,
+    "l_shoulder_roll": 0.3,
+    "r_shoulder_roll": 0.3,
+    "l_elbow": 0.6,
+    "r_elbow": 0.6,
+}
+
+
+def stats(values: list[float]) -> dict[str, float]:
+    """Median and 95th percentile, plus the 10th percentile: on a shared machine
+    the low percentile shows the cost without preemption by other processes."""
+    a = np.asarray(values, dtype=float)
+    return {
+        "median": round(float(np.median(a)), 4),
+        "p95": round(float(np.percentile(a, 95)), 4),
+        "p10": round(float(np.percentile(a, 10)), 4),
+    }
+
+
+class Scene:
+    """The standing robot, its contacts and its four tasks."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.state = robot.standing_state(POSTURE)
+        robot.update(self.state)
+        com0 = robot.com()
+        hand0 = robot.frame_pose("l_hand").translation.copy()
+        self.contacts = []
+        for body in ("l_foot", "r_foot"):
+            cps = robot.contact_points(body)
+            self.contacts.append(ContactSpec(body, cps.frame, cps.points, friction=0.8, facets=4))
+        w_com, w_hand, r = 2 * np.pi * 0.5, 2 * np.pi * 0.4, 0.06
+
+        def com_ref(t: float) -> RefSample:
+            s, c = np.sin(w_com * t), np.cos(w_com * t)
+            return RefSample(
+                com0 + [0.0, 0.02 * s, 0.0],
+                np.array([0.0, 0.02 * w_com * c, 0.0]),
+                np.array([0.0, -0.02 * w_com**2 * s, 0.0]),
+            )
+
+        def hand_ref(t: float) -> RefSample:
+            s, c = np.sin(w_hand * t), np.cos(w_hand * t)
+            return RefSample(
+                hand0 + [0.03, r * s, r * (c - 1.0)],
+                np.array([0.0, r * w_hand * c, -r * w_hand * s]),
+                np.array([0.0, -r * w_hand**2 * s, -r * w_hand**2 * c]),
+            )
+
+        self.com = ComTask("com", robot, Attached(com_ref, (3,)), kp=50.0)
+        self.posture = PostureTask(
+            "posture", robot, Fixed(robot.joint_positions(self.state).copy()), kp=10.0
+        )
+        self.chest = FrameOrientationTask(
+            "chest",
+            robot,
+            FixedRotation(robot.frame_pose("chest").rotation.copy()),
+            frame="chest",
+            kp=30.0,
+        )
+        self.hand = FramePositionTask(
+            "hand", robot, Attached(hand_ref, (3,)), frame="l_hand", kp=60.0
+        )
+
+
+def run(mode: str, steps: int, dt: float, backend: str) -> dict[str, Any]:
+    robot = Robot.icub()
+    scene = Scene(robot)
+    settings = ControllerSettings(
+        mode=mode,  # type: ignore[arg-type]
+        dt=dt,
+        horizon=0.15,
+        solver=SolverSettings(backend=backend),  # type: ignore[arg-type]
+    )
+    ctrl = Controller(robot, scene.contacts, settings=settings)
+    state: State = scene.state
+    parts: dict[str, list[float]] = {
+        k: [] for k in ("step", "update", "tasks", "assemble", "solve")
+    }
+    iterations: list[int] = []
+    screened = 0
+    qps: list[QP] = []
+    ours_ms: list[float] = []
+    warm = 20  # first steps: imports, allocations, PIQP set-up
+    for k in range(steps + warm):
+        t = k * dt
+        t0 = time.perf_counter()
+        robot.update(state)
+        t1 = time.perf_counter()
+        com = scene.com.evaluate(robot, t)
+        chest = scene.chest.evaluate(robot, t)
+        hand = scene.hand.evaluate(robot, t)
+        posture = scene.posture.evaluate(robot, t)
+        if mode == "weighted":
+            levels = [[(com, 10.0), (chest, 1.0), (hand, 1.0), (posture, 0.01)]]
+        else:
+            levels = [[(com, 1.0)], [(chest, 1.0), (hand, 1.0)], [(posture, 1.0)]]
+        t2 = time.perf_counter()
+        sol = ctrl.solve(state, levels)
+        t3 = time.perf_counter()
+        state = robot.integrate(state, sol.vdot, dt)
+        if k < warm:
+            continue
+        parts["step"].append((t3 - t0) * 1e3)
+        parts["update"].append((t1 - t0) * 1e3)
+        parts["tasks"].append((t2 - t1) * 1e3)
+        parts["assemble"].append(sol.assemble_ms)
+        parts["solve"].append(sol.solve_ms)
+        iterations.append(sol.iterations)
+        screened += sum(1 for r in sol.levels if r.iterations == 0)
+        qps.extend(sol.qps)
+        ours_ms.extend(r.solve_ms for r in sol.levels)
+    n_levels = len(qps) // steps
+    foot_drift = [float(np.abs(robot.frame_velocity(c.frame)).max()) for c in scene.contacts]
+    robot.update(state)
+    return {
+        "levels": n_levels,
+        "qp_size": {"n": qps[0].n, "n_eq": [q.n_eq for q in qps[:n_levels]], "n_in": qps[0].n_in},
+        "step_ms": stats(parts["step"]),
+        "solve_ms": stats(parts["solve"]),
+        "update_ms": stats(parts["update"]),
+        "tasks_ms": stats(parts["tasks"]),
+        "assemble_ms": stats(parts["assemble"]),
+        "iterations": stats([float(i) for i in iterations]),
+        "screened_fraction": round(screened / len(qps), 3),
+        "hand_error_mm": round(
+            1e3 * float(np.linalg.norm(scene.hand.evaluate(robot, steps * dt).error)), 2
+        ),
+        "foot_speed_max": max(foot_drift),
+        "_qps": qps,
+        "_ours_ms": ours_ms,
+    }
+
+
+def cvxopt_solve(qp: QP) -> tuple[np.ndarray, float]:
+    """Solve ``qp`` with cvxopt.solvers.qp (Gx ≤ h form); returns x and wall time (ms)."""
+    from cvxopt import matrix, solvers
+
+    solvers.options["show_progress"] = False
+    n = qp.n
+    rows, rhs = [], []
+    fu, fl = np.isfinite(qp.h_u), np.isfinite(qp.h_l)
+    rows += [qp.G[fu], -qp.G[fl]]
+    rhs += [qp.h_u[fu], -qp.h_l[fl]]
+    bu, bl = np.isfinite(qp.x_u), np.isfinite(qp.x_l)
+    eye = np.eye(n)
+    rows += [eye[bu], -eye[bl]]
+    rhs += [qp.x_u[bu], -qp.x_l[bl]]
+    G, h = np.vstack(rows), np.concatenate(rhs)
+    args = [matrix(qp.P), matrix(qp.c), matrix(G), matrix(h)]
+    if qp.n_eq:
+        args += [matrix(qp.A), matrix(qp.b)]
+    start = time.perf_counter()
+    res = solvers.qp(*args)
+    elapsed = (time.perf_counter() - start) * 1e3
+    if res["status"] != "optimal":
+        raise RuntimeError(f"cvxopt: {res['status']} on {qp.name}")
+    return np.array(res["x"]).ravel(), elapsed
+
+
+def baselines(result: dict[str, Any], sample: int, backend: str) -> dict[str, Any]:
+    qps: list[QP] = result.pop("_qps")
+    ours: list[float] = result.pop("_ours_ms")
+    idx = np.linspace(0, len(qps) - 1, min(sample, len(qps))).round().astype(int)
+    cvx_ms, our_ms, piqp_ms, dx = [], [], [], []
+    piqp_only: dict[str, Solver] = {}
+    for i in idx:
+        qp = qps[i]
+        x_cvx, t_cvx = cvxopt_solve(qp)
+        solver = piqp_only.setdefault(
+            qp.name,
+            Solver(SolverSettings(backend=backend, screening=False), qp.name),  # type: ignore[arg-type]
+        )
+        res = solver.solve(qp)
+        cvx_ms.append(t_cvx)
+        our_ms.append(ours[i])
+        piqp_ms.append(res.solve_time * 1e3)
+        dx.append(float(np.abs(res.x - x_cvx).max() / max(1.0, np.abs(x_cvx).max())))
+    result["cvxopt_ms"] = stats(cvx_ms)
+    result["piqp_only_solve_ms"] = stats(piqp_ms)
+    result["cvxopt_speedup"] = round(float(np.median(cvx_ms) / np.median(our_ms)), 1)
+    result["cvxopt_speedup_piqp_only"] = round(float(np.median(cvx_ms) / np.median(piqp_ms)), 1)
+    result["cvxopt_max_rel_dx"] = float(max(dx))
+    result["cvxopt_sample"] = len(idx)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--dt", type=float, default=0.001)
+    parser.add_argument("--cvxopt-sample", type=int, default=40)
+    parser.add_argument("--backend", choices=("dense", "sparse"), default="dense")
+    args = parser.parse_args(argv)
+    out: dict[str, Any] = {
+        "machine": {
+            "python": sys.version.split()[0],
+            "platform": platform.platform(),
+            "piqp_instruction_set": getattr(piqp.DenseSolver, "__module__", ""),
+            "load_average": list(os.getloadavg()),
+        },
+        "steps": args.steps,
+        "dt": args.dt,
+        "backend": args.backend,
+    }
+    for mode, key in (("weighted", "weighted"), ("hierarchical", "cascade")):
+        res = run(mode, args.steps, args.dt, args.backend)
+        out[key] = baselines(res, args.cvxopt_sample, args.backend)
+    out["cvxopt_speedup"] = {k: out[k]["cvxopt_speedup"] for k in ("weighted", "cascade")}
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
