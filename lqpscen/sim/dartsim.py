@@ -1,0 +1,575 @@
+"""DART implementation of the :class:`~lqpscen.sim.protocol.Simulator` protocol.
+
+The robot is loaded from the same URDF as the controller's Pinocchio model and made
+consistent with it:
+
+- links without ``<inertial>`` get a negligible inertia (1e-15 kg) instead of DART's
+  1 kg default, which would make the iCub weigh 207 kg instead of 33; those links are
+  all welded, so they only add 1e-15 kg each (DART rejects exactly zero with a warning
+  per link);
+- joint damping, spring stiffness and Coulomb friction from the URDF are zeroed: the
+  controller's model has none;
+- joint position limits are not enforced (DART's default): keeping joints inside their
+  limits is the controller's job (paper eq. 3), and a violation must show in the trace,
+  not be hidden by the simulator;
+- torques are applied as given, without clipping at the URDF effort limits (the iCub's
+  upper-body limits there are placeholders; the controller bounds τ, eq. 2);
+- self-collision is off; robot–ground, robot–object, object–ground and object–object
+  collisions are on, using the URDF's ``<collision>`` geometry (the sole boxes of the
+  feet, collision meshes elsewhere), never the visual meshes. Fixed bodies (ground,
+  fixed objects) are not checked against each other.
+
+The ground is a welded box whose top face is ``z = ground_height``. Objects are one
+skeleton each: a FreeJoint body of uniform density, or a welded body when fixed.
+
+Grasps are DART joint constraints: a weld (:class:`dartpy.constraint.WeldJointConstraint`,
+the relative pose at the grasp instant is kept) or, when grasp points are given, one
+ball joint per point (:class:`dartpy.constraint.BallJointConstraint`), which is exactly
+the controller's point loop closure (paper eq. 8). While grasped, collisions between the
+object and the grasping link (and its parent link) are ignored, since the hand holds it
+at a point that may lie inside their collision meshes.
+
+Determinism: one thread, the Dantzig LCP solver, no randomness; :meth:`reset` restores
+every piece of state that influences a step, so two runs from the same reset with the
+same torques give bit-identical states.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import dartpy as dart
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from lqpscen.errors import ModelError, SimulationError, unknown_name
+from lqpscen.model.state import State
+from lqpscen.sim.mapping import dart_to_pin, pin_to_dart, quat_to_rotation, rotation_to_quat
+from lqpscen.sim.world import (
+    GROUND_NAME,
+    Box,
+    ContactSample,
+    Cylinder,
+    Shape,
+    SimSettings,
+    Sphere,
+    WorldObject,
+)
+
+Vector = NDArray[np.float64]
+
+ROBOT_SKELETON = "robot"
+_NEGLIGIBLE_MASS = 1e-15  # kg; see the module docstring
+_NEGLIGIBLE_MOMENT = 1e-18  # kg·m²
+_GROUND_EXTENT = 100.0  # m, side of the ground box
+_GROUND_THICKNESS = 1.0  # m
+
+
+def default_package_dirs() -> dict[str, Path]:
+    """``package://`` roots for the built-in models: ``iCub`` → icub-models' share dir."""
+    try:
+        import icub_models
+    except ImportError:  # the iCub models are optional for other URDFs
+        return {}
+    return {"iCub": Path(icub_models.get_models_path()).parent}
+
+
+@dataclass
+class _Grasp:
+    """One grasp: its DART constraints and the collision pairs it switched off."""
+
+    robot_body: str
+    constraints: list[Any]
+    ignored_pairs: list[tuple[Any, Any]] = field(default_factory=list)
+
+
+class DartSimulator:
+    """The robot and its world simulated in DART (see the module docstring for the model).
+
+    ``urdf``: the robot's URDF; ``floating_base``: a free-floating root (FreeJoint) or a
+    root link welded to the world; ``objects``: the world objects; ``settings``: time
+    step, gravity, ground. ``joint_names``: the controller's actuated-joint order
+    (default: the URDF loader's, which is Pinocchio's); ``package_dirs``: roots for
+    ``package://`` URIs (default: the iCub models).
+    """
+
+    def __init__(
+        self,
+        urdf: Path,
+        *,
+        floating_base: bool,
+        objects: Sequence[WorldObject] = (),
+        settings: SimSettings | None = None,
+        joint_names: Sequence[str] | None = None,
+        package_dirs: Mapping[str, Path] | None = None,
+    ) -> None:
+        self._settings = settings if settings is not None else SimSettings()
+        self._floating = floating_base
+        self._dt = float(self._settings.time_step)
+        self._steps = 0
+        self._closed = False
+
+        self._world = dart.simulation.World()
+        self._world.setTimeStep(self._dt)
+        self._world.setGravity(np.asarray(self._settings.gravity, dtype=np.float64))
+        # One thread keeps the contact solve order, hence the results, reproducible.
+        self._world.setNumSimulationThreads(1)
+        # Split impulse corrects penetration in positions only: without it the correction
+        # shows as a spurious ~1 mm/s velocity of bodies at rest, which the controller
+        # would read as motion.
+        self._world.getConstraintSolver().setSplitImpulseEnabled(True)
+
+        self._robot = self._load_robot(Path(urdf), package_dirs)
+        self._world.addSkeleton(self._robot)
+        self._nv = self._robot.getNumDofs()
+        self._nbase = 6 if floating_base else 0
+        self._na = self._nv - self._nbase
+        dart_joints = [self._robot.getDof(i).getName() for i in range(self._nbase, self._nv)]
+        self._joint_names = self._joint_order(dart_joints, joint_names)
+        # Controller joint i is DART dof _dof_index[i]; identity for the URDF's order.
+        self._dof_index = np.array(
+            [self._nbase + dart_joints.index(n) for n in self._joint_names], dtype=np.intp
+        )
+        self._identity_order = bool(
+            np.array_equal(self._dof_index, np.arange(self._nbase, self._nv))
+        )
+        self._forces = np.zeros(self._nv)
+        self._link_names = {
+            self._robot.getBodyNode(i).getName() for i in range(self._robot.getNumBodyNodes())
+        }
+
+        self._objects: dict[str, WorldObject] = {}
+        self._object_skels: dict[str, Any] = {}
+        self._fixed_bodies: list[Any] = []
+        if self._settings.ground:
+            ground = self._make_ground()
+            self._world.addSkeleton(ground)
+            self._fixed_bodies.append(ground.getBodyNode(0))
+        for obj in objects:
+            self._add_object(obj)
+        self._filter = self._world.getConstraintSolver().getCollisionOption().collisionFilter
+        for i, first in enumerate(self._fixed_bodies):
+            for second in self._fixed_bodies[i + 1 :]:
+                self._filter.addBodyNodePairToBlackList(first, second)
+        self._grasps: dict[str, list[_Grasp]] = {}
+        self._labels: dict[Any, tuple[str, int]] = {}
+
+    # ------------------------------------------------------------------ building
+    def _load_robot(self, urdf: Path, package_dirs: Mapping[str, Path] | None) -> Any:
+        if not urdf.is_file():
+            raise ModelError(f"URDF '{urdf}' does not exist or is not a file")
+        loader = dart.utils.DartLoader()
+        dirs = default_package_dirs() if package_dirs is None else dict(package_dirs)
+        for package, root in dirs.items():
+            loader.addPackageDirectory(package, str(root))
+        options = loader.getOptions()
+        options.mDefaultInertia = dart.dynamics.Inertia(
+            _NEGLIGIBLE_MASS, np.zeros(3), _NEGLIGIBLE_MOMENT * np.eye(3)
+        )
+        options.mDefaultRootJointType = (
+            dart.utils.DartLoaderRootJointType.FLOATING
+            if self._floating
+            else dart.utils.DartLoaderRootJointType.FIXED
+        )
+        loader.setOptions(options)
+        skel = loader.parseSkeleton(str(urdf))
+        if skel is None:
+            raise ModelError(
+                f"DART could not load '{urdf}' (a mesh under an unknown package:// root? "
+                f"known roots: {sorted(dirs) or 'none'})"
+            )
+        skel.setName(ROBOT_SKELETON)
+        skel.setSelfCollisionCheck(False)
+        _prune_inert_leaves(skel)
+        for i in range(skel.getNumDofs()):
+            dof = skel.getDof(i)
+            dof.setDampingCoefficient(0.0)
+            dof.setSpringStiffness(0.0)
+            dof.setCoulombFriction(0.0)
+        return skel
+
+    def _joint_order(self, dart_joints: list[str], joint_names: Sequence[str] | None) -> list[str]:
+        if joint_names is None:
+            return list(dart_joints)
+        names = list(joint_names)
+        missing = [n for n in names if n not in dart_joints]
+        if missing:
+            raise ModelError(
+                "; ".join(unknown_name("joint", n, dart_joints) for n in missing)
+                + " in the DART model"
+            )
+        if len(names) != len(dart_joints) or len(set(names)) != len(names):
+            extra = sorted(set(dart_joints) - set(names))
+            raise ModelError(
+                f"joint_names must list each of the {len(dart_joints)} actuated joints once"
+                + (f"; not listed: {', '.join(extra)}" if extra else "")
+            )
+        return names
+
+    def _make_ground(self) -> Any:
+        skel = dart.dynamics.Skeleton(GROUND_NAME)
+        _, body = skel.createWeldJointAndBodyNodePair()
+        body.setName(GROUND_NAME)
+        offset = dart.math.Isometry3()
+        offset.set_translation(
+            [0.0, 0.0, float(self._settings.ground_height) - 0.5 * _GROUND_THICKNESS]
+        )
+        body.getParentJoint().setTransformFromParentBodyNode(offset)
+        shape = dart.dynamics.BoxShape([_GROUND_EXTENT, _GROUND_EXTENT, _GROUND_THICKNESS])
+        node = body.createShapeNode(shape, GROUND_NAME)
+        node.createVisualAspect()
+        node.createCollisionAspect()
+        node.createDynamicsAspect().setFrictionCoeff(float(self._settings.ground_friction))
+        return skel
+
+    def _add_object(self, obj: WorldObject) -> None:
+        if obj.name in self._objects or obj.name == GROUND_NAME:
+            raise SimulationError(
+                f"object name '{obj.name}' is used twice (or is the reserved name '{GROUND_NAME}')"
+            )
+        if obj.name in self._link_names or obj.name == ROBOT_SKELETON:
+            raise SimulationError(
+                f"object name '{obj.name}' is also a robot link name; contacts would be ambiguous"
+            )
+        skel = dart.dynamics.Skeleton(obj.name)
+        if obj.mass is None:
+            joint, body = skel.createWeldJointAndBodyNodePair()
+            pose = dart.math.Isometry3()
+            pose.set_translation(obj.position)
+            pose.set_rotation(quat_to_rotation(obj.quaternion))
+            joint.setTransformFromParentBodyNode(pose)
+            self._fixed_bodies.append(body)
+        else:
+            joint, body = skel.createFreeJointAndBodyNodePair()
+            body.setInertia(
+                dart.dynamics.Inertia(float(obj.mass), np.zeros(3), obj.shape.inertia(obj.mass))
+            )
+        joint.setName(f"{obj.name}_joint")
+        body.setName(obj.name)
+        node = body.createShapeNode(_dart_shape(obj.shape), obj.name)
+        node.createVisualAspect().setRGBA(np.asarray(obj.color, dtype=np.float64))
+        node.createCollisionAspect()
+        dynamics = node.createDynamicsAspect()
+        dynamics.setFrictionCoeff(float(obj.friction))
+        dynamics.setRestitutionCoeff(float(obj.restitution))
+        self._world.addSkeleton(skel)
+        self._objects[obj.name] = obj
+        self._object_skels[obj.name] = skel
+        self._place_object(obj.name)
+
+    def _place_object(self, name: str) -> None:
+        obj = self._objects[name]
+        if obj.fixed:
+            return
+        skel = self._object_skels[name]
+        rotation = quat_to_rotation(obj.quaternion)
+        skel.setPositions(np.concatenate([pin.log3(rotation), obj.position]))
+        skel.setVelocities(np.zeros(6))
+        skel.setForces(np.zeros(6))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def time(self) -> float:
+        """Simulated time (s) since the last reset: steps taken × time step, exactly."""
+        return self._steps * self._dt
+
+    @property
+    def time_step(self) -> float:
+        return self._dt
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Actuated joints in the order of torques and of ``State`` joint entries."""
+        return list(self._joint_names)
+
+    @property
+    def object_names(self) -> list[str]:
+        return list(self._objects)
+
+    @property
+    def link_names(self) -> list[str]:
+        return sorted(self._link_names)
+
+    @property
+    def robot_mass(self) -> float:
+        """Total mass of the simulated robot (kg)."""
+        return float(self._robot.getMass())
+
+    @property
+    def world(self) -> Any:
+        """The underlying :class:`dartpy.simulation.World`, for inspection and tests."""
+        return self._world
+
+    @property
+    def robot_skeleton(self) -> Any:
+        """The robot's :class:`dartpy.dynamics.Skeleton` (DART coordinates, see mapping)."""
+        return self._robot
+
+    # ------------------------------------------------------------------ state
+    def reset(self, state: State) -> None:
+        self._check_open()
+        for name in list(self._grasps):
+            self.release(name)
+        positions, velocities = self._to_dart(state)
+        self._robot.resetAccelerations()
+        self._robot.clearConstraintImpulses()
+        self._robot.setPositions(positions)
+        self._robot.setVelocities(velocities)
+        self._forces[:] = 0.0
+        self._robot.setForces(self._forces)
+        for name in self._objects:
+            self._place_object(name)
+            skel = self._object_skels[name]
+            skel.resetAccelerations()
+            skel.clearConstraintImpulses()
+        self._world.getConstraintSolver().clearLastCollisionResult()
+        self._world.setTime(0.0)
+        self._steps = 0
+
+    def _to_dart(self, state: State) -> tuple[Vector, Vector]:
+        q = np.asarray(state.q, dtype=np.float64)
+        v = np.asarray(state.v, dtype=np.float64)
+        nq = self._na + (7 if self._floating else 0)
+        if q.shape != (nq,) or v.shape != (self._nv,):
+            raise SimulationError(
+                f"state has nq {q.size} and nv {v.size}; the simulated robot needs "
+                f"nq {nq} and nv {self._nv}"
+            )
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise SimulationError("state contains non-finite numbers")
+        positions, velocities = pin_to_dart(q, v, floating_base=self._floating)
+        if self._identity_order:
+            return positions, velocities
+        out_p, out_v = positions.copy(), velocities.copy()
+        out_p[self._dof_index] = positions[self._nbase :]
+        out_v[self._dof_index] = velocities[self._nbase :]
+        return out_p, out_v
+
+    def state(self) -> State:
+        self._check_open()
+        positions = self._robot.getPositions()
+        velocities = self._robot.getVelocities()
+        # One dot product is NaN or inf iff an entry is: cheaper than isfinite twice.
+        if not np.isfinite(positions @ positions + velocities @ velocities):
+            raise SimulationError(
+                f"the simulation diverged (non-finite state) at t={self.time:g} s"
+            )
+        if not self._identity_order:
+            positions = np.concatenate([positions[: self._nbase], positions[self._dof_index]])
+            velocities = np.concatenate([velocities[: self._nbase], velocities[self._dof_index]])
+        q, v = dart_to_pin(positions, velocities, floating_base=self._floating)
+        return State(q, v)
+
+    def set_torques(self, tau: Vector) -> None:
+        self._check_open()
+        tau = np.asarray(tau, dtype=np.float64)
+        if tau.shape != (self._na,):
+            raise SimulationError(
+                f"torque vector has shape {tau.shape}; the robot has {self._na} actuated joints"
+            )
+        if not np.all(np.isfinite(tau)):
+            bad = [self._joint_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
+            raise SimulationError(f"non-finite torque for joint(s) {', '.join(bad)}")
+        self._forces[self._dof_index] = tau
+        self._robot.setForces(self._forces)
+
+    def step(self, n: int = 1) -> None:
+        self._check_open()
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+            raise SimulationError(f"step count must be a non-negative integer, got {n!r}")
+        world = self._world
+        for _ in range(int(n)):
+            # resetCommand=False keeps the joint forces set by set_torques for the next
+            # step, so torques are held over the control period without per-step calls.
+            world.step(False)
+        self._steps += int(n)
+
+    # ------------------------------------------------------------------ contacts
+    def contacts(self) -> list[ContactSample]:
+        self._check_open()
+        samples: list[ContactSample] = []
+        labels = self._labels
+        for contact in self._world.getLastCollisionResult().getContacts():
+            first, second = contact.collisionObject1, contact.collisionObject2
+            label1 = labels.get(first) or self._label(first)
+            label2 = labels.get(second) or self._label(second)
+            # DART's Contact.force acts on collisionObject1 (world frame): flip it when
+            # the second body is the one reported.
+            if label1[1] >= label2[1]:
+                samples.append(
+                    ContactSample(
+                        label1[0], label2[0], np.array(contact.point), np.array(contact.force)
+                    )
+                )
+            else:
+                samples.append(
+                    ContactSample(
+                        label2[0], label1[0], np.array(contact.point), -np.array(contact.force)
+                    )
+                )
+        return samples
+
+    def _label(self, collision_object: Any) -> tuple[str, int]:
+        """(name, rank) of the body behind a DART collision object, cached.
+
+        The rank orders which side of a contact is reported as ``body``: the robot
+        (2) before objects (1) before the ground (0). pybind11 hands back the same
+        Python wrapper for the same C++ collision object while one is alive, so the
+        cache (which keeps them alive) turns three wrapper calls into a dict look-up.
+        """
+        body = collision_object.getShapeFrame().asShapeNode().getBodyNodePtr()
+        skel_name = body.getSkeleton().getName()
+        if skel_name == ROBOT_SKELETON:
+            label = (body.getName(), 2)
+        else:
+            label = (skel_name, 0 if skel_name == GROUND_NAME else 1)
+        if len(self._labels) > 100_000:  # wrappers not reused after all: stay bounded
+            self._labels.clear()
+        self._labels[collision_object] = label
+        return label
+
+    # ------------------------------------------------------------------ objects
+    def _object(self, name: str) -> Any:
+        skel = self._object_skels.get(name)
+        if skel is None:
+            raise SimulationError(unknown_name("object", name, self._objects))
+        return skel
+
+    def object_pose(self, name: str) -> tuple[Vector, Vector]:
+        self._check_open()
+        transform = self._object(name).getBodyNode(0).getWorldTransform()
+        return np.array(transform.translation()), rotation_to_quat(transform.rotation())
+
+    def object_velocity(self, name: str) -> Vector:
+        self._check_open()
+        body = self._object(name).getBodyNode(0)
+        rotation = np.asarray(body.getWorldTransform().rotation())
+        linear = rotation.T @ np.asarray(body.getLinearVelocity())
+        angular = rotation.T @ np.asarray(body.getAngularVelocity())
+        return np.concatenate([linear, angular])
+
+    def grasp(
+        self, robot_body: str, object_name: str, points: Sequence[Vector] | None = None
+    ) -> None:
+        self._check_open()
+        if robot_body not in self._link_names:
+            raise SimulationError(unknown_name("robot link", robot_body, self._link_names))
+        target = self._object(object_name).getBodyNode(0)
+        held = self._grasps.setdefault(object_name, [])
+        if any(g.robot_body == robot_body for g in held):
+            raise SimulationError(f"object '{object_name}' is already grasped by '{robot_body}'")
+        link = self._robot.getBodyNode(robot_body)
+        solver = self._world.getConstraintSolver()
+        constraints: list[Any] = []
+        if points is None:
+            constraints.append(dart.constraint.WeldJointConstraint(link, target))
+        else:
+            pts = [np.asarray(p, dtype=np.float64).reshape(-1) for p in points]
+            if not pts or any(p.shape != (3,) or not np.all(np.isfinite(p)) for p in pts):
+                raise SimulationError(
+                    f"grasp of '{object_name}' by '{robot_body}': points must be a non-empty "
+                    "list of finite 3-vectors (world coordinates, m)"
+                )
+            constraints.extend(dart.constraint.BallJointConstraint(link, target, p) for p in pts)
+        for constraint in constraints:
+            solver.addConstraint(constraint)
+        grasp = _Grasp(robot_body, constraints)
+        for other in self._neighbour_links(link):
+            if not self._filter.ignoresCollision(other, target):
+                self._filter.addBodyNodePairToBlackList(other, target)
+                grasp.ignored_pairs.append((other, target))
+        held.append(grasp)
+
+    def _neighbour_links(self, link: Any) -> list[Any]:
+        """The grasping link, its parent link and the links welded to either."""
+        group = [link]
+        parent = link.getParentBodyNode()
+        if parent is not None:
+            group.append(parent)
+        out: list[Any] = []
+        for root in group:
+            out.append(root)
+            for i in range(root.getNumChildBodyNodes()):
+                child = root.getChildBodyNode(i)
+                if child.getParentJoint().getNumDofs() == 0:
+                    out.append(child)
+        return out
+
+    def release(self, object_name: str) -> None:
+        self._check_open()
+        self._object(object_name)
+        held = self._grasps.pop(object_name, None)
+        if not held:
+            grasped = sorted(self._grasps)
+            raise SimulationError(
+                f"object '{object_name}' is not grasped"
+                + (f" (grasped: {', '.join(grasped)})" if grasped else " (nothing is grasped)")
+            )
+        solver = self._world.getConstraintSolver()
+        for grasp in held:
+            for constraint in grasp.constraints:
+                solver.removeConstraint(constraint)
+            for first, second in grasp.ignored_pairs:
+                self._filter.removeBodyNodePairFromBlackList(first, second)
+
+    def grasped(self) -> dict[str, list[str]]:
+        """Object name → the robot links holding it."""
+        return {name: [g.robot_body for g in held] for name, held in self._grasps.items()}
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._grasps.clear()
+        self._world.getConstraintSolver().removeAllConstraints()
+        self._world.removeAllSkeletons()
+        self._closed = True
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise SimulationError("the simulator was closed")
+
+    def __enter__(self) -> DartSimulator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _prune_inert_leaves(skel: Any) -> int:
+    """Remove welded leaf links without shapes and with only the negligible default inertia.
+
+    The iCub URDF has ~170 such links (sensor and skin frames). They change neither the
+    dynamics nor the collisions, but DART's contact solve costs one pass over all body
+    nodes per constraint row, so they made a standing step ~5× slower. Repeats until no
+    such leaf is left (a chain of frames is removed from its tip). Returns the count.
+    """
+    removed = 0
+    while True:
+        leaves = [
+            body
+            for body in skel.getBodyNodes()
+            if body.getNumChildBodyNodes() == 0
+            and body.getParentBodyNode() is not None
+            and body.getParentJoint().getNumDofs() == 0
+            and body.getNumShapeNodes() == 0
+            and body.getMass() <= 10.0 * _NEGLIGIBLE_MASS
+        ]
+        if not leaves:
+            return removed
+        for body in leaves:
+            body.remove()
+            removed += 1
+
+
+def _dart_shape(shape: Shape) -> Any:
+    if isinstance(shape, Box):
+        return dart.dynamics.BoxShape(np.asarray(shape.size, dtype=np.float64))
+    if isinstance(shape, Sphere):
+        return dart.dynamics.SphereShape(float(shape.radius))
+    if isinstance(shape, Cylinder):
+        return dart.dynamics.CylinderShape(float(shape.radius), float(shape.length))
+    raise SimulationError(f"unknown shape {type(shape).__name__} (valid: Box, Sphere, Cylinder)")

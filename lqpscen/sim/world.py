@@ -1,0 +1,183 @@
+"""Plain values describing the simulated world: shapes, objects, settings, contacts.
+
+No pydantic here: the compiler converts the scenario's validated models into these.
+Units are SI throughout (m, kg, s, N). Quaternions are ``x y z w`` like Pinocchio's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen.errors import SimulationError
+
+Vector = NDArray[np.float64]
+
+
+def _vec(value: object, size: int, what: str) -> Vector:
+    """``value`` as a finite float vector of ``size`` entries, else a SimulationError."""
+    arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise SimulationError(f"{what} must be {size} finite numbers, got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True)
+class Box:
+    """A box centred on its body's origin, edges along the body axes; ``size`` = (x, y, z) in m."""
+
+    size: Vector
+
+    def __post_init__(self) -> None:
+        size = _vec(self.size, 3, "box size")
+        if np.any(size <= 0.0):
+            raise SimulationError(f"box size must be positive, got {size.tolist()}")
+        object.__setattr__(self, "size", size)
+
+    def inertia(self, mass: float) -> Vector:
+        """Rotational inertia (kg·m², 3×3) about the centre, uniform density:
+        ``I_xx = m (y² + z²) / 12`` and cyclically."""
+        x, y, z = self.size
+        return np.diag([y * y + z * z, x * x + z * z, x * x + y * y]) * (mass / 12.0)
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A sphere of ``radius`` (m) centred on its body's origin."""
+
+    radius: float
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.radius) or self.radius <= 0.0:
+            raise SimulationError(f"sphere radius must be positive, got {self.radius!r}")
+
+    def inertia(self, mass: float) -> Vector:
+        """Rotational inertia (kg·m², 3×3) about the centre, solid sphere: ``I = 2 m r² / 5``."""
+        return np.eye(3) * (0.4 * mass * self.radius**2)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A solid cylinder of ``radius`` and ``length`` (m), axis along the body's z, centred."""
+
+    radius: float
+    length: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.radius) and self.radius > 0.0):
+            raise SimulationError(f"cylinder radius must be positive, got {self.radius!r}")
+        if not (np.isfinite(self.length) and self.length > 0.0):
+            raise SimulationError(f"cylinder length must be positive, got {self.length!r}")
+
+    def inertia(self, mass: float) -> Vector:
+        """Rotational inertia (kg·m², 3×3) about the centre:
+        ``I_xx = I_yy = m (3 r² + l²) / 12``, ``I_zz = m r² / 2``."""
+        r2, l2 = self.radius**2, self.length**2
+        side = mass * (3.0 * r2 + l2) / 12.0
+        return np.diag([side, side, 0.5 * mass * r2])
+
+
+Shape = Box | Sphere | Cylinder
+
+
+@dataclass(frozen=True)
+class WorldObject:
+    """A rigid object of the world.
+
+    ``mass`` in kg, or ``None`` for an object fixed to the world (a table, a seat).
+    ``position`` (m, world) and ``quaternion`` (x y z w, normalised here) place the
+    shape's centre. ``friction`` is the Coulomb coefficient of its surface (DART combines
+    the two surfaces of a contact by taking the smaller), ``restitution`` in [0, 1].
+    ``color`` is RGBA in [0, 1], for recordings only.
+    """
+
+    name: str
+    shape: Shape
+    mass: float | None
+    position: Vector
+    quaternion: Vector = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+    friction: float = 1.0
+    restitution: float = 0.0
+    color: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise SimulationError("a world object needs a non-empty name")
+        if not isinstance(self.shape, Box | Sphere | Cylinder):
+            raise SimulationError(
+                f"object '{self.name}': unknown shape {type(self.shape).__name__} "
+                "(valid: Box, Sphere, Cylinder)"
+            )
+        if self.mass is not None and not (np.isfinite(self.mass) and self.mass > 0.0):
+            raise SimulationError(
+                f"object '{self.name}': mass must be positive or None (fixed), got {self.mass!r}"
+            )
+        object.__setattr__(
+            self, "position", _vec(self.position, 3, f"object '{self.name}' position")
+        )
+        quat = _vec(self.quaternion, 4, f"object '{self.name}' quaternion")
+        norm = float(np.linalg.norm(quat))
+        if norm < 1e-9:
+            raise SimulationError(f"object '{self.name}': quaternion has zero norm")
+        object.__setattr__(self, "quaternion", quat / norm)
+        if not (np.isfinite(self.friction) and self.friction >= 0.0):
+            raise SimulationError(
+                f"object '{self.name}': friction must be >= 0, got {self.friction!r}"
+            )
+        if not (np.isfinite(self.restitution) and 0.0 <= self.restitution <= 1.0):
+            raise SimulationError(
+                f"object '{self.name}': restitution must be in [0, 1], got {self.restitution!r}"
+            )
+
+    @property
+    def fixed(self) -> bool:
+        """True when the object is welded to the world."""
+        return self.mass is None
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Simulation settings.
+
+    ``time_step`` (s) is the integration step; the control period must be a whole
+    multiple of it. ``gravity`` (m/s², world). ``ground`` adds a fixed ground whose top
+    surface is the plane ``z = ground_height`` (m), with Coulomb ``ground_friction``.
+    """
+
+    time_step: float = 0.001
+    gravity: Vector = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
+    ground_height: float = 0.0
+    ground_friction: float = 1.0
+    ground: bool = True
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.time_step) and self.time_step > 0.0):
+            raise SimulationError(f"time_step must be positive, got {self.time_step!r}")
+        object.__setattr__(self, "gravity", _vec(self.gravity, 3, "gravity"))
+        if not np.isfinite(self.ground_height):
+            raise SimulationError(f"ground_height must be finite, got {self.ground_height!r}")
+        if not (np.isfinite(self.ground_friction) and self.ground_friction >= 0.0):
+            raise SimulationError(f"ground_friction must be >= 0, got {self.ground_friction!r}")
+
+
+GROUND_NAME = "ground"
+"""The name the ground goes by in :class:`ContactSample` (``other``) and in error messages."""
+
+
+@dataclass(frozen=True)
+class ContactSample:
+    """One contact point reported by the simulator after a step.
+
+    ``body`` is a robot link name or a world object name; ``other`` the body touched
+    (a robot link, an object, or ``"ground"``). When the robot is involved it is always
+    ``body``. ``point`` (m) and ``force`` (N) are in world coordinates; ``force`` is the
+    contact force acting on ``body`` (normal and friction parts), so on ``other`` it is
+    ``-force``.
+    """
+
+    body: str
+    other: str
+    point: Vector
+    force: Vector
