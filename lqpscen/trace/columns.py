@@ -44,7 +44,8 @@ Metadata (Parquet schema metadata)
                        and by the caller (``robot``, ``urdf``, ``joints`` as a JSON list,
                        ``dt``, optionally ``objects``: JSON ``{name: {"shape": "box",
                        "size": [sx, sy, sz]} | {"shape": "sphere", "radius": r} |
-                       {"shape": "cylinder", "radius": r, "length": l}}`` for the recording)
+                       {"shape": "cylinder", "radius": r, "length": l}}`` and ``closures``:
+                       JSON ``{closure: frame}`` (where its force is drawn) for the recording)
 ``lqpscen.events``     JSON list of the events that fired, ``{"time": s, "event": name,
                        "actions": [...]}``, in firing order (sparse, so not a column)
 

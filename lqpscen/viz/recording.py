@@ -13,6 +13,8 @@ Entity tree (``sim_time`` timeline, seconds)::
     world/contacts/<name>/points      Points3D per step (active contacts only)
     world/contacts/<name>/sim_force   Arrows3D per step at the points' centroid
     world/contacts/<name>/qp_force    (:data:`FORCE_SCALE` m per N)
+    world/closures/<name>             Arrows3D per step: closure force at the frame named
+                                      by the ``closures`` metadata (JSON ``{closure: frame}``)
     plots/tau/<joint>                 Scalars (N·m)
     plots/task/<name>/error|weight    Scalars
     plots/com/x|y|z, plots/zmp/x|y    Scalars (m)
@@ -532,6 +534,7 @@ def _log_world(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
         rec.send_columns(
             f"{prefix}world/zmp", indexes=index, columns=rr.Points3D.columns(positions=zmp)
         )
+    _log_closures(rec, trace, prefix)
     if not contacts.points:
         return
     for name, pts in contacts.points.items():
@@ -596,6 +599,34 @@ def _log_world(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
             f"{prefix}world/support_polygon",
             indexes=index,
             columns=rr.LineStrips3D.columns(strips=strips).partition(lengths),
+        )
+
+
+def _log_closures(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
+    """Closure forces as arrows at the frame the ``closures`` metadata names for each
+    (``{closure: frame}``, the frame's ``frame/<frame>/x|y|z`` columns giving the point)."""
+    try:
+        where = json.loads(trace.metadata.get("closures", "{}"))
+    except json.JSONDecodeError:
+        return
+    if not isinstance(where, dict):
+        return
+    for name, frame in where.items():
+        force_cols = [f"closure/{name}/{a}" for a in "xyz"]
+        point_cols = [f"frame/{frame}/{a}" for a in "xyz"]
+        if not all(c in trace for c in force_cols + point_cols):
+            continue
+        f = np.stack([trace.array(c) for c in force_cols], axis=1)
+        p = np.stack([trace.array(c) for c in point_cols], axis=1)
+        ok = np.all(np.isfinite(f), axis=1) & np.all(np.isfinite(p), axis=1)
+        path = f"{prefix}world/closures/{name}"
+        rec.log(path, rr.Arrows3D(vectors=[[0, 0, 0]], colors=(120, 60, 200)), static=True)
+        rec.send_columns(
+            path,
+            indexes=_time(trace),
+            columns=rr.Arrows3D.columns(origins=p[ok], vectors=FORCE_SCALE * f[ok]).partition(
+                ok.astype(int)
+            ),
         )
 
 

@@ -245,3 +245,20 @@ def test_diff_command_writes_a_recording(tmp_path: Path, trace: Trace) -> None:
     np.testing.assert_allclose(
         diff.ravel(), np.where(np.arange(len(trace)) >= 30, -0.2, 0.0), atol=1e-12
     )
+
+
+def test_closure_forces_are_arrows_at_their_frame(tmp_path: Path) -> None:
+    base = synthetic_trace(steps=10)
+    n = len(base)
+    force = np.column_stack([np.linspace(0, 9, n), np.zeros(n), -30.0 * np.ones(n)])
+    data = {c: base.array(c) for c in base.columns}
+    data.update({f"closure/grasp/{a}": force[:, k] for k, a in enumerate("xyz")})
+    meta = {**base.metadata, "closures": '{"grasp": "l_hand"}'}
+    path = write_recording(Trace(data, meta, base.events), tmp_path / "c.rrd", None)
+    chunks = _chunks(path)
+    _, origins = _column(chunks["/world/closures/grasp"], "origins")
+    _, vectors = _column(chunks["/world/closures/grasp"], "vectors")
+    hand = np.stack([base.array(f"frame/l_hand/{a}") for a in "xyz"], axis=1)
+    np.testing.assert_allclose(origins.reshape(-1, 3), hand, rtol=1e-6)
+    np.testing.assert_allclose(vectors.reshape(-1, 3), FORCE_SCALE * force, rtol=1e-6, atol=1e-9)
+    assert "/plots/closure/grasp/z" in chunks
