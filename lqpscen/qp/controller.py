@@ -305,19 +305,33 @@ class Controller:
             self.closures[name].weight = float(weight)
 
     def build(
-        self, state: Any, levels: Sequence[Level], *, meta: Mapping[str, Any] | None = None
+        self,
+        state: Any,
+        levels: Sequence[Level],
+        *,
+        names: Sequence[Sequence[str]] | None = None,
+        meta: Mapping[str, Any] | None = None,
     ) -> list[QP]:
         """The QPs of this step, in level order (for ``lqpscen compile --save``).
 
         In hierarchical mode level k+1's QP depends on level k's solution, so the
         levels are solved in turn; a level that fails raises ``SolverError``
         with its QP attached."""
-        return self.solve(state, levels, meta=meta).qps
+        return self.solve(state, levels, names=names, meta=meta).qps
 
     def solve(
-        self, state: Any, levels: Sequence[Level], *, meta: Mapping[str, Any] | None = None
+        self,
+        state: Any,
+        levels: Sequence[Level],
+        *,
+        names: Sequence[Sequence[str]] | None = None,
+        meta: Mapping[str, Any] | None = None,
     ) -> Solution:
-        """Solve this step's QP(s) at ``state`` (the robot must be updated at it)."""
+        """Solve this step's QP(s) at ``state`` (the robot must be updated at it).
+
+        ``names`` (optional, same nesting as ``levels``) are the tasks' names,
+        stored with their weights in each QP's ``meta["tasks"]``; ``meta`` is
+        copied into every QP's ``meta`` (e.g. ``{"time": t}``)."""
         t_start = time.perf_counter()
         phys = self._physics(state)
         nv = self.robot.nv
@@ -329,6 +343,8 @@ class Controller:
         if self.settings.mode == "weighted":
             flat = [term for level in levels for term in level]
             Jt, dt, w = _stack_tasks(flat, nv)
+            if names is not None:
+                base_meta["tasks"] = _task_meta([n for level in names for n in level], flat)
             qp = self._level_qp(phys, Jt, dt, w, phys.A, phys.b, "weighted", base_meta)
             res = self._solver("weighted").solve(qp)
             solve_s += res.solve_time
@@ -343,7 +359,10 @@ class Controller:
             for k, level in enumerate(levels):
                 Jt, dt, w = _stack_tasks(level, nv)
                 name = f"level {k}"
-                qp = self._level_qp(phys, Jt, dt, w, A, b, name, {**base_meta, "index": k})
+                level_meta = {**base_meta, "index": k}
+                if names is not None:
+                    level_meta["tasks"] = _task_meta(names[k], level)
+                qp = self._level_qp(phys, Jt, dt, w, A, b, name, level_meta)
                 res = self._solver(name).solve(qp)
                 solve_s += res.solve_time
                 x = res.x
@@ -587,6 +606,22 @@ class Controller:
             x=x,
             assemble_ms=0.0,
         )
+
+
+def _task_meta(
+    names: Sequence[str], terms: Sequence[tuple[TermLike, Weight]]
+) -> list[dict[str, Any]]:
+    """``[{name, rows, weight}]`` for a QP's ``meta`` (JSON-serialisable)."""
+    if len(names) != len(terms):
+        raise CompileError(f"{len(names)} task names given for {len(terms)} tasks")
+    return [
+        {
+            "name": str(n),
+            "rows": len(t.drift),
+            "weight": float(w) if np.ndim(w) == 0 else np.asarray(w, dtype=float).tolist(),
+        }
+        for n, (t, w) in zip(names, terms, strict=True)
+    ]
 
 
 def _stack_tasks(

@@ -84,3 +84,49 @@ def test_weighted_approaches_the_hierarchy(icub: Robot, scene_factory: Callable[
         errors.append(np.linalg.norm(weighted.vdot - hier.vdot) / np.linalg.norm(hier.vdot))
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 1e-3
+
+
+def test_independent_rows_keep_the_same_affine_set() -> None:
+    from lqpscen.qp.controller import _independent_rows
+
+    rng = np.random.default_rng(0)
+    n = 20
+    B = rng.normal(size=(6, n))
+    # E: 2 new directions, 2 rows inside rowspace(B), 1 duplicate of a new one
+    new = rng.normal(size=(2, n))
+    E = np.vstack((new, rng.normal(size=(2, 6)) @ B, 3.0 * new[:1]))
+    R = _independent_rows(E, B)
+    assert R.shape[0] == 2
+    assert np.linalg.matrix_rank(np.vstack((B, R))) == 8
+    # same affine set: the stacked rows of E lie in rowspace([B; R])
+    basis = np.vstack((B, R))
+    coef, *_ = np.linalg.lstsq(basis.T, E.T, rcond=None)
+    np.testing.assert_allclose(basis.T @ coef, E.T, atol=1e-9)
+    # full-rank, independent rows are returned as they are
+    np.testing.assert_array_equal(_independent_rows(new, B), new)
+    # a rank-deficient B still works (falls back to an orthonormal basis)
+    Bd = np.vstack((B, B[:1]))
+    assert _independent_rows(E, Bd).shape[0] == 2
+
+
+def test_redundant_levels_and_screening_agree_with_piqp(
+    icub: Robot, scene_factory: Callable[..., Any]
+) -> None:
+    """Level 0 fixes every joint acceleration (posture), so the hand of level 1
+    is fully determined: its rows add nothing and must not break the cascade."""
+    from lqpscen.solve import SolverSettings
+
+    scene = scene_factory(icub, 9)
+    terms = [t.evaluate(icub, 0.0) for t in (scene.posture, scene.hand, scene.chest)]
+    levels = [[(terms[0], 1.0)], [(terms[1], 1.0)], [(terms[2], 1.0)]]
+    out = {}
+    for screening in (True, False):
+        settings = ControllerSettings(
+            mode="hierarchical", solver=SolverSettings(screening=screening)
+        )
+        sol = Controller(icub, scene.contacts, settings=settings).solve(scene.state, levels)
+        assert [r.status for r in sol.levels] == ["solved"] * 3
+        # level 2 gets no new equality rows from level 1 (redundant with level 0)
+        assert sol.qps[2].n_eq == sol.qps[1].n_eq
+        out[screening] = sol.vdot
+    np.testing.assert_allclose(out[True], out[False], atol=1e-6 * np.abs(out[False]).max())
