@@ -1,7 +1,10 @@
 """``lqpscen diff A B``: compare two runs' traces channel by channel.
 
-Exit codes: 0 within tolerance, 1 beyond, 2 incompatible inputs (the message on
-stderr says exactly what differs). Definitions: :mod:`lqpscen.trace.diff`.
+Exit codes: 0 within tolerance, 1 beyond, 2 when the inputs cannot be compared:
+incompatible traces (the message on stderr says exactly what differs), a trace
+that is missing, corrupt or truncated, or a bad tolerance file or option. So 1
+always means "the motion changed", which is what CI scripts test for.
+Definitions: :mod:`lqpscen.trace.diff`.
 """
 
 from __future__ import annotations
@@ -93,17 +96,17 @@ def diff_command(
     """Compare two runs' traces (torques by default); exit 0 within tolerance, 1 beyond, 2 incompatible."""
     from rich.console import Console
 
-    from lqpscen.errors import IncompatibleTracesError
+    from lqpscen.errors import TraceError
     from lqpscen.trace.diff import DEFAULT_TOLERANCES, compare, load_tolerances
     from lqpscen.trace.reader import Trace
     from lqpscen.trace.render import print_report
 
-    ta, tb = Trace.load(a), Trace.load(b)
-    tol = load_tolerances(tolerances) if tolerances is not None else DEFAULT_TOLERANCES
-    tol = tol.overridden(atol=atol, rtol=rtol, groups=_group_tolerances(group_tol or []))
     try:
+        ta, tb = Trace.load(a), Trace.load(b)
+        tol = load_tolerances(tolerances) if tolerances is not None else DEFAULT_TOLERANCES
+        tol = tol.overridden(atol=atol, rtol=rtol, groups=_group_tolerances(group_tol or []))
         report = compare(ta, tb, channels, tol, resample=resample)
-    except IncompatibleTracesError as exc:
+    except TraceError as exc:  # IncompatibleTracesError included
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if plot is not None:

@@ -267,8 +267,19 @@ def test_cli_plot_and_table_text(
 
 
 def test_cli_bad_group_tolerance(runs: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["diff", str(runs["a"]), str(runs["a"]), "--group-tol", "torque=1"]) == 1
+    assert main(["diff", str(runs["a"]), str(runs["a"]), "--group-tol", "torque=1"]) == 2
     assert "unknown channel group 'torque'" in capsys.readouterr().err
+
+
+def test_cli_unreadable_inputs_exit_2(
+    runs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "trace.parquet"
+    bad.write_bytes((runs["a"] / "trace.parquet").read_bytes()[:300])
+    assert main(["diff", str(bad), str(runs["a"])]) == 2
+    assert f"{bad}: not a readable Parquet file (corrupt or truncated?)" in capsys.readouterr().err
+    assert main(["diff", str(tmp_path / "none"), str(runs["a"])]) == 2
+    assert "no such trace file or run directory" in capsys.readouterr().err
 
 
 def test_default_tolerances_are_a_tolerances() -> None:
