@@ -74,6 +74,7 @@ class Solver:
         st.preconditioner_reuse_on_update = bool(self.settings.preconditioner_reuse)
         st.check_duality_gap = bool(self.settings.check_duality_gap)
         st.verbose = bool(self.settings.verbose)
+        st.iterative_refinement_always_enabled = bool(self.settings.iterative_refinement)
         return solver
 
     def solve(self, qp: QP) -> Result:

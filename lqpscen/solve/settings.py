@@ -32,6 +32,10 @@ class SolverSettings:
     optimum is feasible, hence optimal) and PIQP is skipped; otherwise PIQP
     solves the full problem. Exact, and much faster whenever no inequality is
     active (standing, tasks far from limits).
+    ``iterative_refinement``: refine every KKT solve (PIQP's
+    ``iterative_refinement_always_enabled``). Measured: without it the sparse
+    back-end stalls at ``max_iter_reached`` on some cascade levels (Hessian
+    condition number ~10⁶) that the dense one solves; with it both solve them.
     """
 
     backend: Backend = "dense"
@@ -43,6 +47,7 @@ class SolverSettings:
     check_duality_gap: bool = True
     verbose: bool = False
     screening: bool = True
+    iterative_refinement: bool = True
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
