@@ -275,7 +275,7 @@ def _time_base(t: NDArray[np.float64]) -> str:
 
 @dataclass(frozen=True)
 class Alignment:
-    """The common time base and, per channel, the samples of both traces on it."""
+    """The common time base; ``resampled`` when B (or A) must be interpolated onto it."""
 
     time: NDArray[np.float64]
     resampled: bool
@@ -303,6 +303,7 @@ def check_compatible(
     sel_a = select_channels(a.columns, tokens)
     sel_b = select_channels(b.columns, tokens)
     selected: list[str] = []
+    chosen: set[str] = set()
     for token in tokens:
         in_a, in_b = sel_a[token], sel_b[token]
         if not in_a and not in_b:
@@ -319,7 +320,10 @@ def check_compatible(
             problems.append(f"channels missing from B: {_listing(miss_b)}")
         if miss_a:
             problems.append(f"channels missing from A: {_listing(miss_a)}")
-        selected += [c for c in in_a if c in set_b and c not in selected]
+        for c in in_a:
+            if c in set_b and c not in chosen:
+                chosen.add(c)
+                selected.append(c)
 
     ta, tb = a.time, b.time
     same_base = len(ta) == len(tb) and bool(np.all(np.abs(ta - tb) <= TIME_ATOL))
