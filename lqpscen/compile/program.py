@@ -595,6 +595,9 @@ class Program:
                 c.active, c.deactivate_at = False, None
             if c.name in overrides:  # the walk's plan decides its feet's contacts
                 c.active, w = overrides[c.name]
+                # kept in the slot too: the loop's contact-lost check reads it, and a foot
+                # taking or shedding its load (weight > 1) is not expected to carry force
+                c.weight = ScalarSchedule(w)
                 controller.set_contact(c.name, active=c.active, weight=w)
                 continue
             controller.set_contact(c.name, active=c.active, weight=c.weight.value(t))

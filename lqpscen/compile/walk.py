@@ -1,0 +1,452 @@
+"""The runtime of a ``walk`` task: ZMP preview control, swing feet and contact switches.
+
+A :class:`WalkRuntime` turns a :class:`lqpscen.spec.models.WalkTask` into what the
+program evaluates every control step (:class:`lqpscen.compile.program.WalkRuntime`
+is the protocol):
+
+- **the plan** (:class:`lqpscen.walk.FootstepPlan`), built when the task becomes
+  active at ``t_a`` from the sole frames' poses measured then: the first step begins
+  at ``t_a + start``; each step is ``double_support`` with both feet down, then a
+  swing of ``step_duration − double_support``; after the last touch-down a final
+  double support brings the ZMP back between the feet and a settle phase lets the
+  CoM stop. Each foot's ZMP point is the centre of its sole box (the iCub's
+  ``l_sole``/``r_sole`` frames sit 2.65 cm behind it and 0.5 cm inside it: NOTES.md).
+
+- **the CoM task** (``com_task``, the walk's own slot). The cart-table model of
+  Kajita et al. (2003), ``p = c − (z_c/g) c̈`` per horizontal axis, driven by the
+  preview controller (:class:`lqpscen.walk.PreviewTracker`, one period ``dt`` per
+  control step, open loop from the CoM measured at activation). At control time
+  ``t_k`` its step gives the model CoM ``c_k``, velocity ``ċ_k`` and the mean
+  acceleration over the period ``c̈_k``, the first element of the optimal sequence
+  re-solved at every step; the task's reference is ``(c_k, z_c)``, ``(ċ_k, 0)``,
+  ``(c̈_k, 0)`` (m, m/s, m/s²), so eq. 11 reads
+  ``c̈_des = c̈_k + Kp (c_k − c) + Kd (ċ_k − ċ)``. ``z_c`` is ``com_height`` or the
+  CoM height at activation.
+
+- **the swing feet**: one :class:`lqpscen.tasks.FramePoseTask` per sole frame
+  (slots ``<walk>/left_foot``, ``<walk>/right_foot``, level and weight from
+  ``swing``), whose reference is ``plan.foot_reference(foot, t)`` (pose, twist and
+  acceleration; smooth lift, travel and touch-down with the swing height). A foot's
+  task weighs ``swing.weight`` while its contact is off and 0 while it is on (the
+  contact then holds the foot; the task would only duplicate it).
+
+- **contact switches and force weights** (:meth:`WalkRuntime.contact_overrides`): a
+  foot's contact is on while the plan says it supports (``plan.support_feet``) and
+  off from lift-off to touch-down. Its force weight ``W`` multiplies the force
+  regularisation ``αf ‖f‖²`` of that contact. The minimum of
+  ``Σ_f W_f ‖f_f‖²`` under a fixed total load splits it as ``f_f ∝ 1/W_f``, so
+  ``W_f = 1/(2 s_f)`` (``s_f`` the plan's load share, ``Σ s_f = 1``) makes the
+  forces follow the ZMP reference. It is clipped to ``[1, W_max]``
+  (``W_max`` = :data:`lqpscen.compile.program.RELEASE_FORCE_WEIGHT`): 1 while the
+  foot carries half the load or more, growing as its share vanishes before
+  lift-off and falling from ``W_max`` after touch-down. On top, a log ramp over
+  ``swing.contact_ramp`` seconds takes ``W`` to ``W_max`` just before lift-off and
+  from ``W_max`` just after touch-down, so the force is (close to) zero when the
+  contact switches and the torques stay continuous.
+
+  A foot that has not reached the ground at its planned touch-down (its sole still
+  more than :data:`TOUCH_DOWN_TOLERANCE` above its landing height, measured) keeps
+  its contact off and its reference continues down at :data:`DESCENT_SPEED` until it
+  does; the contact is switched on then, with the force weight at ``W_max``.
+
+Units: m, s, rad, N; weights are dimensionless.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen.compile.program import RELEASE_FORCE_WEIGHT, TaskSlot
+from lqpscen.compile.schedule import ScalarSchedule
+from lqpscen.errors import CompileError, unknown_name
+from lqpscen.spec import models as sm
+from lqpscen.tasks import ComTask, FramePoseTask
+from lqpscen.tasks.references import RefSample
+from lqpscen.walk import (
+    FEET,
+    Foot,
+    FootPose,
+    FootstepPlan,
+    PreviewController,
+    PreviewStep,
+    PreviewTracker,
+)
+from lqpscen.walk.preview import CartTableState
+
+if TYPE_CHECKING:
+    from lqpscen.compile.program import Program
+    from lqpscen.model import Robot
+
+FloatArray = NDArray[np.float64]
+
+#: Centre of the iCub sole box in its sole frame (m, x forward, y outward): the sole
+#: frames sit behind and inside the box (measured on iCubGazeboV2_5's collision boxes).
+SOLE_BOX_CENTRE = (0.0265, 0.005)
+
+#: A foot counts as landed once its sole frame is within this height of its landing
+#: pose (m).
+TOUCH_DOWN_TOLERANCE = 0.002
+
+#: Speed (m/s) at which a late foot's reference keeps descending after its planned
+#: touch-down, until it lands.
+DESCENT_SPEED = 0.05
+
+#: Final double support and settle time of generated plans (s): the ZMP returns between
+#: the feet, then stays there while the CoM comes to rest.
+FINAL_DOUBLE_SUPPORT = 0.6
+SETTLE_TIME = 0.8
+
+
+def force_weight(share: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
+    """Force weight of a contact carrying the load share ``share`` ∈ [0, 1].
+
+    ``W = 1/(2 s)`` clipped to ``[1, w_max]``: forces split as ``1/W`` between
+    feet, i.e. as the shares when both feet carry less than half, and the
+    weight is 1 (the nominal regularisation) from half the load on."""
+    if share <= 0.5 / w_max:
+        return w_max
+    return min(w_max, max(1.0, 0.5 / share))
+
+
+def log_ramp(u: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
+    """``w_max^u`` for ``u`` clipped to [0, 1]: 1 at 0, ``w_max`` at 1, geometric between
+    (a force weight changes over decades, so it is ramped in its logarithm)."""
+    return float(w_max ** min(1.0, max(0.0, u)))
+
+
+class _FootReference:
+    """Pose reference of one sole frame (a 4×4 value, twist and acceleration (6,)).
+
+    Samples the plan's ``foot_reference``; before the plan exists the foot's pose
+    at construction, at rest; after a late touch-down, the landing pose lowered by
+    ``DESCENT_SPEED (t − t_td)`` until the runtime sees the foot land."""
+
+    def __init__(self, runtime: WalkRuntime, foot: Foot, initial: FloatArray) -> None:
+        self.runtime = runtime
+        self.foot = foot
+        self.initial = initial
+        self._zero = np.zeros(6)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (4, 4)
+
+    def sample(self, t: float) -> RefSample:
+        plan = self.runtime.plan
+        if plan is None:
+            return RefSample(self.initial, self._zero, self._zero)
+        s = plan.foot_reference(self.foot, t)
+        T = np.eye(4)
+        T[:3, :3] = s.rotation
+        T[:3, 3] = s.position
+        late = self.runtime.late_since(self.foot)
+        if late is not None:
+            T[2, 3] -= DESCENT_SPEED * max(0.0, t - late)
+            vel = np.zeros(6)
+            vel[2] = -DESCENT_SPEED
+            return RefSample(T, vel, self._zero)
+        return RefSample(
+            T,
+            np.concatenate((s.velocity, s.angular_velocity)),
+            np.concatenate((s.acceleration, s.angular_acceleration)),
+        )
+
+
+class _SwingWeight(ScalarSchedule):
+    """Weight of a swing-foot task: ``weight`` while the foot's contact is off, else 0."""
+
+    def __init__(self, runtime: WalkRuntime, foot: Foot, weight: float) -> None:
+        super().__init__(weight)
+        self.runtime = runtime
+        self.foot = foot
+
+    def value(self, t: float) -> float:
+        return self.initial if self.runtime.swinging(self.foot, t) else 0.0
+
+
+class WalkRuntime:
+    """ZMP preview control, swing-foot tasks and contact switches of one walk task
+    (module docstring for the maths). Built by the program as
+    ``WalkRuntime(name, spec, program)``."""
+
+    def __init__(self, name: str, spec: sm.WalkTask, program: Program) -> None:
+        self.name = name
+        self.spec = spec
+        self.program = program
+        self.robot: Robot = program.robot
+        self.dt = program.settings.dt
+        feet = {"left": spec.feet.left, "right": spec.feet.right}
+        self.sole: dict[Foot, str] = {}
+        self.contact: dict[Foot, str] = {}
+        for foot in FEET:
+            fs = feet[foot]
+            self.robot.frame_id(fs.frame)
+            if fs.contact not in program.contacts:
+                raise CompileError(
+                    f"task '{name}': {foot} foot "
+                    + unknown_name("contact", fs.contact, program.contacts)
+                )
+            self.sole[foot] = fs.frame
+            self.contact[foot] = fs.contact
+        self.frames: tuple[str, ...] = (self.sole["left"], self.sole["right"])
+        self.plan: FootstepPlan | None = None
+        self.tracker: PreviewTracker | None = None
+        self.com_height = 0.0
+        self.t_start = 0.0
+        self._out: PreviewStep | None = None
+        self._hold = self.robot.com().copy()
+        #: feet whose planned touch-down passed before they reached the ground: since when
+        self._late: dict[Foot, float] = {}
+        #: feet that landed late: when their contact came on (their ramp starts there)
+        self._landed: dict[Foot, float] = {}
+        self.com_task = ComTask(
+            name,
+            self.robot,
+            _ComReference(self),
+            kp=spec.stiffness,
+            kd=spec.damping,
+        )
+        self._touch_downs: dict[Foot, list[float]] = {"left": [], "right": []}
+        self._slots: list[TaskSlot] = []
+        swing = spec.swing
+        for foot in FEET:
+            pose = self.robot.frame_pose(self.sole[foot])
+            T0 = np.eye(4)
+            T0[:3, :3] = pose.rotation
+            T0[:3, 3] = pose.translation
+            task = FramePoseTask(
+                f"{name}/{foot}_foot",
+                self.robot,
+                _FootReference(self, foot, T0),
+                frame=self.sole[foot],
+                kp=swing.stiffness,
+            )
+            self._slots.append(
+                TaskSlot(
+                    name=task.name,
+                    kind="frame",
+                    task=task,
+                    level=swing.level,
+                    weight=_SwingWeight(self, foot, swing.weight),
+                    stiffness=ScalarSchedule(swing.stiffness),
+                    active=False,
+                    nominal_weight=swing.weight,
+                )
+            )
+
+    # ------------------------------------------------------------------ protocol
+    def extra_slots(self) -> list[TaskSlot]:
+        """The two swing-foot tasks, inactive until the walk starts."""
+        return list(self._slots)
+
+    def start(self, t: float) -> None:
+        """Build the plan and the preview from the state measured now (robot updated)."""
+        spec, robot = self.spec, self.robot
+        poses: dict[Foot, FootPose] = {}
+        for foot in FEET:
+            pose = robot.frame_pose(self.sole[foot])
+            R = pose.rotation
+            poses[foot] = FootPose(pose.translation.copy(), math.atan2(R[1, 0], R[0, 0]))
+        timing = {
+            "start_time": t + spec.start,
+            "single_support": spec.step_duration - spec.double_support,
+            "double_support": spec.double_support,
+            "initial_double_support": max(spec.double_support, self.dt),
+            "final_double_support": FINAL_DOUBLE_SUPPORT,
+            "settle_time": SETTLE_TIME,
+            "swing_height": spec.swing.height,
+            "zmp_offset": (SOLE_BOX_CENTRE[0], -SOLE_BOX_CENTRE[1]),
+        }
+        if spec.generator is not None:
+            g = spec.generator
+            plan = FootstepPlan.generate(
+                poses["left"],
+                poses["right"],
+                n_steps=g.steps,
+                step_length=g.stride,
+                step_width=g.step_width,
+                first_foot=g.first,
+                **timing,  # type: ignore[arg-type]
+            )
+        else:
+            plan = self._explicit_plan(poses, timing)
+        com = robot.com()
+        vel = robot.com_velocity()
+        self.com_height = float(com[2]) if spec.com_height is None else float(spec.com_height)
+        preview = PreviewController(
+            self.dt,
+            self.com_height,
+            horizon=spec.preview.horizon,
+            q_e=spec.preview.qe,
+            r=spec.preview.r,
+        )
+        x = np.zeros((3, 2))
+        x[0] = com[:2]
+        x[1] = vel[:2]
+        previous = x.copy()
+        previous[0] -= vel[:2] * self.dt  # moving at the measured velocity one period ago
+        state = CartTableState(x, previous, np.zeros(2))
+        self.plan = plan
+        self._touch_downs = {
+            f: [
+                sw.time
+                for sw in plan.contact_switches()
+                if sw.kind == "touch_down" and sw.foot == f
+            ]
+            for f in FEET
+        }
+        self.tracker = PreviewTracker(preview, plan, t, state=state)
+        self.t_start = t
+        self._out = None
+        self._late.clear()
+        self._landed.clear()
+        for slot in self._slots:
+            slot.active = True
+
+    def _explicit_plan(
+        self, poses: dict[Foot, FootPose], timing: dict[str, object]
+    ) -> FootstepPlan:
+        from lqpscen.walk import Footstep
+
+        spec = self.spec
+        if not spec.footsteps:  # the spec's validator makes this unreachable
+            raise CompileError(f"task '{self.name}': no footsteps and no generator")
+        steps = []
+        t_prev = 0.0
+        for i, fs in enumerate(spec.footsteps):
+            # a footstep's own touch-down time (since the first step began) sets its swing:
+            # the gap since the previous touch-down minus the double support before it
+            single = None
+            if fs.time is not None:
+                single = fs.time - t_prev - spec.double_support
+                if single <= 0.0:
+                    raise CompileError(
+                        f"task '{self.name}': footstep {i} lands at {fs.time} s, leaving no "
+                        f"time to swing after the {spec.double_support} s double support"
+                    )
+                t_prev = fs.time
+            else:
+                t_prev += spec.step_duration
+            steps.append(Footstep(fs.foot, fs.position, fs.yaw, single_support=single))
+        return FootstepPlan(poses["left"], poses["right"], steps, **timing)  # type: ignore[arg-type]
+
+    def update(self, t: float) -> None:
+        """Advance the preview to control time ``t`` and watch the feet land."""
+        tracker = self.tracker
+        if tracker is None:
+            return
+        half = 0.5 * self.dt
+        while tracker.time < t - half:  # a skipped step (should not happen): catch up
+            self._out = tracker.step()
+        if abs(tracker.time - t) < half:
+            self._out = tracker.step()
+        self._watch_landings(t)
+
+    def _watch_landings(self, t: float) -> None:
+        """A foot whose planned touch-down has come is on the ground, or late until it is."""
+        for foot in FEET:
+            td = self._planned_touch_down(foot, t)
+            if td is None:
+                continue
+            if foot in self._late:
+                if self._on_ground(foot, td):
+                    self._late.pop(foot)
+                    self._landed[foot] = t
+                continue
+            if self._landed.get(foot, -math.inf) >= td:
+                continue  # this touch-down is handled
+            if self._on_ground(foot, td):
+                self._landed[foot] = td
+            else:
+                self._late[foot] = td
+
+    def _planned_touch_down(self, foot: Foot, t: float) -> float | None:
+        """The plan's last touch-down of ``foot`` at or before ``t`` (s), if any."""
+        times = self._touch_downs[foot]
+        i = bisect.bisect_right(times, t + 1e-9)
+        return times[i - 1] if i else None
+
+    def _on_ground(self, foot: Foot, td: float) -> bool:
+        plan = self.plan
+        if plan is None:
+            return True
+        landing = plan.phase_at(td).poses[foot].position[2]
+        z = float(self.robot.frame_pose(self.sole[foot]).translation[2])
+        return z <= landing + TOUCH_DOWN_TOLERANCE
+
+    def late_since(self, foot: Foot) -> float | None:
+        """Planned touch-down time of ``foot`` if it has not landed yet, else ``None``."""
+        return self._late.get(foot)
+
+    def swinging(self, foot: Foot, t: float) -> bool:
+        """True while ``foot``'s contact is off (in the air by the plan, or late)."""
+        if self.plan is None:
+            return False
+        return foot in self._late or foot not in self.plan.support_feet(t)
+
+    def contact_overrides(self, t: float) -> dict[str, tuple[bool, float]]:
+        """Each foot's contact: on unless the foot swings; force weight from its load share
+        and the lift-off/touch-down ramps (module docstring)."""
+        plan = self.plan
+        if plan is None:
+            return {}
+        out: dict[str, tuple[bool, float]] = {}
+        ramp = self.spec.swing.contact_ramp
+        for foot in FEET:
+            name = self.contact[foot]
+            if self.swinging(foot, t):
+                out[name] = (False, RELEASE_FORCE_WEIGHT)
+                continue
+            w = force_weight(plan.load_share(foot, t))
+            if ramp > 0.0:
+                phase_i = plan.phase_index(t)
+                nxt = plan.phases[phase_i + 1] if phase_i + 1 < len(plan.phases) else None
+                if nxt is not None and nxt.swing_foot == foot:  # lifts off at nxt.t_begin
+                    w = max(w, log_ramp(1.0 - (nxt.t_begin - t) / ramp))
+                landed = self._last_touch_down(foot, t)
+                if landed is not None:
+                    w = max(w, log_ramp(1.0 - (t - landed) / ramp))
+            out[name] = (True, w)
+        return out
+
+    def _last_touch_down(self, foot: Foot, t: float) -> float | None:
+        """When ``foot``'s contact last came on (planned touch-down, or a late landing)."""
+        td = self._planned_touch_down(foot, t)
+        landed = self._landed.get(foot)
+        if landed is not None and td is not None and landed >= td:
+            return landed
+        return td
+
+    # ------------------------------------------------------------------ references
+    def com_reference(self, t: float) -> RefSample:
+        """The CoM task's reference at ``t``: the preview model's state and acceleration."""
+        out = self._out
+        if out is None:
+            z = np.zeros(3)
+            return RefSample(self._hold, z, z)
+        value = np.array([out.com[0], out.com[1], self.com_height])
+        velocity = np.array([out.com_velocity[0], out.com_velocity[1], 0.0])
+        acceleration = np.array([out.com_acceleration[0], out.com_acceleration[1], 0.0])
+        return RefSample(value, velocity, acceleration)
+
+
+class _ComReference:
+    """The walk's CoM reference (3,), sampled from the runtime's last preview step."""
+
+    def __init__(self, runtime: WalkRuntime) -> None:
+        self.runtime = runtime
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (3,)
+
+    def sample(self, t: float) -> RefSample:
+        return self.runtime.com_reference(t)
+
+
+__all__ = ["DESCENT_SPEED", "SOLE_BOX_CENTRE", "WalkRuntime", "force_weight", "log_ramp"]

@@ -1,0 +1,206 @@
+"""Acceptance figures of the walk (issue 7, item 5) from a run directory, as JSON.
+
+    uv run python tools/walk_acceptance.py RUN_DIR [--from T] [--margin M]
+
+Everything is measured on the simulator's state as the trace records it:
+
+- ``base_forward``: displacement of the base (root_link origin) along the walk's
+  heading (world x unless the feet face elsewhere), first sample to last (m);
+- ``final_base_speed``: the largest base speed over the last 0.5 s, from central
+  differences of the base position (m/s);
+- ``zmp_inside``: share of control steps from ``T`` on (default: the walk task's
+  activation, i.e. after getting up) whose ZMP — computed from DART's contact
+  forces — lies inside the convex hull of the sole corners of the feet in contact
+  (simulator's normal force above ``CONTACT_FORCE`` N) with ``margin`` (5 mm);
+- ``slip``: per foot, the largest horizontal displacement of its sole frame
+  within one stance (a run of steps with the controller's contact on), m;
+- ``clearance``: per swing (contact off), the apex of the sole frame above its
+  lift-off height (m), and the share of the swing's middle 80 % during which the
+  simulator saw the foot touch the ground (should be 0);
+- ``joint_limits``: the largest excursion beyond the (scenario-narrowed) position
+  limits, rad, with the joint;
+- ``real_time_factor`` from ``summary.json``.
+
+``pass`` holds each criterion of the issue; ``ok`` is their conjunction.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen import spec
+from lqpscen.compile.program import load_robot
+from lqpscen.spec import models as sm
+from lqpscen.trace.reader import Trace
+from lqpscen.walk.support import convex_hull, signed_distance
+
+FloatArray = NDArray[np.float64]
+
+#: A foot counts as in contact for the support polygon when DART's normal force on it
+#: is above this (N).
+CONTACT_FORCE = 5.0
+#: A swing foot touches the ground when DART's normal force on it is above this (N).
+TOUCH_FORCE = 1.0
+
+
+def _walk_of(scenario: sm.Scenario) -> tuple[str, sm.WalkTask]:
+    for name, task in scenario.tasks.items():
+        if isinstance(task, sm.WalkTask):
+            return name, task
+    raise SystemExit("the run's scenario has no walk task")
+
+
+def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """Half-open index intervals [a, b) where ``mask`` is True."""
+    edges = np.diff(np.concatenate(([0], mask.astype(int), [0])))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005) -> dict[str, Any]:
+    """Every acceptance figure of the walk, measured on the trace of ``run_dir``."""
+    trace = Trace.load(run_dir)
+    prov = trace.provenance
+    name = prov.get("scenario_path") or "walk.toml"
+    fmt = "yaml" if name.endswith((".yaml", ".yml")) else "toml"
+    scenario = spec.loads(prov["scenario_text"], name, fmt)
+    walk_name, walk = _walk_of(scenario)
+    t = trace.time
+    dt = float(np.median(np.diff(t)))
+    feet = {"left": walk.feet.left, "right": walk.feet.right}
+    out: dict[str, Any] = {"run": str(run_dir), "duration": float(t[-1] + dt)}
+
+    # base distance along the heading of the feet at the start, and final speed
+    base = np.stack([trace.array(f"base/{a}") for a in "xyz"], axis=1)
+    heading = np.array([1.0, 0.0])
+    p0 = {f: np.array([trace.array(f"frame/{fs.frame}/{a}")[0] for a in "xy"]) for f, fs in
+          feet.items()}  # fmt: skip
+    lateral = p0["left"] - p0["right"]
+    if np.linalg.norm(lateral) > 1e-6:
+        lateral /= np.linalg.norm(lateral)
+        heading = np.array([lateral[1], -lateral[0]])
+    out["base_forward"] = float((base[-1, :2] - base[0, :2]) @ heading)
+    vel = np.gradient(base, t, axis=0)
+    last = t >= t[-1] - 0.5
+    out["final_base_speed"] = float(np.linalg.norm(vel[last], axis=1).max())
+    out["fell"] = (
+        json.loads((run_dir / "summary.json").read_text()).get("status") != "ok"
+        if (run_dir / "summary.json").exists()
+        else None
+    )
+
+    # ZMP inside the support polygon of the feet the simulator sees in contact
+    if t_from is None:
+        w = trace.array(f"task/{walk_name}/weight")
+        on = np.flatnonzero(w > 0)
+        t_from = float(t[on[0]]) if on.size else float(t[0])
+    zmp = np.stack([trace.array("zmp/x"), trace.array("zmp/y")], axis=1)
+    corners: dict[str, FloatArray] = {}
+    fz: dict[str, FloatArray] = {}
+    for foot, fs in feet.items():
+        c = fs.contact
+        n = sum(
+            1 for col in trace.columns if col.startswith(f"contact/{c}/p") and col.endswith("/x")
+        )
+        corners[foot] = np.stack(
+            [np.stack([trace.array(f"contact/{c}/p{i}/{a}") for a in "xy"], axis=1) for i in
+             range(n)], axis=1,
+        )  # fmt: skip
+        fz[foot] = trace.array(f"contact/{c}/fz")
+    steps = np.flatnonzero(t >= t_from - 1e-9)
+    inside = 0
+    worst = np.inf
+    for k in steps:
+        pts = [corners[f][k] for f in feet if fz[f][k] > CONTACT_FORCE]
+        if not pts or not np.all(np.isfinite(zmp[k])):
+            worst = min(worst, -np.inf)
+            continue
+        d = signed_distance(zmp[k], convex_hull(np.vstack(pts)))
+        worst = min(worst, d)
+        inside += d >= margin
+    out["zmp_from"] = t_from
+    out["zmp_inside"] = float(inside / max(1, steps.size))
+    out["zmp_worst_margin"] = float(worst)
+
+    # stance slip and swing clearance, per foot
+    slip: dict[str, float] = {}
+    swings: list[dict[str, float | str]] = []
+    for foot, fs in feet.items():
+        sole = np.stack([trace.array(f"frame/{fs.frame}/{a}") for a in "xyz"], axis=1)
+        active = trace.array(f"contact/{fs.contact}/active") > 0.5
+        worst_slip = 0.0
+        for a, b in _runs(active):
+            d = np.linalg.norm(sole[a:b, :2] - sole[a, :2], axis=1)
+            worst_slip = max(worst_slip, float(d.max()))
+        slip[foot] = worst_slip
+        for a, b in _runs(~active):
+            if b - a < 5 or a == 0:
+                continue
+            z0 = sole[a, 2]
+            mid = slice(a + (b - a) // 10, b - (b - a) // 10)
+            touching = float(np.mean(fz[foot][mid] > TOUCH_FORCE))
+            swings.append(
+                {
+                    "foot": foot,
+                    "lift_off": float(t[a]),
+                    "touch_down": float(t[b - 1] + dt),
+                    "apex": float(sole[a:b, 2].max() - z0),
+                    "touching": touching,
+                }
+            )
+    out["slip"] = slip
+    out["swings"] = swings
+
+    # joint limits (the scenario's narrowed ones)
+    robot = load_robot(scenario)
+    worst_j, worst_v = "", 0.0
+    for i, j in enumerate(robot.joint_names):
+        q = trace.array(f"q/{j}")
+        lo, hi = robot.limits.q_min[i], robot.limits.q_max[i]
+        v = float(max(0.0, lo - q.min(), q.max() - hi))
+        if v > worst_v:
+            worst_j, worst_v = j, v
+    out["joint_limit_excess"] = {"joint": worst_j, "rad": worst_v}
+
+    summary = run_dir / "summary.json"
+    if summary.exists():
+        s = json.loads(summary.read_text())
+        out["status"] = s.get("status")
+        out["real_time_factor"] = s.get("real_time_factor")
+        out["wall_time"] = s.get("wall_time")
+    passed = {
+        "forward_0.5_pm_0.05": abs(out["base_forward"] - 0.5) <= 0.05,
+        "stops_below_1cm_s": out["final_base_speed"] < 0.01,
+        "no_fall": out.get("status", "ok") == "ok",
+        "zmp_inside_99pc": out["zmp_inside"] >= 0.99,
+        "slip_below_1cm": max(slip.values()) < 0.01,
+        "swing_clears": bool(swings)
+        and all(float(s["apex"]) > 0.005 and float(s["touching"]) == 0.0 for s in swings),
+        "joint_limits": worst_v <= 1e-3,
+        "real_time_factor_0.5": (out.get("real_time_factor") or 0.0) >= 0.5,
+    }
+    out["pass"] = passed
+    out["ok"] = all(passed.values())
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument(
+        "--from", dest="t_from", type=float, default=None, help="ZMP check from (s)"
+    )
+    parser.add_argument("--margin", type=float, default=0.005, help="ZMP margin (m)")
+    args = parser.parse_args(argv)
+    print(json.dumps(acceptance(args.run_dir, args.t_from, args.margin), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
