@@ -113,7 +113,8 @@ def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005
              range(n)], axis=1,
         )  # fmt: skip
         fz[foot] = trace.array(f"contact/{c}/fz")
-    steps = np.flatnonzero(t >= t_from - 1e-9)
+    # the first sample is recorded before the simulator's first step: no contact yet
+    steps = np.flatnonzero(t >= max(t_from, t[0] + 0.5 * dt) - 1e-9)
     inside = 0
     worst = np.inf
     for k in steps:

@@ -21,7 +21,8 @@ is the protocol):
   re-solved at every step; the task's reference is ``(c_k, z_c)``, ``(ċ_k, 0)``,
   ``(c̈_k, 0)`` (m, m/s, m/s²), so eq. 11 reads
   ``c̈_des = c̈_k + Kp (c_k − c) + Kd (ċ_k − ċ)``. ``z_c`` is ``com_height`` or the
-  CoM height at activation.
+  CoM height at activation; the height reference moves there from the measured one
+  along a minimum-jerk trajectory over ``start`` seconds.
 
 - **the swing feet**: one :class:`lqpscen.tasks.FramePoseTask` per sole frame
   (slots ``<walk>/left_foot``, ``<walk>/right_foot``, level and weight from
@@ -56,7 +57,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,12 +66,13 @@ from lqpscen.compile.program import RELEASE_FORCE_WEIGHT, TaskSlot
 from lqpscen.compile.schedule import ScalarSchedule
 from lqpscen.errors import CompileError, unknown_name
 from lqpscen.spec import models as sm
-from lqpscen.tasks import ComTask, FramePoseTask
-from lqpscen.tasks.references import RefSample
+from lqpscen.tasks import ComTask, FramePoseTask, Task
+from lqpscen.tasks.references import RefSample, Trajectory
 from lqpscen.walk import (
     FEET,
     Foot,
     FootPose,
+    Footstep,
     FootstepPlan,
     PreviewController,
     PreviewStep,
@@ -117,6 +119,55 @@ def log_ramp(u: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
     """``w_max^u`` for ``u`` clipped to [0, 1]: 1 at 0, ``w_max`` at 1, geometric between
     (a force weight changes over decades, so it is ramped in its logarithm)."""
     return float(w_max ** min(1.0, max(0.0, u)))
+
+
+def build_plan(
+    spec: sm.WalkTask, left: FootPose, right: FootPose, t: float, dt: float
+) -> FootstepPlan:
+    """The footstep plan of ``spec`` activated at ``t`` (s) with the soles at ``left`` and
+    ``right``: the first step begins at ``t + spec.start`` (module docstring);
+    ``dt`` is the control period (the shortest initial double support)."""
+    timing: dict[str, Any] = {
+        "start_time": t + spec.start,
+        "single_support": spec.step_duration - spec.double_support,
+        "double_support": spec.double_support,
+        "initial_double_support": max(spec.double_support, dt),
+        "final_double_support": FINAL_DOUBLE_SUPPORT,
+        "settle_time": SETTLE_TIME,
+        "swing_height": spec.swing.height,
+        "zmp_offset": (SOLE_BOX_CENTRE[0], -SOLE_BOX_CENTRE[1]),
+    }
+    if spec.generator is not None:
+        g = spec.generator
+        return FootstepPlan.generate(
+            left,
+            right,
+            n_steps=g.steps,
+            step_length=g.stride,
+            step_width=g.step_width,
+            first_foot=g.first,
+            **timing,
+        )
+    if not spec.footsteps:  # the spec's validator makes this unreachable
+        raise CompileError("walk task: no footsteps and no generator")
+    steps = []
+    t_prev = 0.0
+    for i, fs in enumerate(spec.footsteps):
+        # a footstep's own touch-down time (since the first step began) sets its swing:
+        # the gap since the previous touch-down minus the double support before it
+        single = None
+        if fs.time is not None:
+            single = fs.time - t_prev - spec.double_support
+            if single <= 0.0:
+                raise CompileError(
+                    f"walk task: footstep {i} lands at {fs.time} s, leaving no time to "
+                    f"swing after the {spec.double_support} s double support"
+                )
+            t_prev = fs.time
+        else:
+            t_prev += spec.step_duration
+        steps.append(Footstep(fs.foot, fs.position, fs.yaw, single_support=single))
+    return FootstepPlan(left, right, steps, **timing)
 
 
 class _FootReference:
@@ -200,11 +251,12 @@ class WalkRuntime:
         self.t_start = 0.0
         self._out: PreviewStep | None = None
         self._hold = self.robot.com().copy()
+        self._z = Trajectory(self._hold[2:3], self._hold[2:3], 0.0, 0.0)
         #: feet whose planned touch-down passed before they reached the ground: since when
         self._late: dict[Foot, float] = {}
         #: feet that landed late: when their contact came on (their ramp starts there)
         self._landed: dict[Foot, float] = {}
-        self.com_task = ComTask(
+        self.com_task: Task = ComTask(
             name,
             self.robot,
             _ComReference(self),
@@ -252,32 +304,12 @@ class WalkRuntime:
             pose = robot.frame_pose(self.sole[foot])
             R = pose.rotation
             poses[foot] = FootPose(pose.translation.copy(), math.atan2(R[1, 0], R[0, 0]))
-        timing = {
-            "start_time": t + spec.start,
-            "single_support": spec.step_duration - spec.double_support,
-            "double_support": spec.double_support,
-            "initial_double_support": max(spec.double_support, self.dt),
-            "final_double_support": FINAL_DOUBLE_SUPPORT,
-            "settle_time": SETTLE_TIME,
-            "swing_height": spec.swing.height,
-            "zmp_offset": (SOLE_BOX_CENTRE[0], -SOLE_BOX_CENTRE[1]),
-        }
-        if spec.generator is not None:
-            g = spec.generator
-            plan = FootstepPlan.generate(
-                poses["left"],
-                poses["right"],
-                n_steps=g.steps,
-                step_length=g.stride,
-                step_width=g.step_width,
-                first_foot=g.first,
-                **timing,  # type: ignore[arg-type]
-            )
-        else:
-            plan = self._explicit_plan(poses, timing)
+        plan = build_plan(spec, poses["left"], poses["right"], t, self.dt)
         com = robot.com()
         vel = robot.com_velocity()
         self.com_height = float(com[2]) if spec.com_height is None else float(spec.com_height)
+        # the CoM height moves from where it is to z_c (min-jerk) before the first step
+        self._z = Trajectory(com[2:3], [self.com_height], t, max(spec.start, self.dt))
         preview = PreviewController(
             self.dt,
             self.com_height,
@@ -307,33 +339,6 @@ class WalkRuntime:
         self._landed.clear()
         for slot in self._slots:
             slot.active = True
-
-    def _explicit_plan(
-        self, poses: dict[Foot, FootPose], timing: dict[str, object]
-    ) -> FootstepPlan:
-        from lqpscen.walk import Footstep
-
-        spec = self.spec
-        if not spec.footsteps:  # the spec's validator makes this unreachable
-            raise CompileError(f"task '{self.name}': no footsteps and no generator")
-        steps = []
-        t_prev = 0.0
-        for i, fs in enumerate(spec.footsteps):
-            # a footstep's own touch-down time (since the first step began) sets its swing:
-            # the gap since the previous touch-down minus the double support before it
-            single = None
-            if fs.time is not None:
-                single = fs.time - t_prev - spec.double_support
-                if single <= 0.0:
-                    raise CompileError(
-                        f"task '{self.name}': footstep {i} lands at {fs.time} s, leaving no "
-                        f"time to swing after the {spec.double_support} s double support"
-                    )
-                t_prev = fs.time
-            else:
-                t_prev += spec.step_duration
-            steps.append(Footstep(fs.foot, fs.position, fs.yaw, single_support=single))
-        return FootstepPlan(poses["left"], poses["right"], steps, **timing)  # type: ignore[arg-type]
 
     def update(self, t: float) -> None:
         """Advance the preview to control time ``t`` and watch the feet land."""
@@ -427,11 +432,14 @@ class WalkRuntime:
         """The CoM task's reference at ``t``: the preview model's state and acceleration."""
         out = self._out
         if out is None:
-            z = np.zeros(3)
-            return RefSample(self._hold, z, z)
-        value = np.array([out.com[0], out.com[1], self.com_height])
-        velocity = np.array([out.com_velocity[0], out.com_velocity[1], 0.0])
-        acceleration = np.array([out.com_acceleration[0], out.com_acceleration[1], 0.0])
+            zero = np.zeros(3)
+            return RefSample(self._hold, zero, zero)
+        z = self._z.sample(t)
+        value = np.array([out.com[0], out.com[1], z.value[0]])
+        velocity = np.array([out.com_velocity[0], out.com_velocity[1], z.velocity[0]])
+        acceleration = np.array(
+            [out.com_acceleration[0], out.com_acceleration[1], z.acceleration[0]]
+        )
         return RefSample(value, velocity, acceleration)
 
 
@@ -449,4 +457,11 @@ class _ComReference:
         return self.runtime.com_reference(t)
 
 
-__all__ = ["DESCENT_SPEED", "SOLE_BOX_CENTRE", "WalkRuntime", "force_weight", "log_ramp"]
+__all__ = [
+    "DESCENT_SPEED",
+    "SOLE_BOX_CENTRE",
+    "WalkRuntime",
+    "build_plan",
+    "force_weight",
+    "log_ramp",
+]
