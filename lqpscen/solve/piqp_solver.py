@@ -7,6 +7,17 @@ differ from the previous one) goes through PIQP's ``setup``; later ones only
 structure and (with ``preconditioner_reuse``) its equilibration. PIQP 0.7 has no
 primal warm start; in-place update is the warm start it offers.
 
+Active-set screening (``SolverSettings.screening``) is the warm start that pays:
+consecutive control steps 1 ms apart almost always have the same optimal
+active set (often the empty one). The solver remembers the active set of its
+last solution; the next problem is first solved as the equality-constrained QP
+with those constraints held as equalities (one Cholesky-based KKT solve), and
+that point is accepted only if it passes the QP's optimality conditions —
+every other constraint satisfied, every held constraint's multiplier of the
+right sign, within ``eps_abs``. Otherwise the equality-only problem is tried,
+and then PIQP solves the problem and its duals give the next active set. The
+answer is exact either way: the screening never accepts a non-optimal point.
+
 Traps handled here (NOTES.md): arguments are passed by keyword; rows of G whose
 two bounds are infinite are left out (PIQP would zero them and print a warning
 on every solve); non-finite inputs are refused before the solve (PIQP returns
@@ -22,11 +33,17 @@ from typing import NamedTuple
 import numpy as np
 import piqp
 import scipy.sparse as sp
+from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from lqpscen.errors import SolverError
 from lqpscen.solve.problem import QP, FloatArray
 from lqpscen.solve.settings import SolverSettings
+
+#: indices of (G rows at h_u, G rows at h_l, variables at x_u, variables at x_l)
+_ActiveSet = tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
+_NONE = np.zeros(0, dtype=np.intp)
+_EMPTY: _ActiveSet = (_NONE, _NONE, _NONE, _NONE)
 
 _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
@@ -36,8 +53,8 @@ class Result(NamedTuple):
     """A solved QP: ``x`` (n,), ``status`` (``"solved"``), PIQP's ``iterations``
     (0 when screening found the optimum), ``solve_time`` (s, wall clock of the
     screening, PIQP's update/setup and solve, seen from Python), the
-    ``objective`` ½xᵀPx + cᵀx, and ``method``: ``"kkt"`` (the equality-only
-    optimum was feasible) or ``"piqp"``."""
+    ``objective`` ½xᵀPx + cᵀx, and ``method``: ``"kkt"`` (the screening's
+    active set was optimal) or ``"piqp"``."""
 
     x: FloatArray
     status: str
@@ -62,7 +79,9 @@ class Solver:
         self._solver: piqp.DenseSolver | piqp.SparseSolver | None = None
         self._key: tuple[object, ...] | None = None
         self.setups = 0  # how many times PIQP was set up (tests and benchmarks read it)
-        self.screened = 0  # how many problems the equality-only screening solved
+        self.screened = 0  # how many problems the active-set screening solved
+        self._active: _ActiveSet = _EMPTY
+        self._active_shape: tuple[int, int, int] | None = None
 
     def _new_solver(self) -> piqp.DenseSolver | piqp.SparseSolver:
         solver = piqp.DenseSolver() if self.settings.backend == "dense" else piqp.SparseSolver()
@@ -86,11 +105,17 @@ class Solver:
             keep = ~free
             G, h_l, h_u = G[keep], h_l[keep], h_u[keep]
         start = time.perf_counter()
+        shape = (qp.n, qp.n_eq, G.shape[0])
         if self.settings.screening:
-            x_eq = self._screen(qp, G, h_l, h_u)
+            active = self._active if self._active_shape == shape else _EMPTY
+            x_eq = self._screen(qp, G, h_l, h_u, active)
+            if x_eq is None and active is not _EMPTY:
+                x_eq = self._screen(qp, G, h_l, h_u, _EMPTY)
+                active = _EMPTY
             if x_eq is not None:
                 elapsed = time.perf_counter() - start
                 self.screened += 1
+                self._active, self._active_shape = active, shape
                 return Result(x_eq, "solved", 0, elapsed, qp.objective(x_eq), "kkt")
         if self.settings.backend == "dense":
             self._load_dense(qp, G, h_l, h_u)
@@ -113,41 +138,81 @@ class Solver:
                 problem=qp,
             )
         x = np.array(solver.result.x, dtype=np.float64)
+        if self.settings.screening:
+            self._active, self._active_shape = self._active_from_piqp(G.shape[0], qp.n), shape
         return Result(x, name, int(solver.result.info.iter), elapsed, qp.objective(x))
 
-    def _screen(self, qp: QP, G: FloatArray, h_l: FloatArray, h_u: FloatArray) -> FloatArray | None:
-        """Optimum of the problem with its equalities only, if it satisfies every
-        inequality and bound within ``eps_abs`` (then it is the QP's optimum);
-        else ``None``.
+    def _screen(
+        self, qp: QP, G: FloatArray, h_l: FloatArray, h_u: FloatArray, active: _ActiveSet
+    ) -> FloatArray | None:
+        """The QP's optimum if ``active`` is its optimal active set, else ``None``.
 
-        KKT system ``[P Aᵀ; A 0] [x; λ] = [−c; b]``, solved by its Schur
-        complement: ``P = LLᵀ``, ``(A P⁻¹ Aᵀ) λ = −b − A P⁻¹ c``,
-        ``x = −P⁻¹ (c + Aᵀ λ)`` (LAPACK potrf/potrs, called directly because their
-        Python wrappers' overhead dominates at this size). A P that is not
-        positive definite, or rank-deficient equalities, make a factorisation fail:
-        PIQP then solves the problem."""
-        n, m = qp.n, qp.n_eq
+        The constraints of ``active`` are made equalities with the problem's own
+        ``A x = b``, giving ``Ã x = b̃``; the KKT system ``[P Ãᵀ; Ã 0] [x; λ] =
+        [−c; b̃]`` is solved by its Schur complement (``P = LLᵀ``,
+        ``(Ã P⁻¹ Ãᵀ) λ = −b̃ − Ã P⁻¹ c``, ``x = −P⁻¹ (c + Ãᵀ λ)``; LAPACK
+        potrf/potrs called directly, their Python wrappers' overhead dominating
+        at this size). ``x`` is optimal for the convex QP iff it satisfies every
+        other inequality and bound and the multipliers of the active ones have
+        the sign of a pushing constraint (KKT conditions) — both checked within
+        ``eps_abs``. A P that is not positive definite or dependent active rows
+        make a factorisation fail: PIQP then decides."""
+        n = qp.n
+        ru, rl, bu, bl = active
+        if ru.size or rl.size or bu.size or bl.size:
+            eye = np.eye(n)
+            At = np.vstack((qp.A, G[ru], G[rl], eye[bu], eye[bl]))
+            bt = np.concatenate((qp.b, h_u[ru], h_l[rl], qp.x_u[bu], qp.x_l[bl]))
+        else:
+            At, bt = qp.A, qp.b
+        m = At.shape[0]
         L, info = _potrf(qp.P, lower=1, clean=0, overwrite_a=0)
         if info != 0:
             return None
         B = np.empty((n, m + 1), order="F")
-        B[:, :m] = qp.A.T
+        B[:, :m] = At.T
         B[:, m] = qp.c
         Y, info = _potrs(L, B, lower=1, overwrite_b=1)
         if info != 0:
             return None
         if m:
-            S = qp.A @ Y[:, :m]
+            YA, yc = Y[:, :m], Y[:, m]
+            S = At @ YA
+            # Jacobi-scale the Schur complement: the base rows of eq. 1 see the
+            # weakly regularised forces (P⁻¹ ~ 1/αf) and dwarf the task rows
+            d = 1.0 / np.sqrt(np.abs(np.diag(S)) + 1e-300)
+            S *= d[:, None]
+            S *= d[None, :]
             Ls, info = _potrf(S, lower=1, clean=0, overwrite_a=1)
             if info != 0:
                 return None
-            lam, info = _potrs(Ls, -qp.b - qp.A @ Y[:, m], lower=1)
-            if info != 0:
-                return None
-            x = -(Y[:, m] + Y[:, :m] @ lam)
-            scale = 1.0 + float(np.max(np.abs(qp.b)))
-            if not float(np.max(np.abs(qp.A @ x - qp.b))) <= 1e-9 * scale:
-                return None  # ill-conditioned equalities: let PIQP decide
+            lt, info = _potrs(Ls, d * (-bt - At @ yc), lower=1)
+            lam = d * lt
+            x = -(yc + YA @ lam)
+            scale = 1e-9 * (1.0 + float(np.max(np.abs(bt))))
+            for _ in range(2):  # iterative refinement with the same factors
+                r2 = At @ x - bt
+                if float(np.max(np.abs(r2))) <= scale:
+                    break
+                r1 = qp.P @ x + At.T @ lam + qp.c
+                u, _ = _potrs(L, r1, lower=1)
+                dl, _ = _potrs(Ls, d * (r2 - At @ u), lower=1)
+                dlam = d * dl
+                x = x - (u + YA @ dlam)
+                lam = lam + dlam
+            else:
+                if not float(np.max(np.abs(At @ x - bt))) <= scale:
+                    return None  # ill-conditioned equalities: let PIQP decide
+            m0 = qp.n_eq
+            if m > m0:
+                # multipliers: ≥ 0 on upper bounds met, ≤ 0 on lower bounds met
+                k_u = m0 + ru.size
+                k_l = k_u + rl.size
+                k_bu = k_l + bu.size
+                sign = np.concatenate((-lam[m0:k_u], lam[k_u:k_l], -lam[k_l:k_bu], lam[k_bu:]))
+                tol = self.settings.eps_abs * max(1.0, float(np.max(np.abs(lam))))
+                if sign.max() > tol:
+                    return None
         else:
             x = -Y[:, 0]
         # every inequality and bound as "≤ 0" in one vector: one reduction decides
@@ -156,6 +221,17 @@ class Solver:
         if slack.size and not slack.max() <= self.settings.eps_abs:
             return None
         return np.asarray(x, dtype=np.float64)
+
+    def _active_from_piqp(self, n_in: int, n: int) -> _ActiveSet:
+        """The constraints PIQP's solution holds with a positive multiplier."""
+        res = self._solver.result  # type: ignore[union-attr]
+        duals = [np.asarray(d) for d in (res.z_u, res.z_l, res.z_bu, res.z_bl)]
+        top = max(1.0, max((float(d.max()) for d in duals if d.size), default=0.0))
+        tol = 1e-7 * top
+        sets = [np.flatnonzero(d > tol) for d in duals]
+        if sets[0].size and sets[0].max() >= n_in or sets[2].size and sets[2].max() >= n:
+            return _EMPTY
+        return (sets[0], sets[1], sets[2], sets[3])
 
     def _load_dense(self, qp: QP, G: FloatArray, h_l: FloatArray, h_u: FloatArray) -> None:
         key = ("dense", qp.n, qp.n_eq, G.shape[0])

@@ -26,12 +26,13 @@ class SolverSettings:
     keep the equilibration of the first problem across in-place updates (the
     structure of consecutive control steps barely changes, so this is safe and
     saves time). ``check_duality_gap``: also require a small duality gap.
-    ``screening``: first solve the problem with its equality constraints only
-    (one linear KKT solve); when that point satisfies every inequality and bound
-    within ``eps_abs`` it is the optimum of the full convex QP (the relaxation's
-    optimum is feasible, hence optimal) and PIQP is skipped; otherwise PIQP
-    solves the full problem. Exact, and much faster whenever no inequality is
-    active (standing, tasks far from limits).
+    ``screening``: first solve the problem as an equality-constrained QP with
+    the constraints active at the previous solution held as equalities (one
+    linear KKT solve), then with none; when that point satisfies the KKT
+    conditions of the full QP (feasible, multipliers of the right sign, within
+    ``eps_abs``) it is the optimum and PIQP is skipped; otherwise PIQP solves
+    the problem. Exact, and much faster whenever the active set does not change
+    between control steps (see :mod:`lqpscen.solve.piqp_solver`).
     ``iterative_refinement``: refine every KKT solve (PIQP's
     ``iterative_refinement_always_enabled``). Measured: without it the sparse
     back-end stalls at ``max_iter_reached`` on some cascade levels (Hessian

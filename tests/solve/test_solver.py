@@ -183,3 +183,59 @@ def test_max_iter_reached_raises() -> None:
     with pytest.raises(SolverError) as info:
         Solver(SolverSettings(max_iter=1, screening=False)).solve(qp)
     assert info.value.status == "max_iter_reached"
+
+
+def test_active_set_screening_reuses_the_previous_active_set() -> None:
+    """Slowly moving projections keep their active bounds: after one PIQP solve,
+    the screening holds those bounds as equalities and finds the exact optimum."""
+    solver = Solver(SolverSettings(), "moving")
+    a = np.array([1.2, 0.5, -0.8, 0.1, -0.3])
+    methods = []
+    for k in range(6):
+        ak = a + 0.001 * k
+        res = solver.solve(simplex_qp(ak))
+        methods.append(res.method)
+        # PIQP within its tolerance; the screening's KKT solve exactly
+        np.testing.assert_allclose(res.x, simplex_projection(ak), atol=1e-7 if k == 0 else 1e-12)
+    assert methods[0] == "piqp"
+    assert methods[1:] == ["kkt"] * 5
+
+
+def random_qp(rng: np.random.Generator, n: int = 10) -> QP:
+    L = rng.normal(size=(n, n))
+    G = rng.normal(size=(6, n))
+    return QP(
+        P=L @ L.T + 0.1 * np.eye(n),
+        c=rng.normal(size=n) * 3,
+        A=rng.normal(size=(2, n)),
+        b=rng.normal(size=2),
+        G=G,
+        h_l=np.where(rng.random(6) < 0.5, -INF, -rng.uniform(0, 1, 6)),
+        h_u=rng.uniform(0, 1, 6),
+        x_l=np.where(rng.random(n) < 0.5, -INF, -rng.uniform(0, 1, n)),
+        x_u=np.where(rng.random(n) < 0.5, INF, rng.uniform(0, 1, n)),
+    )
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_screening_never_accepts_a_wrong_point(seed: int) -> None:
+    """Random QPs, each solved right after a perturbed neighbour (so that a stale
+    active set is tried first): the screened answer is PIQP's answer."""
+    rng = np.random.default_rng(seed)
+    qp = random_qp(rng)
+    neighbour = QP(
+        **{k: getattr(qp, k).copy() for k in ("P", "A", "b", "G", "h_l", "h_u", "x_l", "x_u")},
+        c=qp.c + rng.normal(size=qp.n),
+    )
+    screened = Solver(SolverSettings())
+    try:
+        screened.solve(neighbour)
+        res = screened.solve(qp)
+    except SolverError as exc:  # an infeasible draw: PIQP must say so too
+        with pytest.raises(SolverError):
+            Solver(SolverSettings(screening=False)).solve(qp)
+        assert exc.status.endswith("infeasible")
+        return
+    ref = Solver(SolverSettings(screening=False)).solve(qp)
+    np.testing.assert_allclose(res.x, ref.x, atol=2e-5 * max(1.0, np.abs(ref.x).max()))
+    assert res.objective == pytest.approx(ref.objective, rel=1e-6, abs=1e-6)
