@@ -10,6 +10,11 @@ consecutive states of a closed loop, not one frozen state. Run in weighted mode
 Per step it times the model update, the task evaluation, the assembly and the
 solve; a sample of the very QPs solved is then re-solved with cvxopt (the
 paper's solver) and with PIQP alone (screening off) for the baseline ratios.
+``screened_fraction`` is the share of QPs the solver's active-set screening
+answered without PIQP iterations; ``cvxopt_speedup`` compares cvxopt with the
+solver as used, ``cvxopt_speedup_piqp_only`` with PIQP's interior point alone.
+Times are wall clock; ``p10`` is given beside ``median``/``p95`` because on a
+shared machine the low percentile is the figure without preemption.
 
     uv run python tools/bench_step.py [--steps 300] [--cvxopt-sample 40] [--backend dense]
 

@@ -27,6 +27,14 @@ constrain (the rows projected off the equalities already present, and an
 orthonormal basis of those when they are rank-deficient), which is the same
 affine set without the rank deficiency that slows an interior-point solver
 down and makes the screening's Schur complement singular.
+
+Speed (issue 3 item 8, measured with ``tools/bench_step.py``): τ eliminated
+(62 instead of 94 variables for the iCub on two feet); 6 rows per planar
+contact instead of 3 per point; joint limits as variable bounds; constant
+parts (cone rows, layout) cached while the set of active contacts is
+unchanged; one solver per level updated in place; and the solver's active-set
+screening (:mod:`lqpscen.solve.piqp_solver`), which answers most steps with one
+KKT solve. Every one of these is exact: the tests check the original eqs. 1–8.
 """
 
 from __future__ import annotations
