@@ -16,7 +16,7 @@ solver as used, ``cvxopt_speedup_piqp_only`` with PIQP's interior point alone.
 Times are wall clock; ``p10`` is given beside ``median``/``p95`` because on a
 shared machine the low percentile is the figure without preemption.
 
-    uv run python tools/bench_step.py [--steps 300] [--cvxopt-sample 40] [--backend dense]
+    uv run python tools/bench_step.py [--steps 500] [--cvxopt-sample 40] [--backend dense]
 
 Prints one JSON document on stdout. Not a test: figures depend on the machine.
 """
@@ -252,7 +252,7 @@ def baselines(result: dict[str, Any], sample: int, backend: str) -> dict[str, An
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--steps", type=int, default=500)
     parser.add_argument("--dt", type=float, default=0.001)
     parser.add_argument("--cvxopt-sample", type=int, default=40)
     parser.add_argument("--backend", choices=("dense", "sparse"), default="dense")

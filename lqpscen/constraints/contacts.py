@@ -190,9 +190,9 @@ class PointContact:
         """Acceleration rows, force map, cone and world points at the robot's current state."""
         s = self.spec
         pose = robot.frame_pose(s.frame)
-        R = pose.rotation  # type: ignore[attr-defined]
         J6 = robot.frame_jacobian(s.frame)
         a6 = robot.frame_drift(s.frame)
+        R = pose.rotation  # type: ignore[attr-defined]
         r = s.points @ R.T  # (k, 3) world-aligned offsets from the frame origin
         force_map = J6.T @ self.wrench_map(r)
         if self.frame_rows:

@@ -70,22 +70,34 @@ class SolverSettings:
                     f"{unknown_name('solver setting', key, known)}; "
                     f"valid settings: {', '.join(known)}"
                 )
-        new = replace(self, **values)
-        if new.backend not in BACKENDS:
+        return replace(self, **values)
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
             raise CompileError(
-                f"{unknown_name('solver backend', str(new.backend), BACKENDS)}; "
+                f"{unknown_name('solver backend', str(self.backend), BACKENDS)}; "
                 f"valid backends: {', '.join(BACKENDS)}"
             )
         for key in ("eps_abs", "eps_rel"):
-            value = getattr(new, key)
-            if not isinstance(value, int | float) or not value > 0:
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
                 raise CompileError(
                     f"solver setting '{key}' must be a positive number, got {value!r}"
                 )
         for key in ("max_iter", "preconditioner_iter"):
-            value = getattr(new, key)
+            value = getattr(self, key)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise CompileError(
                     f"solver setting '{key}' must be a non-negative integer, got {value!r}"
                 )
-        return new
+        for key in (
+            "preconditioner_reuse",
+            "check_duality_gap",
+            "verbose",
+            "screening",
+            "iterative_refinement",
+        ):
+            if not isinstance(getattr(self, key), bool):
+                raise CompileError(
+                    f"solver setting '{key}' must be true or false, got {getattr(self, key)!r}"
+                )

@@ -174,6 +174,10 @@ def test_bad_setting_values_are_rejected() -> None:
         SolverSettings.from_mapping({"eps_abs": -1.0})
     with pytest.raises(CompileError, match="max_iter"):
         SolverSettings.from_mapping({"max_iter": 2.5})
+    with pytest.raises(CompileError, match="screening"):
+        SolverSettings.from_mapping({"screening": "yes"})
+    with pytest.raises(CompileError, match="valid backends: dense, sparse"):
+        SolverSettings(backend="osqp")  # type: ignore[arg-type]
     assert SolverSettings.from_mapping({"backend": "sparse", "max_iter": 50}).max_iter == 50
 
 
