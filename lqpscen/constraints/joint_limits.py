@@ -87,6 +87,14 @@ class JointPositionLimits:
         self.braking = None if braking is None else np.asarray(braking, dtype=float)
         if self.braking is not None and not np.all(self.braking > 0):
             raise CompileError("joint braking decelerations must be positive (rad/s²)")
+        # constants of the per-step computation (see bounds)
+        self._lim = np.stack((self.q_max, self.q_min))
+        self._sgn = np.array([[1.0], [-1.0]])
+        self._sgn_k = self._sgn * (2.0 / (self.horizon * self.horizon))
+        if self.braking is not None:
+            self._bdt = self.braking * self.dt
+            self._bdt2 = self._bdt * self._bdt
+            self._2b = 2.0 * self.braking
 
     def horizon_bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
         """Eq. 3 alone, as bounds on v̇ⱼ (rad/s²)."""
@@ -108,20 +116,28 @@ class JointPositionLimits:
         return Bounds((v_lo - v) / dt, (v_hi - v) / dt)
 
     def bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
-        """Bounds on v̇ⱼ (rad/s²) at joint positions ``q`` and rates ``v``."""
-        lo, hi = self.horizon_bounds(q, v)
-        brake = self.braking_bounds(q, v)
-        if brake is not None:
-            lo = np.maximum(lo, brake.lo)
-            hi = np.minimum(hi, brake.hi)
-            crossed = lo > hi
+        """Bounds on v̇ⱼ (rad/s²) at joint positions ``q`` and rates ``v``: eq. 3,
+        the braking bound and the cap, as described in the class docstring.
+
+        Both sides are computed at once in "upper form": row 0 bounds v̇ from
+        above, row 1 bounds −v̇ from above (so the q_min side is the mirror image
+        of the q_max side), which halves the number of array operations of this
+        per-step hot path (same values as :meth:`horizon_bounds` and
+        :meth:`braking_bounds` combined)."""
+        sg, inv_dt = self._sgn, 1.0 / self.dt
+        U = (self._lim - (q + v * self.horizon)) * self._sgn_k
+        sv = sg * v
+        if self.braking is not None:
+            D = np.maximum((self._lim - q) * sg, 0.0)
+            Ub = (np.sqrt(self._bdt2 + self._2b * D) - self._bdt - sv) * inv_dt
+            W = np.minimum(U, Ub)
+            crossed = W[0] < -W[1]
             if crossed.any():
-                lo[crossed] = brake.lo[crossed]
-                hi[crossed] = brake.hi[crossed]
-        dt = self.dt
-        hi = np.maximum(hi, -np.maximum(v, 0.0) / dt)
-        lo = np.minimum(lo, np.maximum(-v, 0.0) / dt)
-        return Bounds(lo, hi)
+                W[:, crossed] = Ub[:, crossed]
+        else:
+            W = U
+        W = np.maximum(W, np.maximum(sv, 0.0) * -inv_dt)
+        return Bounds(-W[1], W[0])
 
     def predicted(self, q: FloatArray, v: FloatArray, vdot: FloatArray) -> FloatArray:
         """``q + v h + v̇ h²/2``: the quantity eq. 3 bounds (rad)."""

@@ -131,3 +131,26 @@ def test_braking_bound_keeps_viable_states_within_limits(q0: float, v0: float, h
         return  # not viable to start with: no guarantee
     q = greedy_run(lim, q0, v0, 300)
     assert q.max() <= Q_MAX[0] + 1e-9
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    q=st.lists(st.floats(-3, 3), min_size=3, max_size=3),
+    v=st.lists(st.floats(-20, 20), min_size=3, max_size=3),
+    h=st.floats(0.001, 0.5),
+)
+def test_fused_bounds_equal_their_definition(q: list[float], v: list[float], h: float) -> None:
+    """The vectorised hot path equals eq. 3 ∩ braking, crossing rule, then the cap."""
+    dt = 0.001
+    qa, va = np.array(q), np.array(v)
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, braking=V_MAX / h)
+    h3, br = lim.horizon_bounds(qa, va), lim.braking_bounds(qa, va)
+    assert br is not None
+    lo, hi = np.maximum(h3.lo, br.lo), np.minimum(h3.hi, br.hi)
+    crossed = lo > hi
+    lo[crossed], hi[crossed] = br.lo[crossed], br.hi[crossed]
+    hi = np.maximum(hi, -np.maximum(va, 0.0) / dt)
+    lo = np.minimum(lo, np.maximum(-va, 0.0) / dt)
+    got = lim.bounds(qa, va)
+    np.testing.assert_allclose(got.lo, lo, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(got.hi, hi, rtol=1e-12, atol=1e-9)
