@@ -527,7 +527,9 @@ class Program:
         if isinstance(task, PostureTask):  # JointTask is one
             joints = list(task.joints)
             current = task.current(robot)
-            task.set_reference(self._joint_reference(change.position, joints, current, t))
+            union = sm.JointRef if isinstance(task, JointTask) else sm.PostureRef
+            ref = _parse_ref(change.position, union, slot.name)
+            task.set_reference(self._joint_reference(ref, joints, current, t))
             return
         if isinstance(task, ComTask):
             ref = _parse_ref(change.position, sm.PositionRef, slot.name)
