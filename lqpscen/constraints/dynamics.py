@@ -44,24 +44,33 @@ class EquationOfMotion:
     """Eq. 1 with τ eliminated (see the module docstring).
 
     ``n_base`` is 6 for a free-flyer base (its rows come first in v), 0 for a
-    fixed base; the actuated rows are the last ``nv − n_base``.
+    fixed base; the actuated rows are the last ``nv − n_base``. ``actuated``
+    (the velocity row of each torque, in τ order, i.e. S's column per row)
+    overrides that layout, e.g. when a held object's free-flyer joins the model
+    and adds unactuated rows after the robot's joints.
     """
 
-    def __init__(self, nv: int, n_base: int) -> None:
+    def __init__(
+        self, nv: int, n_base: int = 0, *, actuated: NDArray[np.intp] | None = None
+    ) -> None:
         self.nv = nv
-        self.n_base = n_base
+        if actuated is None:
+            actuated = np.arange(n_base, nv)
+        self.actuated = np.asarray(actuated, dtype=np.intp)
+        self.unactuated = np.setdiff1d(np.arange(nv), self.actuated)
+        self.n_base = int(self.unactuated.size)
 
     def torque_map(self, M: FloatArray, h: FloatArray, Phi: FloatArray) -> TorqueMap:
-        """``T = [S M, −S Φ]`` and ``t0 = S h`` (S selects rows ``n_base:``)."""
-        nb = self.n_base
-        return TorqueMap(np.hstack((M[nb:], -Phi[nb:])), h[nb:].copy())
+        """``T = [S M, −S Φ]`` and ``t0 = S h``."""
+        a = self.actuated
+        return TorqueMap(np.hstack((M[a], -Phi[a])), h[a].copy())
 
     def base_rows(
         self, M: FloatArray, h: FloatArray, Phi: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """The unactuated rows as ``A x = b``: ``A = [M_b, −Φ_b]``, ``b = −h_b``."""
-        nb = self.n_base
-        return np.hstack((M[:nb], -Phi[:nb])), -h[:nb]
+        u = self.unactuated
+        return np.hstack((M[u], -Phi[u])), -h[u]
 
     @staticmethod
     def residual(

@@ -269,7 +269,25 @@ class Controller:
             self._closure_models[cspec.name] = LoopClosure(cspec)
 
         lim = robot.limits
-        self.eom = EquationOfMotion(robot.nv, robot.n_base)
+        # Actuated rows of v from the selection S (τ order), the others unactuated:
+        # a free-flyer's 6, and later those of held objects joined to the model.
+        S = np.asarray(robot.S)
+        act = np.argmax(S, axis=1)
+        if (
+            S.shape != (robot.na, robot.nv)
+            or not np.array_equal(S[np.arange(len(act)), act], np.ones(len(act)))
+            or np.count_nonzero(S) != len(act)
+            or len(set(act.tolist())) != len(act)
+        ):
+            raise CompileError("the robot's actuation matrix S must select distinct velocity rows")
+        unact = np.setdiff1d(np.arange(robot.nv), act)
+        nb = robot.nv - robot.na
+        # slices when the layout is the usual one (base first), index arrays otherwise
+        contiguous = np.array_equal(act, np.arange(nb, robot.nv))
+        self._actuated: slice | NDArray[np.intp] = slice(nb, robot.nv) if contiguous else act
+        self._unactuated: slice | NDArray[np.intp] = slice(0, nb) if contiguous else unact
+        self._n_unactuated = nb
+        self.eom = EquationOfMotion(robot.nv, actuated=act)
         self.torque_bounds = TorqueBounds(lim.tau_max) if s.torque_limits else None
         braking_time = s.horizon if s.braking_time is None else s.braking_time
         if not (np.isfinite(braking_time) and braking_time > 0):
@@ -461,7 +479,8 @@ class Controller:
 
     def _physics(self, state: Any) -> _Physics:
         robot, s = self.robot, self.settings
-        nv, nb = robot.nv, robot.n_base
+        nv = robot.nv
+        act, unact = self._actuated, self._unactuated
         lay = self._layout()
         n = lay.n
         acc_J: list[FloatArray] = []
@@ -486,21 +505,22 @@ class Controller:
         Phi = np.hstack(maps) if maps else np.zeros((nv, 0))
 
         # τ = T x + t₀ (eq. 1, actuated rows) and the base rows A_b x = b_b
+        nb = self._n_unactuated
         T = np.empty((nv - nb, n), order="F")
-        T[:, :nv] = M[nb:]
-        T[:, nv:] = -Phi[nb:]
-        t0 = h[nb:]
+        T[:, :nv] = M[act]
+        T[:, nv:] = -Phi[act]
+        t0 = h[act]
         torque = TorqueMap(T, t0)
         m_acc = sum(j.shape[0] for j in acc_J)
         A = np.empty((nb + m_acc, n), order="F")
-        A[:nb, :nv] = M[:nb]
-        A[:nb, nv:] = -Phi[:nb]
+        A[:nb, :nv] = M[unact]
+        A[:nb, nv:] = -Phi[unact]
         if m_acc:
             A[nb:, :nv] = np.vstack(acc_J)
             A[nb:, nv:] = 0.0
-            b = -np.concatenate([h[:nb], *acc_d])
+            b = -np.concatenate([h[unact], *acc_d])
         else:
-            b = -h[:nb]
+            b = -h[unact]
 
         if self.torque_bounds is not None:
             trows = self.torque_bounds.rows(torque)
@@ -518,8 +538,8 @@ class Controller:
             pos = self.position_limits.bounds(qj, vj) if self.position_limits else None
             vel = self.velocity_limits.bounds(vj) if self.velocity_limits else None
             jb: Bounds = combine(pos, vel, nv - nb)
-            x_l[nb:nv] = jb.lo
-            x_u[nb:nv] = jb.hi
+            x_l[act] = jb.lo
+            x_u[act] = jb.hi
 
         # ατ ‖T x + t₀‖² + αf Σ w_c ‖f_c‖², as ½xᵀPx + cᵀx + k
         a_tau, a_f = s.torque_regularisation, s.force_regularisation

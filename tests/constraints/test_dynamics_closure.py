@@ -85,3 +85,21 @@ def test_closure_rows_are_relative_velocity_and_its_derivative(
 def test_closure_spec_validation() -> None:
     with pytest.raises(CompileError, match="closure 'c': dofs"):
         ClosureSpec("c", "a", "b", dofs=4)
+
+
+def test_unactuated_rows_anywhere(icub: Robot, make_state: MakeState) -> None:
+    """A layout with unactuated rows after the joints (a held object's free-flyer):
+    the split of eq. 1 follows ``actuated``, not the position of the base."""
+    state = make_state(icub, 4)
+    icub.update(state)
+    rng = np.random.default_rng(4)
+    actuated = np.setdiff1d(np.arange(6, icub.nv), [10, 20])  # rows 10 and 20 "passive"
+    eom = EquationOfMotion(icub.nv, actuated=actuated)
+    assert eom.n_base == 8
+    Phi = rng.normal(size=(icub.nv, 4))
+    x = rng.normal(size=icub.nv + 4)
+    T, t0 = eom.torque_map(icub.M, icub.h, Phi)
+    A, b = eom.base_rows(icub.M, icub.h, Phi)
+    gen = icub.M @ x[: icub.nv] + icub.h - Phi @ x[icub.nv :]
+    np.testing.assert_allclose(T @ x + t0, gen[actuated], atol=1e-9)
+    np.testing.assert_allclose(A @ x - b, gen[[0, 1, 2, 3, 4, 5, 10, 20]], atol=1e-9)
