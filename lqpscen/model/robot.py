@@ -30,6 +30,7 @@ from lqpscen.model.geometry import (
     read_collision_shapes,
 )
 from lqpscen.model.limits import JointLimits, LimitOverride, apply_overrides, limits_from_arrays
+from lqpscen.model.objects import ObjectBody, ObjectJoint, append_object
 from lqpscen.model.state import State
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -79,6 +80,17 @@ class Robot:
     the actuation selection (``v_joints = S v``); after :meth:`update`: ``q`` / ``v``
     (the state it was given), ``M`` (nv, nv) and ``h`` (nv,) — all overwritten in
     place by every update: copy them to keep them.
+
+    Free world objects (``objects``, :mod:`lqpscen.model.objects`) extend the model:
+    each adds a free-flyer after the robot's joints, so ``nq``/``nv`` count them while
+    ``nq_robot``/``nv_robot`` are the robot's own; ``joint_names``, ``na``, ``S`` and
+    the joint accessors stay the robot's actuated joints. ``actuated`` is the slice of
+    v (and of M's rows) driven by τ, ``unactuated`` the indices of the other rows (the
+    robot's base and every object). States may be robot-only (what the simulator
+    gives): :meth:`update` completes them with the objects' last state
+    (:meth:`set_object_state`). ``com()`` and its derivatives are the robot's own
+    centre of mass: an object on a table is not part of what the feet balance, and a
+    held one acts on the robot through the closure forces of eq. 1.
     """
 
     _ZERO_OFFSET: ClassVar[NDArray[np.float64]] = np.zeros(3)
@@ -92,19 +104,30 @@ class Robot:
         limits_profile: Mapping[str, LimitOverride] = _NO_OVERRIDES,
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
         profile_name: str = "robot profile",
+        objects: Sequence[ObjectBody] = (),
     ) -> None:
         self.urdf_path = Path(urdf_path)
         self.model = model
-        self.data = model.createData()
         self.floating_base = floating_base
+        self.nq_robot: int = model.nq
+        self.nv_robot: int = model.nv
+        n_joints_robot = model.njoints
+        #: the free objects appended to the model, by name (their joints come last)
+        self.objects: dict[str, ObjectJoint] = {}
+        for body in objects:
+            if body.name in self.objects:
+                raise ModelError(f"object '{body.name}' is added to the model twice")
+            self.objects[body.name] = append_object(model, body)
+        self.data = model.createData()
         self.nq: int = model.nq
         self.nv: int = model.nv
         self.n_base: int = 6 if floating_base else 0
         self._nq_base = 7 if floating_base else 0
+        self.nq_base: int = self._nq_base
 
         first = 2 if floating_base else 1  # joint 0 is "universe", joint 1 the free-flyer
         names: list[str] = []
-        for j in range(first, model.njoints):
+        for j in range(first, n_joints_robot):
             jm = model.joints[j]
             if jm.nq != 1 or jm.nv != 1:
                 raise ModelError(
@@ -114,8 +137,18 @@ class Robot:
             names.append(model.names[j])
         self.joint_names: tuple[str, ...] = tuple(names)
         self.na: int = len(names)
-        if self.nv != self.n_base + self.na:
-            raise ModelError(f"unexpected model layout: nv {self.nv} != {self.n_base} + {self.na}")
+        if self.nv_robot != self.n_base + self.na:
+            raise ModelError(
+                f"unexpected model layout: nv {self.nv_robot} != {self.n_base} + {self.na}"
+            )
+        self.actuated = slice(self.n_base, self.n_base + self.na)
+        self.unactuated: NDArray[np.intp] = np.r_[0 : self.n_base, self.nv_robot : self.nv].astype(
+            np.intp
+        )
+        self._object_q = np.concatenate(
+            [o.body.configuration() for o in self.objects.values()] or [np.zeros(0)]
+        )
+        self._object_v = np.zeros(self.nv - self.nv_robot)
         self._joint_index = {n: i for i, n in enumerate(self.joint_names)}
 
         self._frame_ids: dict[str, int] = {}
@@ -136,10 +169,10 @@ class Robot:
         sq, sv = self._nq_base, self.n_base
         urdf_limits = limits_from_arrays(
             self.joint_names,
-            model.lowerPositionLimit[sq:],
-            model.upperPositionLimit[sq:],
-            model.velocityLimit[sv:],
-            model.effortLimit[sv:],
+            model.lowerPositionLimit[sq : sq + self.na],
+            model.upperPositionLimit[sq : sq + self.na],
+            model.velocityLimit[sv : sv + self.na],
+            model.effortLimit[sv : sv + self.na],
         )
         merged = apply_overrides(urdf_limits, limits_profile, source=profile_name)
         self.limits: JointLimits = apply_overrides(
@@ -147,7 +180,7 @@ class Robot:
         )
 
         self.S: NDArray[np.float64] = np.zeros((self.na, self.nv))
-        self.S[:, self.n_base :] = np.eye(self.na)
+        self.S[:, self.actuated] = np.eye(self.na)
 
         self.M: NDArray[np.float64] = np.zeros((self.nv, self.nv))
         self.h: NDArray[np.float64] = np.zeros(self.nv)
@@ -168,9 +201,11 @@ class Robot:
         *,
         floating_base: bool = True,
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
+        objects: Sequence[ObjectBody] = (),
     ) -> Robot:
-        """Load ``urdf`` with a free-flyer (or fixed) base; limits from the URDF + overrides."""
-        return cls._load(Path(urdf), floating_base, _NO_OVERRIDES, limit_overrides, "URDF")
+        """Load ``urdf`` with a free-flyer (or fixed) base; limits from the URDF + overrides;
+        ``objects`` appended as free bodies (:mod:`lqpscen.model.objects`)."""
+        return cls._load(Path(urdf), floating_base, _NO_OVERRIDES, limit_overrides, "URDF", objects)
 
     @classmethod
     def icub(
@@ -178,12 +213,19 @@ class Robot:
         *,
         floating_base: bool = True,
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
+        objects: Sequence[ObjectBody] = (),
     ) -> Robot:
-        """iCubGazeboV2_5 from icub-models with the built-in limits of ``lqpscen.model.icub``."""
+        """iCubGazeboV2_5 from icub-models with the built-in limits of ``lqpscen.model.icub``;
+        ``objects`` appended as free bodies (:mod:`lqpscen.model.objects`)."""
         from lqpscen.model.icub import ICUB_LIMITS, icub_urdf_path
 
         return cls._load(
-            icub_urdf_path(), floating_base, ICUB_LIMITS, limit_overrides, "built-in iCub profile"
+            icub_urdf_path(),
+            floating_base,
+            ICUB_LIMITS,
+            limit_overrides,
+            "built-in iCub profile",
+            objects,
         )
 
     @classmethod
@@ -194,6 +236,7 @@ class Robot:
         profile: Mapping[str, LimitOverride],
         overrides: Mapping[str, LimitOverride],
         profile_name: str,
+        objects: Sequence[ObjectBody] = (),
     ) -> Robot:
         if not urdf.is_file():
             raise ModelError(f"URDF file not found: '{urdf}'")
@@ -211,6 +254,7 @@ class Robot:
             limits_profile=profile,
             limit_overrides=overrides,
             profile_name=profile_name,
+            objects=objects,
         )
 
     # ------------------------------------------------------------------ names
@@ -235,18 +279,18 @@ class Robot:
     # ------------------------------------------------------------------ states
     def neutral(self) -> State:
         """Base at the world origin, upright; every joint at 0 (clipped into its limits)."""
-        q = pin.neutral(self.model)
+        q = pin.neutral(self.model)[: self.nq_robot]
         sq = self._nq_base
         q[sq:] = np.clip(q[sq:], self.limits.q_min, self.limits.q_max)
-        return State(q, np.zeros(self.nv))
+        return State(q, np.zeros(self.nv_robot))
 
     def joint_positions(self, state: State) -> NDArray[np.float64]:
         """The actuated joints' positions (na,) in ``joint_names`` order (a view)."""
-        return state.q[self._nq_base :]
+        return state.q[self._nq_base : self._nq_base + self.na]
 
     def joint_velocities(self, state: State) -> NDArray[np.float64]:
         """The actuated joints' rates (na,) in ``joint_names`` order (a view)."""
-        return state.v[self.n_base :]
+        return state.v[self.n_base : self.n_base + self.na]
 
     def state_from_posture(
         self,
@@ -329,13 +373,57 @@ class Robot:
     def _world_points(
         self, state: State, sets: Sequence[ContactPointSet]
     ) -> list[NDArray[np.float64]]:
-        pin.framesForwardKinematics(self.model, self.data, state.q)
+        pin.framesForwardKinematics(self.model, self.data, self.full_state(state).q)
         out = []
         for cps in sets:
             M = self.data.oMf[self.frame_id(cps.frame)]
             out.append(cps.points @ M.rotation.T + M.translation)
         self._updated = False  # data now holds kinematics only, not a full update
         return out
+
+    # ------------------------------------------------------------------ objects
+    def full_state(self, state: State) -> State:
+        """``state`` over the whole model: a robot-only state (``nq_robot``, ``nv_robot``)
+        is completed with the objects' last state (:meth:`set_object_state`); a full one
+        is returned as it is. Raises ModelError for any other size."""
+        q, v = state.q, state.v
+        if q.shape == (self.nq,) and v.shape == (self.nv,):
+            return state
+        if self.objects and q.shape == (self.nq_robot,) and v.shape == (self.nv_robot,):
+            return State(np.concatenate((q, self._object_q)), np.concatenate((v, self._object_v)))
+        expected = f"({self.nq},), ({self.nv},)"
+        if self.objects:
+            expected += f" or, robot only, ({self.nq_robot},), ({self.nv_robot},)"
+        raise ModelError(f"state has shapes q {q.shape}, v {v.shape}; expected {expected}")
+
+    def robot_state(self, state: State) -> State:
+        """The robot's part of a full state (what the simulator's robot takes)."""
+        return State(state.q[: self.nq_robot].copy(), state.v[: self.nv_robot].copy())
+
+    def set_object_state(
+        self,
+        name: str,
+        position: NDArray[np.float64],
+        rotation: NDArray[np.float64],
+        linear_velocity: NDArray[np.float64],
+        angular_velocity: NDArray[np.float64],
+    ) -> None:
+        """The measured state of object ``name`` for the next :meth:`update` of a
+        robot-only state: centre position (m) and rotation (3, 3) in the world, velocity
+        of the centre (m/s) and angular velocity (rad/s) in world axes. Stored in
+        Pinocchio's free-flyer coordinates: ``q = (p, quat)``, ``v = (Rᵀ ṗ, Rᵀ ω)``."""
+        obj = self.objects.get(name)
+        if obj is None:
+            raise ModelError(unknown_name("object of the model", name, self.objects))
+        R = np.asarray(rotation, dtype=float)
+        quat = pin.Quaternion(R)
+        quat.normalize()
+        oq = obj.q.start - self.nq_robot
+        ov = obj.v.start - self.nv_robot
+        self._object_q[oq : oq + 3] = position
+        self._object_q[oq + 3 : oq + 7] = quat.coeffs()
+        self._object_v[ov : ov + 3] = R.T @ np.asarray(linear_velocity, dtype=float)
+        self._object_v[ov + 3 : ov + 6] = R.T @ np.asarray(angular_velocity, dtype=float)
 
     def integrate(self, state: State, vdot: NDArray[np.float64], dt: float) -> State:
         """Semi-implicit Euler on the configuration manifold.
@@ -354,11 +442,8 @@ class Robot:
         v̇ = 0 leaves in ``data.a`` the drift accelerations from which every
         ``*_drift`` is read, and the CoM's drift follows from it.
         """
-        q, v = state.q, state.v
-        if q.shape != (self.nq,) or v.shape != (self.nv,):
-            raise ModelError(
-                f"state has shapes q {q.shape}, v {v.shape}; expected ({self.nq},), ({self.nv},)"
-            )
+        full = self.full_state(state)
+        q, v = full.q, full.v
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)
         pin.forwardKinematics(model, data, q, v, self._zero_v)
@@ -489,30 +574,53 @@ class Robot:
         return PointsKinematics(oMf.translation + r, velocities, J, drift.reshape(-1))
 
     # ------------------------------------------------------------------ centre of mass
+    # The robot's own CoM: Pinocchio's covers the whole model, objects included, and an
+    # object's CoM is its frame's origin, so c_r = (m c − Σ m_o p_o) / m_r, and the same
+    # for velocities, Jacobians and drifts (each object's linear LWA frame quantities).
+    def _robot_only(self, total: NDArray[np.float64], part: int) -> NDArray[np.float64]:
+        if not self.objects:
+            return total.copy()
+        m_all = float(self.data.mass[0])
+        out = total * m_all
+        for obj in self.objects.values():
+            name = obj.body.name
+            if part == 0:
+                value = self.frame_pose(name).translation
+            elif part == 1:
+                value = self.frame_velocity(name)[:3]
+            elif part == 2:
+                value = self.frame_jacobian(name)[:3]
+            else:
+                value = self.frame_drift(name)[:3]
+            out -= obj.body.mass * value
+        return np.asarray(out / self.total_mass, dtype=np.float64)
+
     def com(self) -> NDArray[np.float64]:
-        """(3,) centre of mass in the world (m)."""
+        """(3,) the robot's centre of mass in the world (m), objects excluded."""
         self._check_updated()
-        return self.data.com[0].copy()
+        return self._robot_only(self.data.com[0], 0)
 
     def com_velocity(self) -> NDArray[np.float64]:
         """(3,) CoM velocity (m/s)."""
         self._check_updated()
-        return self.data.vcom[0].copy()
+        return self._robot_only(self.data.vcom[0], 1)
 
     def com_jacobian(self) -> NDArray[np.float64]:
         """(3, nv) CoM Jacobian (ċ = J_com v)."""
         self._check_updated()
-        return self.data.Jcom.copy()
+        return self._robot_only(self.data.Jcom, 2)
 
     def com_drift(self) -> NDArray[np.float64]:
         """(3,) CoM acceleration at v̇ = 0 (m/s²)."""
         self._check_updated()
-        return self.data.acom[0].copy()
+        return self._robot_only(self.data.acom[0], 3)
 
     @property
     def total_mass(self) -> float:
-        """Total mass (kg)."""
-        return float(pin.computeTotalMass(self.model))
+        """The robot's mass (kg), objects excluded."""
+        return float(pin.computeTotalMass(self.model)) - sum(
+            o.body.mass for o in self.objects.values()
+        )
 
     # ------------------------------------------------------------------ contact geometry
     def contact_points(self, body: str) -> ContactPointSet:

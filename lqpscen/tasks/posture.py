@@ -43,7 +43,7 @@ class PostureTask(Task):
         if len(set(self.joints)) != len(self.joints):
             raise CompileError(f"task '{name}': a joint is listed twice in {list(self.joints)}")
         self._idx = robot.joint_indices(self.joints)
-        self._qi = self._idx + (robot.nq - robot.na)  # position index of each joint in q
+        self._qi = self._idx + robot.nq_base  # position index of each joint in q
         self._vi = self._idx + robot.n_base  # velocity index of each joint in v
         self.full_dim = len(self.joints)
         self.axis_names = self.joints
