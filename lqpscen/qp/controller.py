@@ -509,7 +509,7 @@ class Controller:
         T = np.empty((nv - nb, n), order="F")
         T[:, :nv] = M[act]
         T[:, nv:] = -Phi[act]
-        t0 = h[act]
+        t0 = np.array(h[act])  # a copy: the robot overwrites h in place at every update
         torque = TorqueMap(T, t0)
         m_acc = sum(j.shape[0] for j in acc_J)
         A = np.empty((nb + m_acc, n), order="F")
