@@ -5,11 +5,11 @@
 Everything is measured on the simulator's state as the trace records it:
 
 - ``base_forward``: displacement of the base (root_link origin) along the walk's
-  heading (world x unless the feet face elsewhere), first sample to last (m);
+  heading (from the feet at the start), from ``T`` (default: the walk task's
+  activation, i.e. after getting up) to the end (m);
 - ``final_base_speed``: the largest base speed over the last 0.5 s, from central
   differences of the base position (m/s);
-- ``zmp_inside``: share of control steps from ``T`` on (default: the walk task's
-  activation, i.e. after getting up) whose ZMP — computed from DART's contact
+- ``zmp_inside``: share of control steps from ``T`` on whose ZMP — computed from DART's contact
   forces — lies inside the convex hull of the sole corners of the feet in contact
   (simulator's normal force above ``CONTACT_FORCE`` N) with ``margin`` (5 mm);
 - ``slip``: per foot, the largest horizontal displacement of its sole frame
@@ -85,7 +85,14 @@ def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005
     if np.linalg.norm(lateral) > 1e-6:
         lateral /= np.linalg.norm(lateral)
         heading = np.array([lateral[1], -lateral[0]])
-    out["base_forward"] = float((base[-1, :2] - base[0, :2]) @ heading)
+    # from the walk's activation on (after getting up): the task's weight becomes > 0
+    if t_from is None:
+        w = trace.array(f"task/{walk_name}/weight")
+        on = np.flatnonzero(w > 0)
+        t_from = float(t[on[0]]) if on.size else float(t[0])
+    k0 = int(np.searchsorted(t, t_from - 1e-9))
+    out["walk_from"] = t_from
+    out["base_forward"] = float((base[-1, :2] - base[k0, :2]) @ heading)
     vel = np.gradient(base, t, axis=0)
     last = t >= t[-1] - 0.5
     out["final_base_speed"] = float(np.linalg.norm(vel[last], axis=1).max())
@@ -96,10 +103,6 @@ def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005
     )
 
     # ZMP inside the support polygon of the feet the simulator sees in contact
-    if t_from is None:
-        w = trace.array(f"task/{walk_name}/weight")
-        on = np.flatnonzero(w > 0)
-        t_from = float(t[on[0]]) if on.size else float(t[0])
     zmp = np.stack([trace.array("zmp/x"), trace.array("zmp/y")], axis=1)
     corners: dict[str, FloatArray] = {}
     fz: dict[str, FloatArray] = {}

@@ -1,0 +1,242 @@
+"""The walk task's runtime without a simulator: contacts, force weights and references
+follow the footstep plan; the CoM reference is the preview model's, consistent in time."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqpscen import spec
+from lqpscen.compile.program import RELEASE_FORCE_WEIGHT, Program, load_robot
+from lqpscen.compile.walk import (
+    DESCENT_SPEED,
+    SOLE_BOX_CENTRE,
+    WalkRuntime,
+    force_weight,
+    log_ramp,
+)
+from lqpscen.model import State
+from lqpscen.walk import FEET, Footprint, signed_distance
+from lqpscen.walk.preview import GRAVITY
+
+ROOT = Path(__file__).resolve().parents[2]
+WALK_FLAT = ROOT / "scenarios" / "walk_flat.toml"
+
+
+def _program(text: str | None = None) -> Program:
+    scenario = spec.load(WALK_FLAT) if text is None else spec.loads(text, "walk_test.toml")
+    return Program(scenario, load_robot(scenario))
+
+
+@pytest.fixture(scope="module")
+def program() -> Program:
+    return _program()
+
+
+@pytest.fixture(scope="module")
+def sweep(program: Program) -> dict[str, np.ndarray]:
+    """The runtime stepped over the whole plan at the control period, robot at rest."""
+    walk = program.walks["walk"]
+    plan = walk.plan
+    assert plan is not None
+    dt = program.settings.dt
+    n = int(math.ceil((plan.end_time + 0.5) / dt))
+    out: dict[str, list[object]] = {k: [] for k in ("t", "ref", "vel", "acc")}
+    for foot in FEET:
+        out[f"active/{foot}"] = []
+        out[f"weight/{foot}"] = []
+        out[f"share/{foot}"] = []
+    for k in range(n):
+        t = k * dt
+        walk.update(t)
+        ref = walk.com_task.reference.sample(t)
+        out["t"].append(t)
+        out["ref"].append(ref.value)
+        out["vel"].append(ref.velocity)
+        out["acc"].append(ref.acceleration)
+        overrides = walk.contact_overrides(t)
+        for foot in FEET:
+            active, w = overrides[walk.contact[foot]]
+            out[f"active/{foot}"].append(active)
+            out[f"weight/{foot}"].append(w)
+            out[f"share/{foot}"].append(plan.load_share(foot, t))
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def test_contacts_switch_exactly_as_the_plan_says(program: Program, sweep: dict) -> None:
+    walk = program.walks["walk"]
+    plan = walk.plan
+    assert plan is not None
+    for foot in FEET:
+        expected = [foot in plan.support_feet(t) for t in sweep["t"]]
+        assert np.array_equal(sweep[f"active/{foot}"], expected)
+    # each lift-off and touch-down of the plan appears as a switch of the override
+    switches = plan.contact_switches()
+    assert len(switches) == 2 * len(plan.steps)
+    dt = program.settings.dt
+    for sw in switches:
+        k = int(round(sw.time / dt))
+        before, after = sweep[f"active/{sw.foot}"][k - 1], sweep[f"active/{sw.foot}"][k]
+        assert (before, after) == ((True, False) if sw.kind == "lift_off" else (False, True))
+
+
+def test_force_weights_shift_the_load_continuously_and_release_it_at_the_switches(
+    program: Program, sweep: dict
+) -> None:
+    """The load fraction a foot gets under ``min Σ W_f ‖f_f‖²`` is ``(1/W_f) / Σ 1/W``
+    (0 when its contact is off): it must move by small steps only, and be near 0 at every
+    lift-off and touch-down, so the forces (and the torques) stay continuous."""
+    walk = program.walks["walk"]
+    plan = walk.plan
+    assert plan is not None
+    inv = {f: np.where(sweep[f"active/{f}"], 1.0 / sweep[f"weight/{f}"], 0.0) for f in FEET}
+    total = inv["left"] + inv["right"]
+    dt = program.settings.dt
+    for foot in FEET:
+        frac = inv[foot] / total
+        # no faster than the plan's own load transfer (its min-jerk shares), give or take
+        share_step = np.abs(np.diff(sweep[f"share/{foot}"])).max()
+        assert np.abs(np.diff(frac)).max() < 1.5 * share_step
+        assert sweep[f"weight/{foot}"].min() >= 1.0
+        # it follows the plan's load share: exactly 1/2 while standing, 1 on one foot
+        np.testing.assert_allclose(frac[sweep[f"share/{foot}"] == 0.5], 0.5)
+        np.testing.assert_allclose(frac[sweep[f"share/{foot}"] == 1.0], 1.0, atol=2e-4)
+    for sw in plan.contact_switches():
+        k = int(round(sw.time / dt))
+        near = k - 1 if sw.kind == "lift_off" else k
+        assert inv[sw.foot][near] / total[near] < 2.0 / RELEASE_FORCE_WEIGHT
+
+
+def test_force_weights_split_the_load_as_the_shares() -> None:
+    # minimising W_l f_l² + W_r f_r² with f_l + f_r = F gives f ∝ 1/W
+    for s in (0.05, 0.2, 0.35, 0.5):
+        w_light, w_heavy = force_weight(s), force_weight(1.0 - s)
+        assert w_heavy == 1.0
+        f_light = (1.0 / w_light) / (1.0 / w_light + 1.0 / w_heavy)
+        assert f_light == pytest.approx(s / (s + 0.5))  # = share / (share + 1/2)
+        assert 2.0 * s * w_light == pytest.approx(1.0)
+    assert force_weight(0.0) == RELEASE_FORCE_WEIGHT
+    assert log_ramp(0.0) == 1.0 and log_ramp(1.0) == RELEASE_FORCE_WEIGHT
+    assert log_ramp(0.5) == pytest.approx(math.sqrt(RELEASE_FORCE_WEIGHT))
+
+
+def test_com_reference_is_a_consistent_trajectory(program: Program, sweep: dict) -> None:
+    dt = program.settings.dt
+    ref, vel, acc = sweep["ref"], sweep["vel"], sweep["acc"]
+    # the velocity changes by the mean acceleration of the period, exactly
+    np.testing.assert_allclose(np.diff(vel[:, :2], axis=0), acc[:-1, :2] * dt, atol=1e-12)
+    # positions follow with the velocity: the trapezoid rule is exact but for the jerk
+    # term u dt³/12 (0.1 µm at 150 m/s³)
+    np.testing.assert_allclose(
+        np.diff(ref[:, :2], axis=0), 0.5 * (vel[1:, :2] + vel[:-1, :2]) * dt, atol=1e-7
+    )
+    # the CoM reference walks as far as the feet: 0.5 m, ending at rest
+    walk = program.walks["walk"]
+    plan = walk.plan
+    assert plan is not None
+    np.testing.assert_allclose(ref[-1, :2], plan.final_centre, atol=2e-3)
+    assert np.linalg.norm(vel[-1]) < 1e-3
+
+
+def test_cart_table_zmp_of_the_reference_stays_in_the_support_polygon(
+    program: Program, sweep: dict
+) -> None:
+    walk = program.walks["walk"]
+    plan = walk.plan
+    assert plan is not None
+    ox, oy = SOLE_BOX_CENTRE
+    feet = {
+        "left": Footprint(0.16, 0.072, (ox, oy)),
+        "right": Footprint(0.16, 0.072, (ox, -oy)),
+    }
+    zmp = sweep["ref"][:, :2] - walk.com_height / GRAVITY * sweep["acc"][:, :2]
+    margins = [
+        signed_distance(p, plan.support_polygon(t, feet))
+        for t, p in zip(sweep["t"], zmp, strict=True)
+    ]
+    assert min(margins) > 0.01
+    # and the reference ZMP points are the sole box centres
+    robot = program.robot
+    robot.update(program.initial_state)
+    cps = robot.contact_points("l_foot")
+    box = robot.points_kinematics(cps.frame, cps.points).positions[:, :2].mean(axis=0)
+    np.testing.assert_allclose(plan.zmp_points(plan.phases[2].t_begin)["right"], box * [1, -1],
+                               atol=2e-3)  # fmt: skip
+
+
+def test_swing_tasks_track_the_plan_only_while_the_foot_is_off(
+    program: Program, sweep: dict
+) -> None:
+    walk = program.walks["walk"]
+    plan = walk.plan
+    assert plan is not None
+    slots = {s.name: s for s in walk.extra_slots()}
+    assert set(slots) == {"walk/left_foot", "walk/right_foot"}
+    height = walk.spec.swing.height
+    for foot in FEET:
+        slot = slots[f"walk/{foot}_foot"]
+        for t, on in zip(sweep["t"][::10], sweep[f"active/{foot}"][::10], strict=True):
+            assert slot.weight.value(t) == (0.0 if on else walk.spec.swing.weight)
+            sample = slot.task.reference.sample(t)
+            expected = plan.foot_reference(foot, t)
+            np.testing.assert_allclose(sample.value[:3, 3], expected.position, atol=1e-12)
+            np.testing.assert_allclose(sample.value[:3, :3], expected.rotation, atol=1e-12)
+            np.testing.assert_allclose(sample.velocity[:3], expected.velocity, atol=1e-12)
+    for phase in plan.phases:
+        if phase.swing is not None and phase.swing_foot is not None:
+            apex = plan.foot_reference(phase.swing_foot, phase.swing.apex_time).position[2]
+            lift = phase.poses[phase.swing_foot].position[2]
+            assert apex - lift == pytest.approx(height)
+
+
+def test_a_late_foot_keeps_its_contact_off_and_descends_until_it_lands() -> None:
+    program = _program()
+    walk: WalkRuntime = program.walks["walk"]
+    plan = walk.plan
+    assert plan is not None
+    robot = program.robot
+    first = next(sw for sw in plan.contact_switches() if sw.kind == "touch_down")
+    dt = program.settings.dt
+    raised = program.initial_state.q.copy()
+    raised[2] += 0.01  # the whole robot 1 cm up: the landing foot is still in the air
+    robot.update(State(raised, np.zeros(robot.nv)))
+    t = first.time
+    walk.update(t)
+    name = walk.contact[first.foot]
+    assert walk.contact_overrides(t)[name][0] is False
+    T_ref = walk.extra_slots()[FEET.index(first.foot)].task.reference.sample(t + 0.1)
+    landing = plan.phase_at(t).poses[first.foot].position[2]
+    assert T_ref.value[2, 3] == pytest.approx(landing - DESCENT_SPEED * 0.1)
+    # back on the ground: the contact comes on, its force weight starts from W_max
+    robot.update(program.initial_state)
+    t_land = t + 10 * dt
+    walk.update(t_land)
+    active, w = walk.contact_overrides(t_land)[name]
+    assert active and w == pytest.approx(RELEASE_FORCE_WEIGHT)
+    assert walk.late_since(first.foot) is None
+
+
+def test_program_pushes_the_overrides_and_keeps_them_in_its_contact_slots() -> None:
+    program = _program()
+
+    class Recorder:
+        def __init__(self) -> None:
+            self.calls: dict[str, tuple[bool, float]] = {}
+
+        def set_contact(self, name: str, *, active: bool, weight: float) -> None:
+            self.calls[name] = (active, weight)
+
+    walk = program.walks["walk"]
+    plan = walk.plan
+    assert plan is not None
+    lift = next(sw for sw in plan.contact_switches() if sw.kind == "lift_off")
+    t = lift.time - 0.01  # inside the release ramp
+    rec = Recorder()
+    walk.update(t)
+    program.sync_contacts(rec, t)
+    name = walk.contact[lift.foot]
+    assert rec.calls[name] == walk.contact_overrides(t)[name]
+    assert program.contacts[name].weight.value(t) == rec.calls[name][1] > 1.0
