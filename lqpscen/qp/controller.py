@@ -603,7 +603,7 @@ class Controller:
             float(delta @ (w * delta)),
             qp.n,
             qp.n_eq,
-            int(np.count_nonzero(~(np.isneginf(qp.h_l) & np.isposinf(qp.h_u)))),
+            qp.n_in,  # the assembly never builds rows with two infinite bounds
         )
 
     def _solution(

@@ -100,9 +100,8 @@ class Solver:
         """Solve ``qp``; raise :class:`SolverError` unless PIQP reports solved."""
         qp.check()
         G, h_l, h_u = qp.G, qp.h_l, qp.h_u
-        free = np.isneginf(h_l) & np.isposinf(h_u)
-        if free.any():
-            keep = ~free
+        if np.isposinf(h_u).any():  # rarely: only then look for rows free on both sides
+            keep = ~(np.isneginf(h_l) & np.isposinf(h_u))
             G, h_l, h_u = G[keep], h_l[keep], h_u[keep]
         start = time.perf_counter()
         shape = (qp.n, qp.n_eq, G.shape[0])
