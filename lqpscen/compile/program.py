@@ -32,9 +32,11 @@ from numpy.typing import NDArray
 
 from lqpscen.compile.references import rotation_reference, rpy_matrix, vector_reference
 from lqpscen.compile.schedule import ScalarSchedule
+from lqpscen.constraints.closure import ClosureSpec
 from lqpscen.constraints.contacts import ContactSpec
 from lqpscen.errors import CompileError, unknown_name
 from lqpscen.model import LimitOverride, Robot, State
+from lqpscen.model.objects import ObjectBody
 from lqpscen.qp.controller import ControllerSettings
 from lqpscen.solve import SolverSettings
 from lqpscen.spec import models as sm
@@ -91,9 +93,48 @@ RELEASE_FORCE_WEIGHT = 1e4
 # --------------------------------------------------------------------------- robot
 
 
+def held_objects(scenario: sm.Scenario) -> list[ObjectBody]:
+    """The free objects some event grasps, as bodies of the controller's model.
+
+    Only those join the model: an object nobody holds never acts on the robot, so
+    leaving it out keeps every other scenario's model (and trace) exactly as it was.
+    Inertia: the uniform-density inertia of the shape, the same as the simulator's."""
+    from lqpscen.sim.world import Box, Cylinder, Sphere
+
+    names = {g.point.split(".", 1)[0] for ev in scenario.events for g in (ev.grasp or [])} | {
+        name for ev in scenario.events for name in (ev.release or [])
+    }
+    out: list[ObjectBody] = []
+    for o in scenario.world.objects:
+        if o.name not in names or o.fixed or o.mass is None:
+            continue
+        shape: Box | Sphere | Cylinder
+        if o.shape.box is not None:
+            shape = Box(size=o.shape.box)  # type: ignore[arg-type]
+        elif o.shape.sphere is not None:
+            shape = Sphere(radius=o.shape.sphere)
+        elif o.shape.cylinder is not None:
+            shape = Cylinder(radius=o.shape.cylinder.radius, length=o.shape.cylinder.length)
+        else:  # pragma: no cover - the language requires exactly one
+            raise CompileError(f"object '{o.name}' has no shape")
+        out.append(
+            ObjectBody(
+                o.name,
+                float(o.mass),
+                shape.inertia(float(o.mass)),
+                points={k: np.asarray(v, dtype=float) for k, v in o.points.items()},
+                position=np.asarray(o.pose.position, dtype=float),
+                rotation=rpy_matrix(o.pose.rpy),
+            )
+        )
+    return out
+
+
 def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
-    """The scenario's robot in Pinocchio, with its limit overrides applied."""
+    """The scenario's robot in Pinocchio, with its limit overrides applied and the
+    objects it may hold appended (:func:`held_objects`)."""
     spec = scenario.robot
+    objects = held_objects(scenario)
     overrides = {
         joint: LimitOverride(
             q_min=None if lim.position is None else lim.position[0],
@@ -108,8 +149,10 @@ def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
         path = Path(spec.urdf)
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
-        return Robot.from_urdf(path, floating_base=floating, limit_overrides=overrides)
-    return Robot.icub(floating_base=floating, limit_overrides=overrides)
+        return Robot.from_urdf(
+            path, floating_base=floating, limit_overrides=overrides, objects=objects
+        )
+    return Robot.icub(floating_base=floating, limit_overrides=overrides, objects=objects)
 
 
 def _quat_xyzw(R: FloatArray) -> FloatArray:
@@ -158,7 +201,7 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
         for cps in (robot.contact_points(b) for b in dict.fromkeys(feet))
     )
     q[2] += ground - lowest
-    return State(q, np.zeros(robot.nv))
+    return State(q, np.zeros(robot.nv_robot))
 
 
 # --------------------------------------------------------------------------- world
@@ -216,13 +259,46 @@ class ContactSlot:
     deactivate_at: float | None = None
 
 
+@dataclass
+class ClosureSlot:
+    """A grasp of the scenario: the loop closure (eq. 8) between ``hand`` (a robot
+    frame) and ``point`` (``object.point``, a frame of the object in the model).
+
+    ``spec.frame_a`` is the hand with ``offset_a`` the handle's position in the hand
+    frame *at the instant of the grasp* (the hand is within the trigger's distance of
+    the handle, not exactly on it: the closure keeps the points where they are, like
+    the simulator's ball joint or weld, rather than snapping them together);
+    ``spec.frame_b`` is the object point's frame. ``dofs`` 3 (ball) or 6 (weld)."""
+
+    name: str
+    spec: ClosureSpec
+    hand: str
+    object: str
+    point: str
+
+
+@dataclass(frozen=True)
+class SimAction:
+    """What the simulator must do for a fired event (the program cannot reach it; the
+    loop executes these): ``kind`` 'grasp' — attach ``object`` to the robot link that
+    carries frame ``frame``, with ball joints at ``points`` (world, m) or a weld when
+    ``points`` is None — or 'release' — detach ``object``."""
+
+    kind: str
+    object: str
+    frame: str = ""
+    points: tuple[tuple[float, float, float], ...] | None = None
+
+
 @dataclass(frozen=True)
 class FiredEvent:
-    """An event that fired: when, its label and a text per action applied."""
+    """An event that fired: when, its label, a text per action applied, and what the
+    simulator must do for it (grasps and releases, in order)."""
 
     time: float
     name: str
     actions: tuple[str, ...]
+    sim_actions: tuple[SimAction, ...] = ()
 
 
 @dataclass
@@ -300,6 +376,34 @@ class Program:
         self._events = [
             _EventSlot(i, e.name or f"event{i}", e) for i, e in enumerate(scenario.events)
         ]
+        #: the grasps of the events, one loop closure each (inactive until grasped)
+        self.closures: dict[str, ClosureSlot] = {}
+        for e in scenario.events:
+            for g in e.grasp or []:
+                cname = closure_name(g.hand, g.point)
+                if cname in self.closures:
+                    continue
+                obj = g.point.split(".", 1)[0]
+                if obj not in robot.objects:
+                    raise CompileError(
+                        f"grasp of '{g.point}': object '{obj}' is not a free object of the "
+                        f"controller's model (free objects held: {', '.join(robot.objects) or 'none'})"
+                    )
+                robot.frame_id(g.hand)
+                self.closures[cname] = ClosureSlot(
+                    cname,
+                    ClosureSpec(
+                        cname,
+                        frame_a=g.hand,
+                        frame_b=g.point,
+                        dofs=6 if g.joint == "weld" else 3,
+                        active=False,
+                    ),
+                    g.hand,
+                    obj,
+                    g.point,
+                )
+        self._pending: list[SimAction] = []
 
     # ------------------------------------------------------------------ building
     def _build_task(self, name: str, spec: Any) -> TaskSlot:
@@ -428,8 +532,19 @@ class Program:
 
     # ------------------------------------------------------------------ per step
     def observe(self, world: WorldState) -> None:
-        """This step's measurements of the world (robot already updated)."""
+        """This step's measurements of the world. Call it *before* ``robot.update`` of
+        the simulator's (robot-only) state: the held objects' poses and velocities
+        measured here complete the state of the controller's model."""
         self.world = world
+        for name in self.robot.objects:
+            if name in world.objects:
+                p, R, v, w = world.objects[name]
+                self.robot.set_object_state(name, p, R, v, w)
+
+    @property
+    def closure_specs(self) -> list[ClosureSpec]:
+        """The loop closures the controller must know (the grasps of the events)."""
+        return [c.spec for c in self.closures.values()]
 
     def fire_events(self, t: float) -> list[FiredEvent]:
         """Fire, once each, the events whose trigger holds at ``t``; apply their actions."""
@@ -443,7 +558,9 @@ class Program:
             )
             if due:
                 ev.fired = True
-                fired.append(FiredEvent(t, ev.label, tuple(self._apply(spec, t))))
+                self._pending = []
+                done = tuple(self._apply(spec, t))
+                fired.append(FiredEvent(t, ev.label, done, tuple(self._pending)))
         return fired
 
     def _holds(self, cond: Any, t: float) -> bool:
@@ -468,11 +585,10 @@ class Program:
 
     def _apply(self, ev: sm.Event, t: float) -> list[str]:
         done: list[str] = []
-        if ev.release or ev.grasp:
-            raise CompileError(
-                "grasp/release events are not supported by this version of lqpscen yet "
-                "(held objects must join the controller's model, issue 6)"
-            )
+        for obj in ev.release or []:
+            done.append(self._release(obj))
+        for g in ev.grasp or []:
+            done.append(self._grasp(self.closures[closure_name(g.hand, g.point)]))
         for item in ev.deactivate or []:
             name, over, easing = _switch(item)
             done.append(self._switch(name, False, t, over, easing))
@@ -495,6 +611,27 @@ class Program:
             done.append(f"target {name}")
         return done
 
+    def _grasp(self, slot: ClosureSlot) -> str:
+        """Activate the closure, keeping hand and handle where they are now (robot
+        updated at this step's state, objects included)."""
+        spec = slot.spec
+        hand = self.robot.frame_pose(slot.hand)
+        p_point = self.robot.frame_pose(slot.point).translation
+        spec.offset_a = hand.rotation.T @ (p_point - hand.translation)
+        spec.active = True
+        points = None if spec.dofs == 6 else (tuple(float(c) for c in p_point),)
+        self._pending.append(SimAction("grasp", slot.object, slot.hand, points))  # type: ignore[arg-type]
+        gap = float(np.linalg.norm(p_point - hand.translation))
+        kind = "weld" if spec.dofs == 6 else "ball joint"
+        return f"grasp {slot.point} with {slot.hand} ({kind}, {gap * 1e3:.1f} mm apart)"
+
+    def _release(self, obj: str) -> str:
+        held = [c for c in self.closures.values() if c.object == obj and c.spec.active]
+        for c in held:
+            c.spec.active = False
+        self._pending.append(SimAction("release", obj))
+        return f"release {obj} ({', '.join(c.hand for c in held) or 'not held'})"
+
     def _switch(self, name: str, on: bool, t: float, over: float, easing: str) -> str:
         if name in self.tasks:
             slot = self.tasks[name]
@@ -510,7 +647,9 @@ class Program:
                 slot.deactivate_at = t + over
             return f"{'activate' if on else 'deactivate'} task {name} over {over:g} s"
         c = self.contacts[name]
-        log = "log" if easing == "log" else easing
+        # a force weight spans 1 → RELEASE_FORCE_WEIGHT (four decades): slide it geometrically,
+        # whatever the easing, so the load leaves (or reaches) the contact evenly over `over`
+        log = "log"
         if on:
             c.active, c.deactivate_at = True, None
             c.weight.ramp_to(t, RELEASE_FORCE_WEIGHT if over > 0 else 1.0, 0.0)
@@ -603,10 +742,17 @@ class Program:
                 controller.set_contact(c.name, active=c.active, weight=w)
                 continue
             controller.set_contact(c.name, active=c.active, weight=c.weight.value(t))
+        for cl in self.closures.values():
+            controller.set_closure(cl.name, active=cl.spec.active)
 
     @property
     def duration(self) -> float:
         return self.scenario.scenario.duration
+
+
+def closure_name(hand: str, point: str) -> str:
+    """The name of the closure of a grasp (trace columns ``closure/<name>/x|y|z``)."""
+    return f"{hand}-{point}"
 
 
 def _switch(item: Any) -> tuple[str, float, str]:
@@ -634,12 +780,16 @@ def quat_angle(qa: FloatArray, qb: FloatArray) -> float:
 
 
 __all__ = [
+    "ClosureSlot",
     "ContactSlot",
     "FiredEvent",
     "FixedRotation",
     "Program",
+    "SimAction",
     "TaskSlot",
     "WorldState",
+    "closure_name",
+    "held_objects",
     "initial_state",
     "load_robot",
 ]
