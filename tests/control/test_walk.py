@@ -1,0 +1,111 @@
+"""A short walk against DART: the first two steps of ``walk_flat.toml``, with the
+acceptance checks of issue 7 measured on the simulator's state (tools/walk_acceptance.py)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import pytest
+
+from lqpscen import spec
+from lqpscen.cli import main
+from lqpscen.compile.walk import build_plan
+from lqpscen.spec import models as sm
+from lqpscen.trace.reader import Trace
+from lqpscen.walk import FootPose
+
+ROOT = Path(__file__).resolve().parents[2]
+WALK_FLAT = ROOT / "scenarios" / "walk_flat.toml"
+#: walk_flat: 0.8 s standing, 0.2 s double support, then two steps of 0.6 s swing with
+#: 0.2 s double support between them; a little more to see the second foot land.
+DURATION = 2.6
+
+
+def _acceptance_module() -> ModuleType:
+    path = ROOT / "tools" / "walk_acceptance.py"
+    spec_ = importlib.util.spec_from_file_location("walk_acceptance", path)
+    assert spec_ is not None and spec_.loader is not None
+    module = importlib.util.module_from_spec(spec_)
+    spec_.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("walk")
+    code = main(
+        ["run", str(WALK_FLAT), "--duration", str(DURATION), "--out", str(out), "--quiet",
+         "--no-recording"]
+    )  # fmt: skip
+    assert code == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def figures(run: Path) -> dict[str, Any]:
+    result: dict[str, Any] = _acceptance_module().acceptance(run)
+    return result
+
+
+def test_the_robot_does_not_fall(run: Path, figures: dict[str, Any]) -> None:
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["failure"] is None
+    assert summary["sim_time"] == pytest.approx(DURATION)
+    trace = Trace.load(run)
+    assert trace.array("base/z").min() > 0.5
+    # the simulator carries the whole weight on the feet throughout
+    fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
+    assert np.median(fz[1:]) == pytest.approx(33.06 * 9.81, rel=0.05)
+
+
+def test_zmp_stays_inside_the_support_polygon(figures: dict[str, Any]) -> None:
+    assert figures["zmp_inside"] >= 0.99
+
+
+def test_stance_feet_do_not_slip(figures: dict[str, Any]) -> None:
+    assert max(figures["slip"].values()) < 0.005
+
+
+def test_each_swing_foot_clears_the_ground_and_lands_on_its_footstep(
+    run: Path, figures: dict[str, Any]
+) -> None:
+    scenario = spec.load(WALK_FLAT)
+    walk = scenario.tasks["walk"]
+    assert isinstance(walk, sm.WalkTask)
+    swings = figures["swings"]
+    assert [s["foot"] for s in swings] == ["left", "right"]
+    for s in swings:
+        assert s["apex"] > 0.8 * walk.swing.height
+        assert s["touching"] == 0.0
+    # the plan the runtime built, from the soles at t = 0: lift-off, touch-down, landing
+    trace = Trace.load(run)
+    t = trace.time
+    poses = {
+        f: FootPose([trace.array(f"frame/{frame}/{a}")[0] for a in "xyz"], 0.0)
+        for f, frame in (("left", "l_sole"), ("right", "r_sole"))
+    }
+    plan = build_plan(walk, poses["left"], poses["right"], 0.0, scenario.controller.dt)
+    dt = scenario.controller.dt
+    for s, step, phase in zip(
+        swings, plan.steps, [p for p in plan.phases if p.swing], strict=False
+    ):
+        assert s["lift_off"] == pytest.approx(phase.t_begin, abs=dt / 2)
+        assert s["touch_down"] == pytest.approx(phase.t_end, abs=dt / 2)
+        frame = "l_sole" if step.foot == "left" else "r_sole"
+        k = int(np.searchsorted(t, phase.t_end + 0.1))
+        landed = np.array([trace.array(f"frame/{frame}/{a}")[k] for a in "xy"])
+        np.testing.assert_allclose(landed, np.asarray(step.position)[:2], atol=0.01)
+
+
+def test_the_com_moves_forward_with_the_steps(run: Path) -> None:
+    trace = Trace.load(run)
+    com = trace.array("com/x")
+    right = trace.array("frame/r_sole/x")
+    # the left foot made a half stride (0.1 m), the right a full one (0.2 m): the CoM follows
+    assert com[-1] - com[0] > 0.08
+    assert right[-1] - right[0] == pytest.approx(0.2, abs=0.01)
