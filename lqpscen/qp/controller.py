@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from lqpscen.constraints.closure import ClosureSpec, LoopClosure
-from lqpscen.constraints.contacts import ContactSpec, PointContact
+from lqpscen.constraints.contacts import ContactSpec, InactiveContact, PointContact
 from lqpscen.constraints.dynamics import EquationOfMotion, TorqueMap
 from lqpscen.constraints.joint_limits import (
     Bounds,
@@ -616,7 +616,7 @@ class Controller:
         for name, spec in self.contacts.items():
             sl = phys.blocks.get(f"f/{name}")
             contact_forces[name] = (
-                x[sl].reshape(-1, 3).copy() if sl is not None else np.zeros((spec.n_points, 3))
+                x[sl].reshape(-1, 3).copy() if sl is not None else InactiveContact(spec).forces()
             )
         closure_forces: dict[str, FloatArray] = {}
         for name, cspec in self.closures.items():
