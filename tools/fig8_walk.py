@@ -1,0 +1,132 @@
+"""The paper's Fig. 8 from a walk run: CoM and ZMP seen from above with the footprints,
+and CoM / ZMP against time, to a PNG.
+
+    uv run python tools/fig8_walk.py RUN_DIR OUT.png
+
+The ZMP is the one computed from DART's contact forces (trace columns ``zmp/x|y``);
+the ZMP reference is the footstep plan's, rebuilt as the walk runtime builds it (from
+the sole frames' poses when the walk task becomes active); footprints are the sole
+corners (``contact/<foot>/p<i>``) in the middle of each stance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from lqpscen import spec  # noqa: E402
+from lqpscen.compile.walk import build_plan  # noqa: E402
+from lqpscen.spec import models as sm  # noqa: E402
+from lqpscen.trace.reader import Trace  # noqa: E402
+from lqpscen.walk import FootPose, convex_hull  # noqa: E402
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    edges = np.diff(np.concatenate(([0], mask.astype(int), [0])))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def draw(run_dir: Path, out: Path) -> Path:
+    """Draw Fig. 8 of ``run_dir``'s trace to ``out``; returns ``out``."""
+    trace = Trace.load(run_dir)
+    prov = trace.provenance
+    name = prov.get("scenario_path") or "walk.toml"
+    fmt = "yaml" if name.endswith((".yaml", ".yml")) else "toml"
+    scenario = spec.loads(prov["scenario_text"], name, fmt)
+    walks = [(n, w) for n, w in scenario.tasks.items() if isinstance(w, sm.WalkTask)]
+    if not walks:
+        raise SystemExit(f"{run_dir}: the run's scenario has no walk task")
+    walk_name, walk = walks[0]
+    t = trace.time
+    com = np.stack([trace.array("com/x"), trace.array("com/y")], axis=1)
+    zmp = np.stack([trace.array("zmp/x"), trace.array("zmp/y")], axis=1)
+    on = np.flatnonzero(trace.array(f"task/{walk_name}/weight") > 0)
+    k0 = int(on[0]) if on.size else 0
+    feet = {"left": walk.feet.left, "right": walk.feet.right}
+
+    # the plan's ZMP reference, rebuilt from the soles at the walk's activation
+    sole = {
+        f: np.array([trace.array(f"frame/{fs.frame}/{a}")[k0] for a in "xyz"])
+        for f, fs in feet.items()
+    }
+    lateral = sole["left"][:2] - sole["right"][:2]
+    yaw = math.atan2(-lateral[0], lateral[1])
+    plan = build_plan(
+        walk,
+        FootPose(sole["left"], yaw),
+        FootPose(sole["right"], yaw),
+        float(t[k0]),
+        float(scenario.controller.dt),
+    )
+    ref = plan.zmp_reference(t)
+    ref[: k0 + 1] = np.nan  # no plan before the walk
+
+    fig = plt.figure(figsize=(12, 7.5))
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.25, 1.0))
+    top = fig.add_subplot(grid[:, 0])
+    colours = {"left": "tab:blue", "right": "tab:red"}
+    for foot, fs in feet.items():
+        c = fs.contact
+        n = sum(
+            1 for col in trace.columns if col.startswith(f"contact/{c}/p") and col.endswith("/x")
+        )
+        active = trace.array(f"contact/{c}/active") > 0.5
+        for a, b in _runs(active):
+            k = (a + b) // 2
+            pts = np.array([[trace.array(f"contact/{c}/p{i}/{ax}")[k] for ax in "xy"]
+                            for i in range(n)])  # fmt: skip
+            hull = convex_hull(pts)
+            top.add_patch(Polygon(hull, closed=True, fill=False, ec=colours[foot], lw=1.2))
+    top.plot(ref[:, 0], ref[:, 1], color="0.6", lw=1.5, ls="--", label="ZMP reference (plan)")
+    top.plot(zmp[1:, 0], zmp[1:, 1], color="tab:green", lw=0.6, label="ZMP (DART forces)")
+    top.plot(com[:, 0], com[:, 1], color="k", lw=1.8, label="CoM")
+    top.set_aspect("equal")
+    top.set_xlabel("x (m)")
+    top.set_ylabel("y (m)")
+    top.set_title("seen from above: footprints (left blue, right red)")
+    top.legend(loc="upper left", fontsize=8)
+    top.autoscale_view()
+
+    for row, axis in enumerate("xy"):
+        ax = fig.add_subplot(grid[row, 1])
+        i = "xy".index(axis)
+        ax.plot(t, ref[:, i], color="0.6", ls="--", lw=1.5, label="ZMP reference")
+        ax.plot(t[1:], zmp[1:, i], color="tab:green", lw=0.6, label="ZMP")
+        ax.plot(t, com[:, i], color="k", lw=1.5, label="CoM")
+        ax.axvline(t[k0], color="0.8", lw=0.8)
+        ax.set_ylabel(f"{axis} (m)")
+        if row == 1:
+            ax.set_xlabel("time (s)")
+        else:
+            ax.legend(fontsize=8, loc="upper left")
+            ax.set_title("CoM and ZMP against time")
+    fig.suptitle(f"{scenario.scenario.name}: ZMP preview walk (paper Fig. 8)")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    tmp.replace(out)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("out", type=Path)
+    args = parser.parse_args(argv)
+    print(draw(args.run_dir, args.out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
