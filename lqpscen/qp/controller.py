@@ -415,6 +415,15 @@ class Controller:
             self._solvers[name] = solver
         return solver
 
+    def eom_residual(self, solution: Solution) -> float:
+        """Largest |M v̇ + h − Sᵀτ − Σ Jᵀ f| (N, N·m) of ``solution`` at the robot's
+        current state: eq. 1 over every row, a check for logs and the compiler."""
+        r = self.robot
+        res = self.eom.residual(
+            r.M, r.h, r.S, solution.vdot, solution.tau, solution.generalised_forces
+        )
+        return float(np.max(np.abs(res)))
+
     @property
     def solvers(self) -> dict[str, Solver]:
         """The persistent solver of each level (read-only use: setup counts)."""

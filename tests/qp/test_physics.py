@@ -49,6 +49,8 @@ def check_equations(ctrl: Controller, scene: Any, sol: Solution) -> dict[str, fl
     res = M @ sol.vdot + h - S.T @ sol.tau - gen
     scale = np.abs(M @ sol.vdot).max() + np.abs(h).max() + np.abs(S.T @ sol.tau).max()
     assert np.abs(res).max() < 1e-8 * scale, f"EoM residual {np.abs(res).max():.3e}"
+    np.testing.assert_allclose(sol.generalised_forces, gen, atol=1e-9 * scale)
+    assert ctrl.eom_residual(sol) < 1e-8 * scale
     margins: dict[str, float] = {}
     # eqs. 5–6: every point of every active contact, and its cone
     cone_margin = -np.inf
