@@ -389,8 +389,10 @@ class WalkRuntime:
         return self._late.get(foot)
 
     def swinging(self, foot: Foot, t: float) -> bool:
-        """True while ``foot``'s contact is off (in the air by the plan, or late)."""
-        if self.plan is None:
+        """True while ``foot``'s contact is off (in the air by the plan, or late) and the
+        walk task is active (once deactivated, its plan no longer drives the feet)."""
+        slot = self.program.tasks.get(self.name)
+        if self.plan is None or (slot is not None and not slot.active):
             return False
         return foot in self._late or foot not in self.plan.support_feet(t)
 
