@@ -28,8 +28,8 @@ is the protocol):
   (slots ``<walk>/left_foot``, ``<walk>/right_foot``, level and weight from
   ``swing``), whose reference is ``plan.foot_reference(foot, t)`` (pose, twist and
   acceleration; smooth lift, travel and touch-down with the swing height). A foot's
-  task weighs ``swing.weight`` while its contact is off and 0 while it is on (the
-  contact then holds the foot; the task would only duplicate it).
+  task is active, with weight ``swing.weight``, only while its contact is off (the
+  contact holds the foot otherwise; the task would only duplicate it).
 
 - **contact switches and force weights** (:meth:`WalkRuntime.contact_overrides`): a
   foot's contact is on while the plan says it supports (``plan.support_feet``) and
@@ -293,7 +293,7 @@ class WalkRuntime:
 
     # ------------------------------------------------------------------ protocol
     def extra_slots(self) -> list[TaskSlot]:
-        """The two swing-foot tasks, inactive until the walk starts."""
+        """The two swing-foot tasks; each is active only while its foot's contact is off."""
         return list(self._slots)
 
     def start(self, t: float) -> None:
@@ -337,8 +337,8 @@ class WalkRuntime:
         self._out = None
         self._late.clear()
         self._landed.clear()
-        for slot in self._slots:
-            slot.active = True
+        for foot, slot in zip(FEET, self._slots, strict=True):
+            slot.active = self.swinging(foot, t)
 
     def update(self, t: float) -> None:
         """Advance the preview to control time ``t`` and watch the feet land."""
@@ -351,6 +351,10 @@ class WalkRuntime:
         if abs(tracker.time - t) < half:
             self._out = tracker.step()
         self._watch_landings(t)
+        # a foot's task only acts while its contact is off: skip evaluating it otherwise
+        # (a frame pose task costs about 0.2 ms a step)
+        for foot, slot in zip(FEET, self._slots, strict=True):
+            slot.active = self.swinging(foot, t)
 
     def _watch_landings(self, t: float) -> None:
         """A foot whose planned touch-down has come is on the ground, or late until it is."""
