@@ -37,7 +37,9 @@ is the protocol):
   regularisation ``αf ‖f‖²`` of that contact. The minimum of
   ``Σ_f W_f ‖f_f‖²`` under a fixed total load splits it as ``f_f ∝ 1/W_f``, so
   ``W_f = 1/(2 s_f)`` (``s_f`` the plan's load share, ``Σ s_f = 1``) makes the
-  forces follow the ZMP reference. It is clipped to ``[1, W_max]``
+  forces shift between the feet with the ZMP reference (:func:`force_weight`;
+  the moment balance the QP enforces decides the exact split). It is clipped to
+  ``[1, W_max]``
   (``W_max`` = :data:`lqpscen.compile.program.RELEASE_FORCE_WEIGHT`): 1 while the
   foot carries half the load or more, growing as its share vanishes before
   lift-off and falling from ``W_max`` after touch-down. On top, a log ramp over
@@ -107,9 +109,11 @@ SETTLE_TIME = 0.8
 def force_weight(share: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
     """Force weight of a contact carrying the load share ``share`` ∈ [0, 1].
 
-    ``W = 1/(2 s)`` clipped to ``[1, w_max]``: forces split as ``1/W`` between
-    feet, i.e. as the shares when both feet carry less than half, and the
-    weight is 1 (the nominal regularisation) from half the load on."""
+    ``W = 1/(2 s)`` clipped to ``[1, w_max]``. Forces split as ``1/W`` between the feet,
+    so the lighter foot (share ``s < ½``, the other one has weight 1) takes
+    ``s / (s + ½)`` of the load: ½ at ``s = ½``, 0 at ``s = 0``, monotonic and
+    continuous in between; from half the load on the weight is 1 (the nominal
+    regularisation)."""
     if share <= 0.5 / w_max:
         return w_max
     return min(w_max, max(1.0, 0.5 / share))
@@ -248,6 +252,7 @@ class WalkRuntime:
         self.plan: FootstepPlan | None = None
         self.tracker: PreviewTracker | None = None
         self.com_height = 0.0
+        #: when the walk task last became active (s); the plan's times are absolute
         self.t_start = 0.0
         self._out: PreviewStep | None = None
         self._hold = self.robot.com().copy()
