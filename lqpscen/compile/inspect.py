@@ -91,7 +91,10 @@ def snapshot(program: Program, t: float) -> Snapshot:
         fired += program.fire_events(te)
     fired += program.fire_events(t)
     controller = Controller(
-        robot, [c.spec for c in program.contacts.values()], settings=program.settings
+        robot,
+        [c.spec for c in program.contacts.values()],
+        program.closure_specs,
+        settings=program.settings,
     )
     levels, terms = program.levels(t)
     program.sync_contacts(controller, t)

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lqpscen.compile.program import FiredEvent, Program, WorldState
+from lqpscen.compile.program import FiredEvent, Program, SimAction, WorldState
 from lqpscen.errors import SolverError
 from lqpscen.model import Robot, State
 from lqpscen.qp.controller import Controller, Solution
@@ -161,7 +161,14 @@ class TraceLayout:
         robot = program.robot
         self.joints = list(robot.joint_names)
         self.tasks = list(program.tasks)
-        self.frames = list(dict.fromkeys(f for s in program.tasks.values() for f in s.frames))
+        # the hands of the grasps too: the recording draws closure forces at them
+        self.frames = list(
+            dict.fromkeys(
+                [f for s in program.tasks.values() for f in s.frames]
+                + [c.hand for c in program.closures.values()]
+            )
+        )
+        self.closures = list(program.closures)
         self.objects = [o.name for o in program.scenario.world.objects if not o.fixed]
         self.contacts = {n: c.spec.n_points for n, c in program.contacts.items()}
         cols = [C.TIME]
@@ -177,6 +184,8 @@ class TraceLayout:
             cols += C.object_columns(o)
         for n, k in self.contacts.items():
             cols += C.contact_columns(n, k)
+        for n in self.closures:
+            cols += C.closure_columns(n)
         cols += C.solver_columns()
         self.columns = cols
         self.index = {c: i for i, c in enumerate(cols)}
@@ -222,7 +231,10 @@ class ControlLoop:
         self.sim = simulator
         self.options = options if options is not None else RunOptions()
         self.controller = Controller(
-            self.robot, [c.spec for c in program.contacts.values()], settings=program.settings
+            self.robot,
+            [c.spec for c in program.contacts.values()],
+            program.closure_specs,
+            settings=program.settings,
         )
         self.layout = TraceLayout(program)
         self.writer = writer_factory(self.layout.columns)
@@ -256,12 +268,15 @@ class ControlLoop:
                             "non_finite", t, f"the simulator's state is not finite at t={t:.3f} s"
                         )
                         break
-                    self.robot.update(state)
                     contacts = self.sim.contacts()
+                    # objects first: their measured state completes the model's state
                     program.observe(self._world(contacts))
+                    self.robot.update(state)
                     fired = program.fire_events(t)
                     for ev in fired:
                         self.writer.add_event(ev.time, ev.name, list(ev.actions))
+                        for action in ev.sim_actions:
+                            self._execute(action)
                     result.events.extend(fired)
                     levels, terms = program.levels(t)
                     program.sync_contacts(self.controller, t)
@@ -316,6 +331,25 @@ class ControlLoop:
         return result
 
     # ------------------------------------------------------------------ pieces
+    def _execute(self, action: SimAction) -> None:
+        """Grasp or release in the simulator, as a fired event asks."""
+        if action.kind == "release":
+            self.sim.release(action.object)
+            return
+        points = None if action.points is None else [np.asarray(p) for p in action.points]
+        self.sim.grasp(self._link_of(action.frame), action.object, points)
+
+    def _link_of(self, frame: str) -> str:
+        """The simulator's robot link that carries the controller's frame ``frame``:
+        Pinocchio merges fixed links into their parent body, DART may keep them, so walk
+        up the frame tree to the first frame the simulator has as a link."""
+        links = set(getattr(self.sim, "link_names", ()) or ())
+        model = self.robot.model
+        fid = self.robot.frame_id(frame)
+        while links and model.frames[fid].name not in links and fid > 0:
+            fid = model.frames[fid].parentFrame
+        return str(model.frames[fid].name) if links else frame
+
     def _world(self, contacts: list[ContactSample]) -> WorldState:
         objects = {}
         for name in self.layout.objects:
@@ -414,6 +448,13 @@ class ControlLoop:
                 if c.body == cslot.body:
                     sim_f += c.force
             row[j + 3 : j + 6] = sim_f
+        for name in L.closures:
+            i = L.index[f"closure/{name}/x"]
+            row[i : i + 3] = (
+                solution.closure_forces[name][:3]
+                if solution is not None and program.closures[name].spec.active
+                else 0.0
+            )
         i = L.index["solver/status"]
         row[i] = status
         row[i + 1] = solution.iterations if solution is not None else np.nan

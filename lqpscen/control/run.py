@@ -135,6 +135,8 @@ def run_scenario(
             "dt": repr(program.settings.dt),
             "mode": program.mode,
             "objects": json.dumps(object_shapes(scenario)),
+            # where the recording draws each closure's force: at its hand
+            "closures": json.dumps({n: c.hand for n, c in program.closures.items()}),
         },
     )
     loop = ControlLoop(program, simulator, lambda cols: TraceWriter(cols, provenance), options)
