@@ -9,8 +9,8 @@ is the protocol):
   at ``t_a + start``; each step is ``double_support`` with both feet down, then a
   swing of ``step_duration − double_support``; after the last touch-down a final
   double support brings the ZMP back between the feet and a settle phase lets the
-  CoM stop. Each foot's ZMP point is the centre of its sole box (the iCub's
-  ``l_sole``/``r_sole`` frames sit 2.65 cm behind it and 0.5 cm inside it: NOTES.md).
+  CoM stop. Each foot's ZMP point is the centre of its contact points (the sole box:
+  the iCub's ``l_sole``/``r_sole`` frames sit 2.65 cm behind it and 0.5 cm inside it).
 
 - **the CoM task** (``com_task``, the walk's own slot). The cart-table model of
   Kajita et al. (2003), ``p = c − (z_c/g) c̈`` per horizontal axis, driven by the
@@ -90,6 +90,8 @@ FloatArray = NDArray[np.float64]
 
 #: Centre of the iCub sole box in its sole frame (m, x forward, y outward): the sole
 #: frames sit behind and inside the box (measured on iCubGazeboV2_5's collision boxes).
+#: The runtime measures it from the feet's contact points; this is the default of
+#: :func:`build_plan` for tools that rebuild an iCub plan from a trace.
 SOLE_BOX_CENTRE = (0.0265, 0.005)
 
 #: A foot counts as landed once its sole frame is within this height of its landing
@@ -126,11 +128,18 @@ def log_ramp(u: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
 
 
 def build_plan(
-    spec: sm.WalkTask, left: FootPose, right: FootPose, t: float, dt: float
+    spec: sm.WalkTask,
+    left: FootPose,
+    right: FootPose,
+    t: float,
+    dt: float,
+    sole_centre: tuple[float, float] = SOLE_BOX_CENTRE,
 ) -> FootstepPlan:
     """The footstep plan of ``spec`` activated at ``t`` (s) with the soles at ``left`` and
     ``right``: the first step begins at ``t + spec.start`` (module docstring);
-    ``dt`` is the control period (the shortest initial double support)."""
+    ``dt`` is the control period (the shortest initial double support);
+    ``sole_centre`` the centre of a sole's contact points in its sole frame (m, x
+    forward, y outward), where each foot's ZMP point is."""
     timing: dict[str, Any] = {
         "start_time": t + spec.start,
         "single_support": spec.step_duration - spec.double_support,
@@ -139,7 +148,7 @@ def build_plan(
         "final_double_support": FINAL_DOUBLE_SUPPORT,
         "settle_time": SETTLE_TIME,
         "swing_height": spec.swing.height,
-        "zmp_offset": (SOLE_BOX_CENTRE[0], -SOLE_BOX_CENTRE[1]),
+        "zmp_offset": (sole_centre[0], -sole_centre[1]),
     }
     if spec.generator is not None:
         g = spec.generator
@@ -249,6 +258,7 @@ class WalkRuntime:
             self.sole[foot] = fs.frame
             self.contact[foot] = fs.contact
         self.frames: tuple[str, ...] = (self.sole["left"], self.sole["right"])
+        self.sole_centre = self._sole_centre(program)
         self.plan: FootstepPlan | None = None
         self.tracker: PreviewTracker | None = None
         self.com_height = 0.0
@@ -296,6 +306,20 @@ class WalkRuntime:
                 )
             )
 
+    def _sole_centre(self, program: Program) -> tuple[float, float]:
+        """Centre of the feet's contact points in their sole frames (m, x forward, y
+        outward; both feet averaged), measured at the initial state."""
+        xs, ys = [], []
+        for foot in FEET:
+            spec = program.contacts[self.contact[foot]].spec
+            points = self.robot.points_kinematics(spec.frame, spec.points).positions
+            pose = self.robot.frame_pose(self.sole[foot])
+            local = (points - pose.translation) @ pose.rotation
+            centre = local.mean(axis=0)
+            xs.append(float(centre[0]))
+            ys.append(float(centre[1]) * (1.0 if foot == "left" else -1.0))
+        return (sum(xs) / 2.0, sum(ys) / 2.0)
+
     # ------------------------------------------------------------------ protocol
     def extra_slots(self) -> list[TaskSlot]:
         """The two swing-foot tasks; each is active only while its foot's contact is off."""
@@ -309,7 +333,7 @@ class WalkRuntime:
             pose = robot.frame_pose(self.sole[foot])
             R = pose.rotation
             poses[foot] = FootPose(pose.translation.copy(), math.atan2(R[1, 0], R[0, 0]))
-        plan = build_plan(spec, poses["left"], poses["right"], t, self.dt)
+        plan = build_plan(spec, poses["left"], poses["right"], t, self.dt, self.sole_centre)
         com = robot.com()
         vel = robot.com_velocity()
         self.com_height = float(com[2]) if spec.com_height is None else float(spec.com_height)
