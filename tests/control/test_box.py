@@ -1,0 +1,95 @@
+"""The box experiment against DART, shortened: through the grasp and the first part of
+the lift (issue 6). The closures must hold the box (their forces carry its weight), the
+box must move with the hands, and the robot must not fall or slip."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqpscen.cli import main
+from lqpscen.trace.reader import Trace
+
+from .conftest import SCENARIOS  # type: ignore[import-not-found]
+
+MASS = 3.0  # kg, scenarios/box.toml
+G = 9.81
+CLOSURES = ("l_hand-box.left_handle", "r_hand-box.right_handle")
+
+
+@pytest.fixture(scope="module")
+def box_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("box")
+    args = ["run", str(SCENARIOS / "box.toml"), "--out", str(out), "--quiet", "--no-recording"]
+    assert main([*args, "--no-plots", "--duration", "2.2"]) == 0
+    return out
+
+
+def _grasp_time(trace: Trace) -> float:
+    times = [e["time"] for e in trace.events if any("grasp " in a for a in e["actions"])]
+    assert times, f"no grasp fired: {trace.events}"
+    return float(times[0])
+
+
+def test_the_grasp_fires_and_is_recorded(box_run: Path) -> None:
+    trace = Trace.load(box_run)
+    t_grasp = _grasp_time(trace)
+    assert 1.5 - 1e-9 <= t_grasp < 1.7  # the trigger: after 1.5 s and both hands at a handle
+    assert json.loads(trace.metadata["closures"]) == {
+        CLOSURES[0]: "l_hand",
+        CLOSURES[1]: "r_hand",
+    }
+    summary = json.loads((box_run / "summary.json").read_text())
+    assert summary["status"] == "ok"
+    actions = [a for e in summary["events"] for a in e["actions"]]
+    assert sum(a.startswith("grasp box.") for a in actions) == 2
+
+
+def test_the_closures_carry_the_box(box_run: Path) -> None:
+    """Before the grasp the closure forces are zero; once the box is off the table the
+    forces the hands apply on it (−f) sum to its weight (plus m a, small here)."""
+    trace = Trace.load(box_run)
+    t = trace.time
+    t_grasp = _grasp_time(trace)
+    fz = sum(trace.array(f"closure/{c}/z") for c in CLOSURES)
+    np.testing.assert_array_equal(fz[t < t_grasp - 1e-9], 0.0)
+    lifted = t > t_grasp + 0.2
+    assert lifted.any()
+    np.testing.assert_allclose(-fz[lifted], MASS * G, rtol=0.1)
+    # the simulator agrees: nothing but the hands holds the box then (it is off the table)
+    z = trace.array("object/box/z")
+    assert z[-1] - z[0] > 0.01
+
+
+def test_the_box_moves_with_the_hands(box_run: Path) -> None:
+    trace = Trace.load(box_run)
+    t = trace.time
+    after = t >= _grasp_time(trace)
+    box = np.stack([trace.array(f"object/box/{a}") for a in "xyz"], axis=1)[after]
+    hands = 0.5 * sum(
+        np.stack([trace.array(f"frame/{h}/{a}") for a in "xyz"], axis=1)[after]
+        for h in ("l_hand", "r_hand")
+    )
+    moved_box = box - box[0]
+    moved_hands = hands - hands[0]
+    assert np.linalg.norm(moved_hands[-1]) > 0.01  # the lift has begun
+    np.testing.assert_allclose(moved_box, moved_hands, atol=3e-3)
+    # and the box stays level (the wrists keep their orientation)
+    qx, qy = trace.array("object/box/qx")[-1], trace.array("object/box/qy")[-1]
+    assert np.degrees(2 * np.arcsin(np.hypot(qx, qy))) < 2.0
+
+
+def test_the_robot_neither_falls_nor_slips(box_run: Path) -> None:
+    trace = Trace.load(box_run)
+    assert trace.array("base/z").min() > 0.5
+    for col in trace.columns:
+        if col.startswith("contact/") and "/p" in col and col.endswith("/x"):
+            base = col[:-2]
+            xy = np.stack([trace.array(f"{base}/x"), trace.array(f"{base}/y")], axis=1)
+            assert np.linalg.norm(xy - xy[0], axis=1).max() < 5e-3, base
+    # the feet carry robot and box once it is lifted
+    fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
+    assert np.median(fz[-100:]) == pytest.approx((33.06 + MASS) * G, rel=0.05)
