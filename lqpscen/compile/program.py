@@ -629,8 +629,10 @@ class Program:
         held = [c for c in self.closures.values() if c.object == obj and c.spec.active]
         for c in held:
             c.spec.active = False
+        if not held:  # nothing to let go of: the simulator holds nothing either
+            return f"release {obj} (not held)"
         self._pending.append(SimAction("release", obj))
-        return f"release {obj} ({', '.join(c.hand for c in held) or 'not held'})"
+        return f"release {obj} ({', '.join(c.hand for c in held)})"
 
     def _switch(self, name: str, on: bool, t: float, over: float, easing: str) -> str:
         if name in self.tasks:
