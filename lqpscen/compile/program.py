@@ -178,13 +178,19 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     if not base.on_ground:
         return robot.state_from_posture(posture, base.position, _quat_xyzw(R_cmd))
     ground = scenario.simulation.ground.height
-    feet = [c.body for c in scenario.contacts.values() if c.active]
-    if not feet:
+    active = [c for c in scenario.contacts.values() if c.active]
+    if not active:
         raise CompileError(
             "robot.initial_base.on_ground needs at least one initially active contact "
             "(the bodies the robot stands on)"
         )
-    state = robot.standing_state(posture, feet=tuple(dict.fromkeys(feet)), ground_height=ground)
+    # the soles are made flat from the contacts whose points come from the collision
+    # geometry; contacts that list their own points only take part in the lowering
+    feet = tuple(dict.fromkeys(c.body for c in active if c.points is None))
+    if feet:
+        state = robot.standing_state(posture, feet=feet, ground_height=ground)
+    else:
+        state = robot.state_from_posture(posture)
     yaw = float(base.rpy[2])
     Rz = rpy_matrix([0.0, 0.0, yaw])
     q = state.q.copy()
@@ -196,9 +202,15 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     turned = State(q, state.v.copy())
     # re-lower: the turn about z keeps heights, but be exact about the lowest point
     robot.update(turned)
+    point_sets = [
+        (c.body, np.asarray(c.points, dtype=float))
+        if c.points is not None
+        else (robot.contact_points(c.body).frame, robot.contact_points(c.body).points)
+        for c in active
+    ]
     lowest = min(
-        float(np.min(robot.points_kinematics(cps.frame, cps.points).positions[:, 2]))
-        for cps in (robot.contact_points(b) for b in dict.fromkeys(feet))
+        float(np.min(robot.points_kinematics(frame, pts).positions[:, 2]))
+        for frame, pts in point_sets
     )
     q[2] += ground - lowest
     return State(q, np.zeros(robot.nv_robot))
