@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -545,9 +546,12 @@ def _log_world(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
             indexes=index,
             columns=rr.Points3D.columns(positions=pts[act].reshape(-1, 3)).partition(lengths),
         )
-        centroid = (
-            np.nanmean(np.where(act[:, None, None], pts, np.nan), axis=1) if act.any() else None
-        )
+        centroid = None
+        if act.any():
+            # steps where the contact is inactive are all-NaN rows: NaN, no warning
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                centroid = np.nanmean(np.where(act[:, None, None], pts, np.nan), axis=1)
         for kind, color in (("sim_force", _SIM_COLOR), ("qp_force", _QP_COLOR)):
             if centroid is None or f"{kind}/{name}/x" not in trace:
                 continue
