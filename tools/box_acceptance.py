@@ -51,7 +51,7 @@ def _events(trace: Trace) -> tuple[float | None, float | None]:
         actions = " ".join(str(a) for a in e.get("actions", []))
         if lift is None and "grasp " in actions:
             lift = float(e["time"])
-        if put is None and "release " in actions:
+        if put is None and "release " in actions and "(not held)" not in actions:
             put = float(e["time"])
     return lift, put
 
@@ -59,6 +59,8 @@ def _events(trace: Trace) -> tuple[float | None, float | None]:
 def _target_place(scenario: Any, obj: str, release_time: float) -> FloatArray:
     """Where the scenario puts the object down (see the module docstring)."""
     o = scenario.world.object(obj)
+    if o is None:
+        raise SystemExit(f"the scenario has no object '{obj}'")
     start = np.asarray(o.pose.position, dtype=float)
     grasps = [g for e in scenario.events for g in (e.grasp or []) if g.point.startswith(obj)]
     hand_task = {}
@@ -145,7 +147,7 @@ def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> 
     speed = np.linalg.norm(np.diff(p[last], axis=0), axis=1) / np.diff(t[last])
     closure_cols = [c for c in ta.columns if c.startswith("closure/")]
     held_at_end = any(abs(ta.array(c)[-1]) > 1e-9 for c in closure_cols)
-    rest_z = float(scenario.world.object(obj).pose.position[2])
+    rest_z = float(target[2])  # the initial height: put back on the table it came from
     rest_speed = float(speed.max()) if len(speed) else math.nan
     resting = bool(
         put is not None and not held_at_end and rest_speed < 0.01 and abs(p[-1, 2] - rest_z) < 0.005
