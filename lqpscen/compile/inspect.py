@@ -132,6 +132,9 @@ def snapshot(program: Program, t: float) -> Snapshot:
     active = [n for n, c in program.contacts.items() if c.active]
     if active:
         constraints.append(f"point contacts + friction cones (eqs. 5-6): {', '.join(active)}")
+    held = [n for n, c in program.closures.items() if c.spec.active]
+    if held:
+        constraints.append(f"loop closures (eq. 8): {', '.join(held)}")
     return Snapshot(
         t=t,
         mode=program.mode,
