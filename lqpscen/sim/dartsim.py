@@ -43,12 +43,17 @@ from typing import Any
 
 import dartpy as dart
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.errors import ModelError, SimulationError, unknown_name
 from lqpscen.model.state import State
-from lqpscen.sim.mapping import dart_to_pin, pin_to_dart, quat_to_rotation, rotation_to_quat
+from lqpscen.sim.mapping import (
+    dart_to_pin,
+    pin_to_dart,
+    quat_to_rotation,
+    quat_to_rotvec,
+    rotation_to_quat,
+)
 from lqpscen.sim.world import (
     GROUND_NAME,
     Box,
@@ -67,6 +72,11 @@ _NEGLIGIBLE_MASS = 1e-15  # kg; see the module docstring
 _NEGLIGIBLE_MOMENT = 1e-18  # kg·m²
 _GROUND_EXTENT = 100.0  # m, side of the ground box
 _GROUND_THICKNESS = 1.0  # m
+# DART corrects 1% of a weld's or ball joint's position error per step by default, so a
+# grasp slips by ~3 mm while the arm swings; 20% per step keeps it within ~0.3 mm and
+# stays stable. The parameter is a class-level (process-wide) setting of DART's
+# DynamicJointConstraint, shared by WeldJointConstraint and BallJointConstraint.
+_GRASP_ERROR_REDUCTION = 0.2
 
 
 def default_package_dirs() -> dict[str, Path]:
@@ -122,6 +132,11 @@ class DartSimulator:
         # shows as a spurious ~1 mm/s velocity of bodies at rest, which the controller
         # would read as motion.
         self._world.getConstraintSolver().setSplitImpulseEnabled(True)
+        # DART puts bodies at rest to sleep, and a sleeping body's contacts report zero
+        # force: the loop reads those forces (ZMP, contact checks), so nothing sleeps.
+        deactivation = self._world.getDeactivationOptions()
+        deactivation.mEnabled = False
+        self._world.setDeactivationOptions(deactivation)
 
         self._robot = self._load_robot(Path(urdf), package_dirs)
         self._world.addSkeleton(self._robot)
@@ -157,6 +172,7 @@ class DartSimulator:
                 self._filter.addBodyNodePairToBlackList(first, second)
         self._grasps: dict[str, list[_Grasp]] = {}
         self._labels: dict[Any, tuple[str, int]] = {}
+        self._ignored: dict[tuple[str, str], int] = {}
 
     # ------------------------------------------------------------------ building
     def _load_robot(self, urdf: Path, package_dirs: Mapping[str, Path] | None) -> Any:
@@ -266,8 +282,7 @@ class DartSimulator:
         if obj.fixed:
             return
         skel = self._object_skels[name]
-        rotation = quat_to_rotation(obj.quaternion)
-        skel.setPositions(np.concatenate([pin.log3(rotation), obj.position]))
+        skel.setPositions(np.concatenate([quat_to_rotvec(obj.quaternion), obj.position]))
         skel.setVelocities(np.zeros(6))
         skel.setForces(np.zeros(6))
 
@@ -464,6 +479,7 @@ class DartSimulator:
             raise SimulationError(f"object '{object_name}' is already grasped by '{robot_body}'")
         link = self._robot.getBodyNode(robot_body)
         solver = self._world.getConstraintSolver()
+        dart.constraint.DynamicJointConstraint.setErrorReductionParameter(_GRASP_ERROR_REDUCTION)
         constraints: list[Any] = []
         if points is None:
             constraints.append(dart.constraint.WeldJointConstraint(link, target))
@@ -479,10 +495,22 @@ class DartSimulator:
             solver.addConstraint(constraint)
         grasp = _Grasp(robot_body, constraints)
         for other in self._neighbour_links(link):
-            if not self._filter.ignoresCollision(other, target):
-                self._filter.addBodyNodePairToBlackList(other, target)
-                grasp.ignored_pairs.append((other, target))
+            self._ignore(other, target, +1)
+            grasp.ignored_pairs.append((other, target))
         held.append(grasp)
+
+    def _ignore(self, link: Any, target: Any, change: int) -> None:
+        """Count grasps ignoring the collision pair (link, target); the pair is on the
+        filter's blacklist while the count is positive (two hands may share a pair)."""
+        key = (link.getName(), target.getSkeleton().getName())
+        count = self._ignored.get(key, 0) + change
+        if count > 0 and key not in self._ignored:
+            self._filter.addBodyNodePairToBlackList(link, target)
+        if count <= 0:
+            self._ignored.pop(key, None)
+            self._filter.removeBodyNodePairFromBlackList(link, target)
+        else:
+            self._ignored[key] = count
 
     def _neighbour_links(self, link: Any) -> list[Any]:
         """The grasping link, its parent link and the links welded to either."""
@@ -514,7 +542,7 @@ class DartSimulator:
             for constraint in grasp.constraints:
                 solver.removeConstraint(constraint)
             for first, second in grasp.ignored_pairs:
-                self._filter.removeBodyNodePairFromBlackList(first, second)
+                self._ignore(first, second, -1)
 
     def grasped(self) -> dict[str, list[str]]:
         """Object name → the robot links holding it."""

@@ -11,7 +11,7 @@ angular velocity, both expressed in the *base* frame.
 
 DART (FreeJoint root, URDF loader)::
 
-    positions  = [log3(R) (3), p (3), joints (n)]
+    positions  = [log3(R) (3), p (3), joints (n)]   (rotation vector, axis × angle)
     velocities = [ω_W (3), ṗ (3), joint rates (n)]
 
 with ``ω_W = R ω_B`` and ``ṗ = R v_B`` expressed in the *world* frame. Hence
@@ -27,7 +27,7 @@ The joint part is passed through unchanged: DART's URDF loader and Pinocchio ord
 the actuated joints the same way (checked by name in :class:`DartSimulator`).
 With a fixed base both vectors are the joint vectors and the maps are the identity.
 
-``log3`` returns a rotation vector of norm at most π, so ``dart_to_pin(pin_to_dart(x))``
+The rotation vector is taken with norm at most π (``w >= 0``), so ``dart_to_pin(pin_to_dart(x))``
 reproduces ``x`` to rounding, with the quaternion's sign made canonical (``w >= 0``).
 """
 
@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.errors import SimulationError
@@ -87,6 +86,35 @@ def rotation_to_quat(rotation: Vector) -> Vector:
     return np.array([x / norm, y / norm, z / norm, w / norm])
 
 
+def quat_to_rotvec(quat_xyzw: Vector) -> Vector:
+    """Rotation vector (axis × angle, angle in [0, π]) of a quaternion ``x y z w``.
+
+    Computed from the quaternion directly, ``θ = 2 atan2(|u|, w)`` with ``u = (x, y, z)``
+    and ``w >= 0``, which stays accurate near θ = π where going through the rotation
+    matrix (``log3``) loses digits.
+    """
+    quat = np.asarray(quat_xyzw, dtype=np.float64)
+    norm = float(np.linalg.norm(quat))
+    if not np.isfinite(norm) or norm < 1e-12:
+        raise SimulationError(f"quaternion {quat.tolist()} is not a rotation (norm {norm})")
+    x, y, z, w = (quat / norm).tolist()
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    u = math.sqrt(x * x + y * y + z * z)
+    # 2 atan2(u, w) / u → 2 / w as u → 0 (w → 1): the series keeps tiny rotations exact.
+    scale = 2.0 * math.atan2(u, w) / u if u > 1e-8 else 2.0 / w * (1.0 - u * u / 3.0)
+    return np.array([x * scale, y * scale, z * scale])
+
+
+def rotvec_to_quat(rotvec: Vector) -> Vector:
+    """Quaternion ``x y z w`` (``w >= 0`` for angles up to π) of a rotation vector."""
+    rx, ry, rz = np.asarray(rotvec, dtype=np.float64).tolist()
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    # sin(θ/2)/θ → 1/2 − θ²/48 as θ → 0
+    scale = math.sin(0.5 * angle) / angle if angle > 1e-8 else 0.5 - angle * angle / 48.0
+    return np.array([rx * scale, ry * scale, rz * scale, math.cos(0.5 * angle)])
+
+
 def velocity_basis(rotation: Vector, nv: int) -> Vector:
     """``T(R)`` (nv×nv) with ``v_dart = T v_pin`` for a free-flyer root (see module doc)."""
     basis = np.zeros((nv, nv))
@@ -110,7 +138,7 @@ def pin_to_dart(q: Vector, v: Vector, *, floating_base: bool = True) -> tuple[Ve
         )
     rotation = quat_to_rotation(q[3:7])
     positions = np.empty(v.size)
-    positions[0:3] = pin.log3(rotation)
+    positions[0:3] = quat_to_rotvec(q[3:7])
     positions[3:6] = q[0:3]
     positions[6:] = q[7:]
     velocities = np.empty(v.size)
@@ -134,8 +162,11 @@ def dart_to_pin(
         return positions.copy(), velocities.copy()
     if positions.size < 6:
         raise SimulationError(f"a FreeJoint state needs at least 6 entries, got {positions.size}")
-    rotation = pin.exp3(positions[0:3])
-    q = np.concatenate((positions[3:6], rotation_to_quat(rotation), positions[6:]))
+    quat = rotvec_to_quat(positions[0:3])
+    if quat[3] < 0.0:  # a rotation vector longer than π: same rotation, canonical sign
+        quat = -quat
+    rotation = quat_to_rotation(quat)
+    q = np.concatenate((positions[3:6], quat, positions[6:]))
     v = velocities.copy()
     # [ω_W, ṗ] → [Rᵀ ṗ, Rᵀ ω_W] in one product: the (2, 3) block rows swap.
     v[0:6] = (velocities[0:6].reshape(2, 3) @ rotation)[::-1].reshape(6)

@@ -1,0 +1,116 @@
+"""Shared fixtures for the simulator tests: the iCub in Pinocchio, seeded random states,
+and a static standing controller (feed-forward + joint PD) used to hold the robot up."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lqpscen.model import Robot, State
+
+STANDING_POSTURE = {
+    "l_hip_pitch": 0.3,
+    "r_hip_pitch": 0.3,
+    "l_knee": -0.55,
+    "r_knee": -0.55,
+    "l_ankle_pitch": -0.25,
+    "r_ankle_pitch": -0.25,
+    "l_shoulder_pitch": -0.4,
+    "r_shoulder_pitch": -0.4,
+    "l_shoulder_roll": 0.4,
+    "r_shoulder_roll": 0.4,
+    "l_elbow": 0.7,
+    "r_elbow": 0.7,
+}
+FEET = ("l_foot", "r_foot")
+
+
+@pytest.fixture(scope="session")
+def icub() -> Robot:
+    return Robot.icub()
+
+
+@pytest.fixture(scope="session")
+def icub_fixed() -> Robot:
+    return Robot.icub(floating_base=False)
+
+
+def _random_state(robot: Robot, seed: int) -> State:
+    """Random base pose (position within 1 m, uniform orientation, w >= 0), joints uniform
+    within their limits, velocities ~ N(0, 1)."""
+    rng = np.random.default_rng(seed)
+    q = pin.neutral(robot.model)
+    if robot.floating_base:
+        q[:3] = rng.uniform(-1.0, 1.0, 3)
+        quat = rng.normal(size=4)
+        quat /= np.linalg.norm(quat)
+        q[3:7] = quat if quat[3] >= 0 else -quat
+    lim = robot.limits
+    q[robot.nq - robot.na :] = rng.uniform(lim.q_min, lim.q_max)
+    return State(q, rng.normal(size=robot.nv))
+
+
+def _contact_point_world(robot: Robot, q: np.ndarray, body: str) -> np.ndarray:
+    """The controller's contact points of ``body`` (k, 3) in the world at configuration q."""
+    cps = robot.contact_points(body)
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    placement = robot.data.oMf[robot.model.getFrameId(cps.frame)]
+    return np.asarray(cps.points @ placement.rotation.T + placement.translation)
+
+
+def static_torques(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """Joint torques holding configuration q at rest on the feet's contact points.
+
+    Static equilibrium ``g(q) = Sᵀτ + J_cᵀ f``: the base rows give ``J_c,baseᵀ f = g_base``
+    (solved for the least-norm f), then ``τ = g_joints − J_c,jointsᵀ f``.
+    """
+    model, data = robot.model, robot.data
+    g = pin.computeGeneralizedGravity(model, data, q).copy()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    rows = []
+    for body in FEET:
+        cps = robot.contact_points(body)
+        fid = model.getFrameId(cps.frame)
+        jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        rotation = data.oMf[fid].rotation
+        for p in cps.points:
+            rows.append(jac[:3] - pin.skew(rotation @ p) @ jac[3:])
+    jc = np.vstack(rows)
+    f = np.linalg.lstsq(jc[:, :6].T, g[:6], rcond=None)[0]
+    return np.asarray(g[6:] - jc[:, 6:].T @ f)
+
+
+StandingController = Callable[[State], np.ndarray]
+
+
+def _standing_controller(robot: Robot, q0: np.ndarray) -> StandingController:
+    """τ(state) = static feed-forward at q0 + joint PD towards q0 (Kp 300 N·m/rad, Kd 3)."""
+    tau0 = static_torques(robot, q0)
+    joints0 = q0[7:].copy()
+
+    def control(state: State) -> np.ndarray:
+        return np.asarray(tau0 + 300.0 * (joints0 - state.q[7:]) - 3.0 * state.v[6:])
+
+    return control
+
+
+@pytest.fixture(scope="session")
+def random_state() -> Callable[[Robot, int], State]:
+    """``random_state(robot, seed)``: a seeded random state (see ``_random_state``)."""
+    return _random_state
+
+
+@pytest.fixture(scope="session")
+def contact_point_world() -> Callable[[Robot, np.ndarray, str], np.ndarray]:
+    """``contact_point_world(robot, q, body)``: the controller's contact points in the world."""
+    return _contact_point_world
+
+
+@pytest.fixture(scope="session")
+def standing_controller() -> Callable[[Robot, np.ndarray], StandingController]:
+    """``standing_controller(robot, q0)``: static feed-forward + joint PD holding q0."""
+    return _standing_controller
