@@ -14,6 +14,8 @@ consistent with it:
   not be hidden by the simulator;
 - torques are applied as given, without clipping at the URDF effort limits (the iCub's
   upper-body limits there are placeholders; the controller bounds τ, eq. 2);
+- only the URDF's ``<collision>`` elements are loaded (visuals are dropped: nothing
+  is rendered here, and the meshes would double the load time);
 - self-collision is off; robot–ground, robot–object, object–ground and object–object
   collisions are on, using the URDF's ``<collision>`` geometry (the sole boxes of the
   feet, collision meshes elsewhere), never the visual meshes. Fixed bodies (ground,
@@ -36,6 +38,7 @@ same torques give bit-identical states.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -128,6 +131,8 @@ class DartSimulator:
         self._world.setGravity(np.asarray(self._settings.gravity, dtype=np.float64))
         # One thread keeps the contact solve order, hence the results, reproducible.
         self._world.setNumSimulationThreads(1)
+        self._world.getConstraintSolver().setCollisionDetector(_collision_detector())
+        self._detector_used = False
         # Split impulse corrects penetration in positions only: without it the correction
         # shows as a spurious ~1 mm/s velocity of bodies at rest, which the controller
         # would read as motion.
@@ -192,7 +197,11 @@ class DartSimulator:
             else dart.utils.DartLoaderRootJointType.FIXED
         )
         loader.setOptions(options)
-        skel = loader.parseSkeleton(str(urdf))
+        try:
+            text = _without_visuals(urdf)
+        except ET.ParseError as e:
+            raise ModelError(f"URDF '{urdf}' is not valid XML: {e}") from e
+        skel = loader.parseSkeletonString(text, dart.common.Uri.createFromPath(str(urdf)))
         if skel is None:
             raise ModelError(
                 f"DART could not load '{urdf}' (a mesh under an unknown package:// root? "
@@ -341,6 +350,16 @@ class DartSimulator:
             skel = self._object_skels[name]
             skel.resetAccelerations()
             skel.clearConstraintImpulses()
+        # DART's FCL detector keeps state from step to step that changes the contacts'
+        # rounding (measured: runs after a reset differ in the last bits from the first
+        # run; removing and re-adding the skeletons does not help): a fresh detector makes
+        # a run after reset bit-identical to a run on a new simulator. It rebuilds the
+        # collision meshes' bounding volumes (~0.9 s for the iCub), so it is only done
+        # when the detector has stepped since it was made.
+        if self._detector_used:
+            self._world.getConstraintSolver().setCollisionDetector(_collision_detector())
+            self._detector_used = False
+        self._labels.clear()
         self._world.getConstraintSolver().clearLastCollisionResult()
         self._world.setTime(0.0)
         self._steps = 0
@@ -397,6 +416,7 @@ class DartSimulator:
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
             raise SimulationError(f"step count must be a non-negative integer, got {n!r}")
         world = self._world
+        self._detector_used = self._detector_used or n > 0
         for _ in range(int(n)):
             # resetCommand=False keeps the joint forces set by set_torques for the next
             # step, so torques are held over the control period without per-step calls.
@@ -431,17 +451,21 @@ class DartSimulator:
     def _label(self, collision_object: Any) -> tuple[str, int]:
         """(name, rank) of the body behind a DART collision object, cached.
 
-        The rank orders which side of a contact is reported as ``body``: the robot
-        (2) before objects (1) before the ground (0). pybind11 hands back the same
-        Python wrapper for the same C++ collision object while one is alive, so the
-        cache (which keeps them alive) turns three wrapper calls into a dict look-up.
+        The rank orders which side of a contact is reported as ``body``: the robot (3),
+        then free objects (2), fixed objects (1), the ground (0); between two free
+        objects DART's order is kept. pybind11 hands back the same Python wrapper for
+        the same C++ collision object while one is alive, so the cache (which keeps
+        them alive) turns three wrapper calls into a dict look-up.
         """
         body = collision_object.getShapeFrame().asShapeNode().getBodyNodePtr()
         skel_name = body.getSkeleton().getName()
+        label: tuple[str, int]
         if skel_name == ROBOT_SKELETON:
-            label = (body.getName(), 2)
+            label = (body.getName(), 3)
+        elif skel_name == GROUND_NAME:
+            label = (skel_name, 0)
         else:
-            label = (skel_name, 0 if skel_name == GROUND_NAME else 1)
+            label = (skel_name, 1 if self._objects[skel_name].fixed else 2)
         if len(self._labels) > 100_000:  # wrappers not reused after all: stay bounded
             self._labels.clear()
         self._labels[collision_object] = label
@@ -565,6 +589,31 @@ class DartSimulator:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _without_visuals(urdf: Path) -> str:
+    """The URDF's text without its ``<visual>`` elements.
+
+    The simulator collides with ``<collision>`` geometry only and never renders (the
+    recording is drawn from the trace), so loading the visual meshes would only double
+    the load time (0.85 s → 0.4 s for the iCub) and memory.
+    """
+    root = ET.parse(urdf).getroot()
+    for link in root.iter("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _collision_detector() -> Any:
+    """FCL with analytic primitives (box–box gives the 4 corners of a sole) and DART's
+    contact-point computation, DART's defaults, stated so that they cannot drift."""
+    detector = dart.collision.FCLCollisionDetector()
+    detector.setPrimitiveShapeType(dart.collision.FCLCollisionDetector.PrimitiveShape.PRIMITIVE)
+    detector.setContactPointComputationMethod(
+        dart.collision.FCLCollisionDetector.ContactPointComputationMethod.DART
+    )
+    return detector
 
 
 def _prune_inert_leaves(skel: Any) -> int:

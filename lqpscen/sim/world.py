@@ -171,8 +171,9 @@ class ContactSample:
     """One contact point reported by the simulator after a step.
 
     ``body`` is a robot link name or a world object name; ``other`` the body touched
-    (a robot link, an object, or ``"ground"``). When the robot is involved it is always
-    ``body``. ``point`` (m) and ``force`` (N) are in world coordinates; ``force`` is the
+    (an object or ``"ground"``; robot self-contacts are not simulated). The side reported
+    as ``body`` is the robot when involved, else a free object rather than a fixed one,
+    and never the ground. ``point`` (m) and ``force`` (N) are in world coordinates; ``force`` is the
     contact force acting on ``body`` (normal and friction parts), so on ``other`` it is
     ``-force``.
     """

@@ -114,3 +114,9 @@ def contact_point_world() -> Callable[[Robot, np.ndarray, str], np.ndarray]:
 def standing_controller() -> Callable[[Robot, np.ndarray], StandingController]:
     """``standing_controller(robot, q0)``: static feed-forward + joint PD holding q0."""
     return _standing_controller
+
+
+@pytest.fixture(scope="session")
+def standing_posture() -> dict[str, float]:
+    """Joint angles (rad) of a slightly crouched stance, as in scenarios/stand.toml."""
+    return dict(STANDING_POSTURE)
