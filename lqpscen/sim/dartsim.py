@@ -80,6 +80,7 @@ _GROUND_THICKNESS = 1.0  # m
 # stays stable. The parameter is a class-level (process-wide) setting of DART's
 # DynamicJointConstraint, shared by WeldJointConstraint and BallJointConstraint.
 _GRASP_ERROR_REDUCTION = 0.2
+_MAX_START_PENETRATION = 0.005  # m; deeper overlaps at reset are refused
 
 
 def default_package_dirs() -> dict[str, Path]:
@@ -363,6 +364,36 @@ class DartSimulator:
         self._world.getConstraintSolver().clearLastCollisionResult()
         self._world.setTime(0.0)
         self._steps = 0
+        self._check_initial_overlap()
+
+    def _check_initial_overlap(self) -> None:
+        """Refuse a start where bodies overlap by more than ``_MAX_START_PENETRATION``.
+
+        A robot or object started inside the ground or an object (a fixed-base robot at
+        the origin with its legs under a ground at z = 0, a box placed through a table)
+        is a scenario error, and a costly one: mesh–box overlaps produce thousands of
+        contacts and seconds per step. One collision query (~20 µs when nothing
+        overlaps) finds it before the first step.
+        """
+        solver = self._world.getConstraintSolver()
+        result = dart.collision.CollisionResult()
+        self._world.checkCollision(solver.getCollisionOption(), result)
+        deepest: dict[tuple[str, str], float] = {}
+        for contact in result.getContacts():
+            if contact.penetrationDepth <= _MAX_START_PENETRATION:
+                continue
+            a = self._label(contact.collisionObject1)
+            b = self._label(contact.collisionObject2)
+            pair = (a[0], b[0]) if a[1] >= b[1] else (b[0], a[0])
+            deepest[pair] = max(deepest.get(pair, 0.0), float(contact.penetrationDepth))
+        self._labels.clear()
+        if deepest:
+            worst = sorted(deepest.items(), key=lambda item: -item[1])[:5]
+            listed = ", ".join(f"'{a}' in '{b}' by {1e3 * d:.1f} mm" for (a, b), d in worst)
+            raise SimulationError(
+                f"the initial state has overlapping bodies: {listed}; place the robot and "
+                "objects so that they at most touch"
+            )
 
     def _to_dart(self, state: State) -> tuple[Vector, Vector]:
         q = np.asarray(state.q, dtype=np.float64)

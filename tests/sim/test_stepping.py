@@ -148,3 +148,30 @@ def test_protocol_is_satisfied(sims: tuple[DartSimulator, DartSimulator]) -> Non
     from lqpscen.sim import Simulator
 
     assert isinstance(sims[0], Simulator)
+
+
+def test_a_start_inside_the_ground_is_refused(icub_fixed: Robot) -> None:
+    """A fixed-base iCub at the origin has its legs 0.6 m deep in a ground at z = 0; a
+    brick centred on the ground plane is half in it."""
+    import dartpy as dart
+
+    sim = DartSimulator(
+        icub_fixed.urdf_path,
+        floating_base=False,
+        objects=[WorldObject("brick", Box([0.1, 0.1, 0.1]), 1.0, [2.0, 0.0, 0.0])],
+        joint_names=icub_fixed.joint_names,
+    )
+    try:
+        with pytest.raises(SimulationError, match=r"overlapping bodies: '\w+' in 'ground' by"):
+            sim.reset(icub_fixed.neutral())
+        lifted = dart.math.Isometry3()
+        lifted.set_translation([0.0, 0.0, 1.5])
+        sim.robot_skeleton.getRootJoint().setTransformFromParentBodyNode(lifted)
+        with pytest.raises(SimulationError) as err:
+            sim.reset(icub_fixed.neutral())
+        assert str(err.value) == (
+            "the initial state has overlapping bodies: 'brick' in 'ground' by 50.0 mm; "
+            "place the robot and objects so that they at most touch"
+        )
+    finally:
+        sim.close()
