@@ -31,7 +31,7 @@ TORSO = ("torso_pitch", "torso_roll", "torso_yaw")
 def transition_windows(trace: Trace, tol: float = 1e-9) -> list[tuple[float, float]]:
     """Time intervals where any task weight changes from one step to the next (s).
 
-    A step change (zero-length transition) gives a window of one control step."""
+    A step change (zero-length transition) gives a window of one control step (drawn 40 ms wide so it shows)."""
     t = trace.time
     changing = np.zeros(max(len(t) - 1, 0), dtype=bool)
     for col in trace.columns:
@@ -89,7 +89,7 @@ def draw(run_a: Path, run_s: Path, out: Path) -> Path:
         wax.set_xlabel("time (s)")
         for ax in axes[:, col]:
             for a, b in wins:
-                ax.axvspan(a, max(b, a + 0.01), color="tab:orange", alpha=0.18, linewidth=0)
+                ax.axvspan(a, max(b, a + 0.04), color="tab:orange", alpha=0.25, linewidth=0)
             for ti, label in instants:
                 ax.axvline(ti, color="tab:red", linewidth=1.0)
                 ax.annotate(
