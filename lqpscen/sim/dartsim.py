@@ -38,6 +38,7 @@ same torques give bit-identical states.
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -419,7 +420,7 @@ class DartSimulator:
         positions = self._robot.getPositions()
         velocities = self._robot.getVelocities()
         # One dot product is NaN or inf iff an entry is: cheaper than isfinite twice.
-        if not np.isfinite(positions @ positions + velocities @ velocities):
+        if not math.isfinite(float(positions @ positions + velocities @ velocities)):
             raise SimulationError(
                 f"the simulation diverged (non-finite state) at t={self.time:g} s"
             )
@@ -436,10 +437,15 @@ class DartSimulator:
             raise SimulationError(
                 f"torque vector has shape {tau.shape}; the robot has {self._na} actuated joints"
             )
-        if not np.all(np.isfinite(tau)):
+        # cheap screen: the product is finite when every entry is (and not too large)
+        if not math.isfinite(float(tau @ tau)):
             bad = [self._joint_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
-            raise SimulationError(f"non-finite torque for joint(s) {', '.join(bad)}")
-        self._forces[self._dof_index] = tau
+            if bad:
+                raise SimulationError(f"non-finite torque for joint(s) {', '.join(bad)}")
+        if self._identity_order:
+            self._forces[self._nbase :] = tau
+        else:
+            self._forces[self._dof_index] = tau
         self._robot.setForces(self._forces)
 
     def step(self, n: int = 1) -> None:
