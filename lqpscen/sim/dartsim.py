@@ -6,7 +6,8 @@ consistent with it:
 - links without ``<inertial>`` get a negligible inertia (1e-15 kg) instead of DART's
   1 kg default, which would make the iCub weigh 207 kg instead of 33; those links are
   all welded, so they only add 1e-15 kg each (DART rejects exactly zero with a warning
-  per link);
+  per link); the welded leaf links without shapes (~170 sensor/skin frames of the
+  iCub) are then removed, which makes a contact step ~3× cheaper;
 - joint damping, spring stiffness and Coulomb friction from the URDF are zeroed: the
   controller's model has none;
 - joint position limits are not enforced (DART's default): keeping joints inside their
@@ -27,13 +28,21 @@ skeleton each: a FreeJoint body of uniform density, or a welded body when fixed.
 Grasps are DART joint constraints: a weld (:class:`dartpy.constraint.WeldJointConstraint`,
 the relative pose at the grasp instant is kept) or, when grasp points are given, one
 ball joint per point (:class:`dartpy.constraint.BallJointConstraint`), which is exactly
-the controller's point loop closure (paper eq. 8). While grasped, collisions between the
-object and the grasping link (and its parent link) are ignored, since the hand holds it
-at a point that may lie inside their collision meshes.
+the controller's point loop closure (paper eq. 8). Both are velocity-level constraints
+with 20% position-error reduction per step: a grasp slips by well under a millimetre.
+Several links may hold one object (redundant welds are handled); a link may also be
+welded to a fixed object. While grasped, collisions between the object and the
+grasping link, its parent link and the links welded to either are ignored, since the
+hand holds it at a point that may lie inside their collision meshes.
 
-Determinism: one thread, the Dantzig LCP solver, no randomness; :meth:`reset` restores
-every piece of state that influences a step, so two runs from the same reset with the
-same torques give bit-identical states.
+Known limitation: FCL reports a single contact point between a cylinder and a box, so
+a free cylinder standing on the ground or a table rocks on its rim (≈1 mm) instead of
+resting flat; use boxes for objects that must rest stably.
+
+Determinism: one thread, the Dantzig LCP solver, no sleeping bodies, no randomness;
+:meth:`reset` restores every piece of state that influences a step (including a fresh
+collision detector once one has been used), so two runs from the same reset with the
+same torques give bit-identical states, in one process or across processes.
 """
 
 from __future__ import annotations
