@@ -22,7 +22,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import CompileError
-from lqpscen.tasks.references import Reference, RefSample
+from lqpscen.tasks.references import Fixed, Reference, RefSample, Trajectory
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
@@ -173,7 +173,6 @@ class Task(ABC):
     def current(self, robot: Robot) -> NDArray[np.float64]:
         """The controlled quantity's current value (robot already updated)."""
 
-    @abstractmethod
     def retarget(
         self,
         robot: Robot,
@@ -185,11 +184,18 @@ class Task(ABC):
         """Replace the reference by a trajectory from the current value (at rest) to
         ``target``, starting at time t and lasting ``duration`` (s); used when an event
         changes a target. The target's type is the task's: a vector (joint angles in rad,
-        a position in m), a rotation matrix (orientation) or an SE3 / 4×4 matrix (pose)."""
+        a position in m), a rotation matrix (orientation) or an SE3 / 4×4 matrix (pose).
 
-    @abstractmethod
+        This implementation serves the vector tasks (a straight line, :class:`Trajectory`);
+        orientation and pose tasks override it."""
+        self.set_reference(
+            Trajectory(self.current(robot), _vector_target(target, self.name), t, duration, profile)
+        )
+
     def hold(self, robot: Robot) -> None:
-        """Replace the reference by the current value, fixed."""
+        """Replace the reference by the current value, fixed (:class:`Fixed` for the vector
+        tasks; orientation and pose tasks override it)."""
+        self.set_reference(Fixed(self.current(robot)))
 
     def evaluate(self, robot: Robot, t: float) -> TaskTerm:
         """J, J̇v, v̇des (eq. 11), err_p, err_d at time t; ``robot.update`` already called."""

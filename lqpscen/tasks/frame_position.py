@@ -6,11 +6,10 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from lqpscen.tasks.base import FullTerm, Task, _vector_target
-from lqpscen.tasks.references import Fixed, Reference, Trajectory
+from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.references import Reference
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
@@ -58,20 +57,3 @@ class FramePositionTask(Task):
         err = ref.value - pk.positions[0]
         err_d = ref.velocity - pk.velocities[0]
         return FullTerm(pk.jacobian, pk.drift, err, err_d, ref.acceleration)
-
-    def retarget(
-        self,
-        robot: Robot,
-        t: float,
-        target: ArrayLike | pin.SE3,
-        duration: float,
-        profile: str = "min_jerk",
-    ) -> None:
-        """Move from the current position to ``target`` (m) over ``duration`` (s) from t."""
-        self.set_reference(
-            Trajectory(self.current(robot), _vector_target(target, self.name), t, duration, profile)
-        )
-
-    def hold(self, robot: Robot) -> None:
-        """Reference = the current position."""
-        self.set_reference(Fixed(self.current(robot)))

@@ -6,12 +6,11 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from lqpscen.errors import CompileError
-from lqpscen.tasks.base import FullTerm, Task, _vector_target
-from lqpscen.tasks.references import Fixed, Reference, Trajectory
+from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.references import Reference
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
@@ -64,23 +63,6 @@ class PostureTask(Task):
         err = ref.value - robot.q[self._qi]
         err_d = ref.velocity - robot.v[self._vi]
         return FullTerm(self._J, self._drift, err, err_d, ref.acceleration)
-
-    def retarget(
-        self,
-        robot: Robot,
-        t: float,
-        target: ArrayLike | pin.SE3,
-        duration: float,
-        profile: str = "min_jerk",
-    ) -> None:
-        """Move from the current angles to ``target`` (rad) over ``duration`` (s) from t."""
-        self.set_reference(
-            Trajectory(self.current(robot), _vector_target(target, self.name), t, duration, profile)
-        )
-
-    def hold(self, robot: Robot) -> None:
-        """Reference = the current angles."""
-        self.set_reference(Fixed(self.current(robot)))
 
 
 class JointTask(PostureTask):
