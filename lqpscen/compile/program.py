@@ -24,7 +24,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -52,6 +52,9 @@ from lqpscen.tasks import (
 )
 from lqpscen.tasks.frame_pose import PoseReference
 from lqpscen.tasks.references import Fixed, FixedRotation
+
+if TYPE_CHECKING:
+    from lqpscen.sim.world import Box, Cylinder, Sphere
 
 FloatArray = NDArray[np.float64]
 
@@ -93,14 +96,26 @@ RELEASE_FORCE_WEIGHT = 1e4
 # --------------------------------------------------------------------------- robot
 
 
+def object_shape(o: sm.WorldObject) -> Box | Sphere | Cylinder:
+    """A world object's shape (spec) as the simulator's shape value (m)."""
+    from lqpscen.sim.world import Box, Cylinder, Sphere
+
+    if o.shape.box is not None:
+        return Box(size=o.shape.box)  # type: ignore[arg-type]
+    if o.shape.sphere is not None:
+        return Sphere(radius=o.shape.sphere)
+    if o.shape.cylinder is not None:
+        return Cylinder(radius=o.shape.cylinder.radius, length=o.shape.cylinder.length)
+    # the language requires exactly one shape, so a validated spec never gets here
+    raise CompileError(f"object '{o.name}' has no shape")  # pragma: no cover
+
+
 def held_objects(scenario: sm.Scenario) -> list[ObjectBody]:
     """The free objects some event grasps, as bodies of the controller's model.
 
     Only those join the model: an object nobody holds never acts on the robot, so
     leaving it out keeps every other scenario's model (and trace) exactly as it was.
     Inertia: the uniform-density inertia of the shape, the same as the simulator's."""
-    from lqpscen.sim.world import Box, Cylinder, Sphere
-
     names = {g.point.split(".", 1)[0] for ev in scenario.events for g in (ev.grasp or [])} | {
         name for ev in scenario.events for name in (ev.release or [])
     }
@@ -108,15 +123,7 @@ def held_objects(scenario: sm.Scenario) -> list[ObjectBody]:
     for o in scenario.world.objects:
         if o.name not in names or o.fixed or o.mass is None:
             continue
-        shape: Box | Sphere | Cylinder
-        if o.shape.box is not None:
-            shape = Box(size=o.shape.box)  # type: ignore[arg-type]
-        elif o.shape.sphere is not None:
-            shape = Sphere(radius=o.shape.sphere)
-        elif o.shape.cylinder is not None:
-            shape = Cylinder(radius=o.shape.cylinder.radius, length=o.shape.cylinder.length)
-        else:  # pragma: no cover - the language requires exactly one
-            raise CompileError(f"object '{o.name}' has no shape")
+        shape = object_shape(o)
         out.append(
             ObjectBody(
                 o.name,

@@ -17,7 +17,6 @@ from pathlib import Path
 from lqpscen.compile.program import Program, load_robot
 from lqpscen.compile.references import rpy_matrix
 from lqpscen.control.loop import ControlLoop, RunOptions, RunResult, write_summary
-from lqpscen.errors import CompileError
 from lqpscen.spec import models as sm
 
 
@@ -42,24 +41,15 @@ def compile_scenario(scenario: sm.Scenario) -> Program:
 
 def sim_objects(scenario: sm.Scenario) -> list[object]:
     """The scenario's world objects as the simulator's dataclasses."""
-    from lqpscen.compile.program import _quat_xyzw
-    from lqpscen.sim.world import Box, Cylinder, Sphere, WorldObject
+    from lqpscen.compile.program import _quat_xyzw, object_shape
+    from lqpscen.sim.world import WorldObject
 
     out: list[object] = []
     for o in scenario.world.objects:
-        shape: Box | Sphere | Cylinder
-        if o.shape.box is not None:
-            shape = Box(size=o.shape.box)  # type: ignore[arg-type]
-        elif o.shape.sphere is not None:
-            shape = Sphere(radius=o.shape.sphere)
-        elif o.shape.cylinder is not None:
-            shape = Cylinder(radius=o.shape.cylinder.radius, length=o.shape.cylinder.length)
-        else:  # pragma: no cover - the language requires exactly one
-            raise CompileError(f"object '{o.name}' has no shape")
         out.append(
             WorldObject(
                 name=o.name,
-                shape=shape,
+                shape=object_shape(o),
                 mass=None if o.fixed else o.mass,
                 position=o.pose.position,  # type: ignore[arg-type]
                 quaternion=_quat_xyzw(rpy_matrix(o.pose.rpy)),
