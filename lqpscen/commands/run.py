@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from functools import partial
 from pathlib import Path
 from typing import Annotated
 
@@ -45,6 +46,15 @@ def run_command(
         else min(duration, scenario.scenario.duration)
     )
     show = not (quiet or as_json)
+    # the same run with or without a progress bar: only ``progress`` differs
+    simulate = partial(
+        run_scenario,
+        scenario,
+        out_dir,
+        options=RunOptions(duration=duration),
+        recording=not no_recording,
+        plots=not no_plots,
+    )
 
     if show:
         from rich.console import Console
@@ -66,23 +76,10 @@ def run_command(
             bar.update(task, completed=sim_t, rtf=sim_t / wall if wall > 0 else 0.0)
 
         with bar:
-            output = run_scenario(
-                scenario,
-                out_dir,
-                options=RunOptions(duration=duration),
-                recording=not no_recording,
-                plots=not no_plots,
-                progress=progress,
-            )
+            output = simulate(progress=progress)
             bar.update(task, completed=output.result.sim_time)
     else:
-        output = run_scenario(
-            scenario,
-            out_dir,
-            options=RunOptions(duration=duration),
-            recording=not no_recording,
-            plots=not no_plots,
-        )
+        output = simulate()
     result = output.result
     if as_json:
         print(json.dumps(result.summary(), indent=2))
