@@ -1,9 +1,62 @@
-"""Test-wide settings: one BLAS/OpenMP thread, as ``lqpscen`` runs use.
+"""Test-wide settings and fixtures.
 
-Set here, before any test module imports numpy, so in-process runs are as
-deterministic and as fast on 2 shared cores as the CLI's (``lqpscen.cli``)."""
+One BLAS/OpenMP thread, as ``lqpscen`` runs use: set here, before any test module
+imports numpy, so in-process runs are as deterministic and as fast on 2 shared cores
+as the CLI's (``lqpscen.cli``). For that reason the fixtures below import numpy,
+Pinocchio and the package only when first used.
+
+Fixtures shared by the test directories: the iCub (free-floating and fixed), loaded
+once per session, and seeded random states."""
+
+from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import pytest
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+if TYPE_CHECKING:
+    from lqpscen.model import Robot, State
+
+
+@pytest.fixture(scope="session")
+def icub() -> Robot:
+    from lqpscen.model import Robot
+
+    return Robot.icub()
+
+
+@pytest.fixture(scope="session")
+def icub_fixed() -> Robot:
+    from lqpscen.model import Robot
+
+    return Robot.icub(floating_base=False)
+
+
+def _random_state(robot: Robot, seed: int) -> State:
+    """Random base pose (position within 1 m, uniform orientation), joints uniform within
+    their limits, velocities ~ N(0, 1)."""
+    import numpy as np
+    import pinocchio as pin
+
+    from lqpscen.model import State
+
+    rng = np.random.default_rng(seed)
+    q = pin.neutral(robot.model)
+    if robot.floating_base:
+        q[:3] = rng.uniform(-1.0, 1.0, 3)
+        quat = rng.normal(size=4)
+        q[3:7] = quat / np.linalg.norm(quat)
+    lim = robot.limits
+    q[robot.nq - robot.na :] = rng.uniform(lim.q_min, lim.q_max)
+    return State(q, rng.normal(size=robot.nv))
+
+
+@pytest.fixture(scope="session")
+def random_state() -> Callable[[Robot, int], State]:
+    """``random_state(robot, seed)``: a seeded random state (see ``_random_state``)."""
+    return _random_state

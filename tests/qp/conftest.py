@@ -36,11 +36,6 @@ POSTURE = {
 }
 
 
-@pytest.fixture(scope="session")
-def icub() -> Robot:
-    return Robot.icub()
-
-
 @dataclass
 class Scene:
     robot: Robot

@@ -1,5 +1,6 @@
-"""Shared fixtures for the simulator tests: the iCub in Pinocchio, seeded random states,
-and a static standing controller (feed-forward + joint PD) used to hold the robot up."""
+"""Shared fixtures for the simulator tests (the iCub comes from tests/conftest.py):
+seeded random states with w >= 0, and a static standing controller (feed-forward +
+joint PD) used to hold the robot up."""
 
 from __future__ import annotations
 
@@ -26,31 +27,6 @@ STANDING_POSTURE = {
     "r_elbow": 0.7,
 }
 FEET = ("l_foot", "r_foot")
-
-
-@pytest.fixture(scope="session")
-def icub() -> Robot:
-    return Robot.icub()
-
-
-@pytest.fixture(scope="session")
-def icub_fixed() -> Robot:
-    return Robot.icub(floating_base=False)
-
-
-def _random_state(robot: Robot, seed: int) -> State:
-    """Random base pose (position within 1 m, uniform orientation, w >= 0), joints uniform
-    within their limits, velocities ~ N(0, 1)."""
-    rng = np.random.default_rng(seed)
-    q = pin.neutral(robot.model)
-    if robot.floating_base:
-        q[:3] = rng.uniform(-1.0, 1.0, 3)
-        quat = rng.normal(size=4)
-        quat /= np.linalg.norm(quat)
-        q[3:7] = quat if quat[3] >= 0 else -quat
-    lim = robot.limits
-    q[robot.nq - robot.na :] = rng.uniform(lim.q_min, lim.q_max)
-    return State(q, rng.normal(size=robot.nv))
 
 
 def _contact_point_world(robot: Robot, q: np.ndarray, body: str) -> np.ndarray:
@@ -99,9 +75,19 @@ def _standing_controller(robot: Robot, q0: np.ndarray) -> StandingController:
 
 
 @pytest.fixture(scope="session")
-def random_state() -> Callable[[Robot, int], State]:
-    """``random_state(robot, seed)``: a seeded random state (see ``_random_state``)."""
-    return _random_state
+def random_state(
+    random_state: Callable[[Robot, int], State],
+) -> Callable[[Robot, int], State]:
+    """``random_state(robot, seed)``: the test-wide seeded random state (tests/conftest.py)
+    with the base quaternion's w >= 0 (the same rotation), the sign DART's mapping gives back."""
+
+    def state(robot: Robot, seed: int) -> State:
+        s = random_state(robot, seed)
+        if robot.floating_base and s.q[6] < 0:
+            s.q[3:7] = -s.q[3:7]
+        return s
+
+    return state
 
 
 @pytest.fixture(scope="session")
