@@ -95,6 +95,26 @@ def _rotation(R: ArrayLike, what: str) -> NDArray[np.float64]:
     return a
 
 
+class _Move:
+    """The timing shared by :class:`Trajectory` and :class:`RotationTrajectory`: a move
+    starting at ``t0`` (s) and lasting ``duration`` (s, >= 0; 0 steps at t0) with the
+    profile's time scaling s(t)."""
+
+    t0: float
+    duration: float
+    profile: str
+
+    def _set_timing(self, t0: float, duration: float, profile: str) -> None:
+        if duration < 0 or not np.isfinite(duration):
+            raise CompileError(f"trajectory duration must be >= 0 s, got {duration}")
+        self.t0, self.duration, self.profile = float(t0), float(duration), profile
+
+    def _scaling(self, t: float) -> tuple[float, float, float]:
+        """(s, ṡ (1/s), s̈ (1/s²)) at time t."""
+        tau = (t - self.t0) / self.duration if self.duration > 0 else t - self.t0
+        return time_scaling(self.profile, tau, self.duration)
+
+
 # ---------------------------------------------------------------------- vector references
 class Fixed:
     """A constant vector reference: value ``value``, zero velocity and acceleration."""
@@ -113,7 +133,7 @@ class Fixed:
         return self._sample
 
 
-class Trajectory:
+class Trajectory(_Move):
     """From ``start`` to ``target`` (vectors) between t0 and t0 + duration (s).
 
     ``x(t) = x0 + s(t) (x1 − x0)``, ``ẋ = ṡ (x1 − x0)``, ``ẍ = s̈ (x1 − x0)``
@@ -135,9 +155,7 @@ class Trajectory:
             raise CompileError(
                 f"trajectory start and target differ in size: {self.start.size} vs {self.target.size}"
             )
-        if duration < 0 or not np.isfinite(duration):
-            raise CompileError(f"trajectory duration must be >= 0 s, got {duration}")
-        self.t0, self.duration, self.profile = float(t0), float(duration), profile
+        self._set_timing(t0, duration, profile)
         self._delta = self.target - self.start
 
     @property
@@ -145,8 +163,7 @@ class Trajectory:
         return self.start.shape
 
     def sample(self, t: float) -> RefSample:
-        tau = (t - self.t0) / self.duration if self.duration > 0 else t - self.t0
-        s, ds, dds = time_scaling(self.profile, tau, self.duration)
+        s, ds, dds = self._scaling(t)
         return RefSample(self.start + s * self._delta, ds * self._delta, dds * self._delta)
 
 
@@ -243,7 +260,7 @@ class FixedRotation:
         return self._sample
 
 
-class RotationTrajectory:
+class RotationTrajectory(_Move):
     """SLERP from ``start`` to ``target`` (rotation matrices) with a time scaling.
 
     ``R(t) = R0 exp(s(t) u)`` with ``u = log(R0ᵀ R1)`` (rad, the shortest
@@ -262,9 +279,7 @@ class RotationTrajectory:
         _check_profile(profile, PROFILES)
         self.start = _rotation(start, "orientation trajectory start")
         self.target = _rotation(target, "orientation trajectory target")
-        if duration < 0 or not np.isfinite(duration):
-            raise CompileError(f"trajectory duration must be >= 0 s, got {duration}")
-        self.t0, self.duration, self.profile = float(t0), float(duration), profile
+        self._set_timing(t0, duration, profile)
         self._u = pin.log3(self.start.T @ self.target)
         self._axis_world = self.start @ self._u
 
@@ -273,8 +288,7 @@ class RotationTrajectory:
         return (3, 3)
 
     def sample(self, t: float) -> RefSample:
-        tau = (t - self.t0) / self.duration if self.duration > 0 else t - self.t0
-        s, ds, dds = time_scaling(self.profile, tau, self.duration)
+        s, ds, dds = self._scaling(t)
         R = self.start @ pin.exp3(s * self._u)
         return RefSample(R, ds * self._axis_world, dds * self._axis_world)
 
