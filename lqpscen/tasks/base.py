@@ -205,3 +205,28 @@ class Task(ABC):
         if rows is None:
             return TaskTerm(f.J, f.drift, vdot_des, f.error, f.error_dot)
         return TaskTerm(f.J[rows], f.drift[rows], vdot_des[rows], f.error[rows], f.error_dot[rows])
+
+
+class FramePointTask(Task):
+    """Base of the tasks controlling the point at ``offset`` (m, in ``frame``): it checks
+    the frame against the robot and keeps the offset as (3,) and as the (1, 3) rows
+    ``robot.points_kinematics`` takes. Subclasses implement :meth:`_full` and :meth:`current`.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        robot: Robot,
+        reference: Reference,
+        *,
+        frame: str,
+        offset: ArrayLike = (0.0, 0.0, 0.0),
+        kp: float,
+        kd: float | None = None,
+        mask: Sequence[bool] | None = None,
+    ) -> None:
+        robot.frame_id(frame)  # fail now, with did-you-mean, on an unknown frame
+        self.frame = frame
+        self.offset = np.array(offset, dtype=float).reshape(3)
+        self._offsets = self.offset.reshape(1, 3)
+        super().__init__(name, reference, kp=kp, kd=kd, mask=mask)

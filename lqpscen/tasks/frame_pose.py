@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -10,7 +9,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import CompileError
-from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.base import FramePointTask, FullTerm
 from lqpscen.tasks.frame_orientation import orientation_error
 from lqpscen.tasks.references import (
     Fixed,
@@ -69,7 +68,7 @@ def _as_homogeneous(target: pin.SE3 | ArrayLike) -> NDArray[np.float64]:
     return T
 
 
-class FramePoseTask(Task):
+class FramePoseTask(FramePointTask):
     """Pose of ``frame`` (the point at ``offset`` and the frame's orientation), 6 rows.
 
     Rows ``[position x y z (m); orientation rx ry rz (rad)]``, world axes:
@@ -84,24 +83,6 @@ class FramePoseTask(Task):
     full_dim = 6
     axis_names = ("x", "y", "z", "rx", "ry", "rz")
     expected_shape = (4, 4)
-
-    def __init__(
-        self,
-        name: str,
-        robot: Robot,
-        reference: Reference,
-        *,
-        frame: str,
-        offset: ArrayLike = (0.0, 0.0, 0.0),
-        kp: float,
-        kd: float | None = None,
-        mask: Sequence[bool] | None = None,
-    ) -> None:
-        robot.frame_id(frame)
-        self.frame = frame
-        self.offset = np.array(offset, dtype=float).reshape(3)
-        self._offsets = self.offset.reshape(1, 3)
-        super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
 
     def current(self, robot: Robot) -> NDArray[np.float64]:
         """The controlled pose as a 4×4 homogeneous matrix (world ← frame, at the point)."""

@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from lqpscen.tasks.base import FullTerm, Task
-from lqpscen.tasks.references import Reference
+from lqpscen.tasks.base import FramePointTask, FullTerm
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
 
 
-class FramePositionTask(Task):
+class FramePositionTask(FramePointTask):
     """World position ``p`` (m) of the point at ``offset`` (m, in ``frame``).
 
     ``ṗ = J v`` with ``J = J_lin − [R r]× J_ang`` (LOCAL_WORLD_ALIGNED,
@@ -28,24 +26,6 @@ class FramePositionTask(Task):
     full_dim = 3
     axis_names = ("x", "y", "z")
     expected_shape = (3,)
-
-    def __init__(
-        self,
-        name: str,
-        robot: Robot,
-        reference: Reference,
-        *,
-        frame: str,
-        offset: ArrayLike = (0.0, 0.0, 0.0),
-        kp: float,
-        kd: float | None = None,
-        mask: Sequence[bool] | None = None,
-    ) -> None:
-        robot.frame_id(frame)  # fail now, with did-you-mean, on an unknown frame
-        self.frame = frame
-        self.offset = np.array(offset, dtype=float).reshape(3)
-        self._offsets = self.offset.reshape(1, 3)
-        super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
 
     def current(self, robot: Robot) -> NDArray[np.float64]:
         """The point's world position (m)."""
