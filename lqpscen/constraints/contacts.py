@@ -168,6 +168,12 @@ class PointContact:
             L[3:, 3 * i : 3 * i + 3, i, :] = -_EPS
         self._L = L.reshape(6 * 3 * k, 3 * k)
 
+        # the same map with the constant folded in, W = L_aug · (vec(r), 1), so that
+        # fill() builds it with one product into a preallocated buffer
+        self._L_aug = np.hstack((self._L, self._W0.reshape(-1, 1)))
+        self._r_aug = np.ones(3 * k + 1)
+        self._W = np.empty((6, 3 * k))
+
     @property
     def n_forces(self) -> int:
         return 3 * self.spec.n_points
@@ -205,6 +211,35 @@ class PointContact:
             w = robot.frame_velocity(s.frame)[3:]
             drift = (a6[:3] + np.cross(a6[3:], r) + np.cross(w, np.cross(w, r))).reshape(-1)
         return ContactRows(J, drift, force_map, self.cone(), r + pose.translation)  # type: ignore[attr-defined]
+
+    def fill(
+        self,
+        robot: FrameKinematics,
+        J_out: FloatArray,
+        drift_out: FloatArray,
+        force_map_out: FloatArray,
+    ) -> FloatArray:
+        """:meth:`rows` written into the caller's buffers (the controller's hot path):
+        ``J_out`` (m×nv) ← J, ``drift_out`` (m,) ← −drift (the right-hand side of
+        ``J v̇ = −drift``), ``force_map_out`` (nv×3k) ← force_map. Returns the
+        world points (k×3); the cone is :meth:`cone`. Same values as :meth:`rows`."""
+        s = self.spec
+        if not self.frame_rows:
+            rows = self.rows(robot)
+            J_out[...] = rows.J
+            np.negative(rows.drift, out=drift_out)
+            force_map_out[...] = rows.force_map
+            return rows.points
+        pose = robot.frame_pose(s.frame)
+        J6 = robot.frame_jacobian(s.frame)
+        k = s.n_points
+        r = self._r_aug[: 3 * k].reshape(k, 3)
+        np.matmul(s.points, pose.rotation.T, out=r)  # type: ignore[attr-defined]
+        np.matmul(self._L_aug, self._r_aug, out=self._W.reshape(-1))
+        np.matmul(J6.T, self._W, out=force_map_out)
+        J_out[...] = J6
+        np.negative(robot.frame_drift(s.frame), out=drift_out)
+        return r + pose.translation  # type: ignore[attr-defined,no-any-return]
 
 
 class InactiveContact:

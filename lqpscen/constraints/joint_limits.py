@@ -87,14 +87,16 @@ class JointPositionLimits:
         self.braking = None if braking is None else np.asarray(braking, dtype=float)
         if self.braking is not None and not np.all(self.braking > 0):
             raise CompileError("joint braking decelerations must be positive (rad/s²)")
-        # constants of the per-step computation (see bounds)
-        self._lim = np.stack((self.q_max, self.q_min))
+        # constants of the per-step computation (see bounds), as full (2, n) arrays:
+        # same-shape ufuncs cost about half as much as broadcasting ones at this size
         self._sgn = np.array([[1.0], [-1.0]])
-        self._sgn_k = self._sgn * (2.0 / (self.horizon * self.horizon))
+        self._lim_s = np.stack((self.q_max, -self.q_min))  # sg · limit
+        self._k = 2.0 / (self.horizon * self.horizon)
         if self.braking is not None:
-            self._bdt = self.braking * self.dt
+            bdt = self.braking * self.dt
+            self._bdt = np.stack((bdt, bdt))
             self._bdt2 = self._bdt * self._bdt
-            self._2b = 2.0 * self.braking
+            self._2b = np.stack((2.0 * self.braking, 2.0 * self.braking))
 
     def horizon_bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
         """Eq. 3 alone, as bounds on v̇ⱼ (rad/s²)."""
@@ -115,28 +117,50 @@ class JointPositionLimits:
         v_lo = bdt - np.sqrt(bdt * bdt + 2.0 * b * down)
         return Bounds((v_lo - v) / dt, (v_hi - v) / dt)
 
-    def bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
+    def bounds(
+        self, q: FloatArray, v: FloatArray, velocity: JointVelocityLimits | None = None
+    ) -> Bounds:
         """Bounds on v̇ⱼ (rad/s²) at joint positions ``q`` and rates ``v``: eq. 3,
-        the braking bound and the cap, as described in the class docstring.
+        the braking bound and the cap, as described in the class docstring; with
+        ``velocity``, intersected with its eq. 4 bounds as :func:`combine` does
+        (the same values as ``combine(self.bounds(q, v), velocity.bounds(v))``).
 
         Both sides are computed at once in "upper form": row 0 bounds v̇ from
-        above, row 1 bounds −v̇ from above (so the q_min side is the mirror image
-        of the q_max side), which halves the number of array operations of this
-        per-step hot path (same values as :meth:`horizon_bounds` and
-        :meth:`braking_bounds` combined)."""
-        sg, inv_dt = self._sgn, 1.0 / self.dt
-        U = (self._lim - (q + v * self.horizon)) * self._sgn_k
-        sv = sg * v
+        above, row 1 bounds −v̇ from above, and every quantity is multiplied by
+        the row's sign ``sg`` = ±1 first (exact in floating point), so the q_min
+        side is the mirror image of the q_max side and this per-step hot path
+        makes half the array operations (same values as :meth:`horizon_bounds`
+        and :meth:`braking_bounds` combined)."""
+        inv_dt = 1.0 / self.dt
+        sq = self._sgn * q
+        sv = self._sgn * v
+        U = self._lim_s - (sq + sv * self.horizon)
+        U *= self._k
         if self.braking is not None:
-            D = np.maximum((self._lim - q) * sg, 0.0)
-            Ub = (np.sqrt(self._bdt2 + self._2b * D) - self._bdt - sv) * inv_dt
+            D = self._lim_s - sq
+            np.maximum(D, 0.0, out=D)
+            D *= self._2b
+            D += self._bdt2
+            Ub = np.sqrt(D, out=D)
+            Ub -= self._bdt
+            Ub -= sv
+            Ub *= inv_dt
             W = np.minimum(U, Ub)
             crossed = W[0] < -W[1]
             if crossed.any():
                 W[:, crossed] = Ub[:, crossed]
         else:
             W = U
-        W = np.maximum(W, np.maximum(sv, 0.0) * -inv_dt)
+        cap = np.maximum(sv, 0.0)
+        cap *= -inv_dt
+        np.maximum(W, cap, out=W)
+        if velocity is not None:
+            V = velocity.upper_form(sv)
+            Wv = np.minimum(W, V)
+            crossed = Wv[0] < -Wv[1]
+            if crossed.any():
+                Wv[:, crossed] = V[:, crossed]
+            W = Wv
         return Bounds(-W[1], W[0])
 
     def predicted(self, q: FloatArray, v: FloatArray, vdot: FloatArray) -> FloatArray:
@@ -157,10 +181,17 @@ class JointVelocityLimits:
             raise CompileError(f"control period dt must be positive, got {dt!r} s")
         self.v_max = np.asarray(v_max, dtype=float)
         self.dt = float(dt)
+        self._v_max2 = np.stack((self.v_max, self.v_max))
 
     def bounds(self, v: FloatArray) -> Bounds:
         dt = self.dt
         return Bounds((-self.v_max - v) / dt, (self.v_max - v) / dt)
+
+    def upper_form(self, sv: FloatArray) -> FloatArray:
+        """The bounds as (2, n) upper bounds on ``(v̇, −v̇)`` given ``sv = (v, −v)``
+        stacked: ``(v_max − sv) / dt`` (what :meth:`JointPositionLimits.bounds`
+        intersects with; the same numbers as :meth:`bounds`)."""
+        return (self._v_max2 - sv) / self.dt
 
 
 def combine(position: Bounds | None, velocity: Bounds | None, na: int) -> Bounds:

@@ -34,14 +34,16 @@ class TorqueBounds:
 
     def __init__(self, tau_max: FloatArray) -> None:
         self.tau_max = np.asarray(tau_max, dtype=float)
-        self._rows = np.flatnonzero(np.isfinite(self.tau_max))
-        self._all = self._rows.size == self.tau_max.size
+        #: the joints whose bound is finite (the rows :meth:`rows` gives), in τ order
+        self.finite_rows = np.flatnonzero(np.isfinite(self.tau_max))
+        #: whether every joint is bounded (then the rows are T itself)
+        self.all_finite = bool(self.finite_rows.size == self.tau_max.size)
 
     def rows(self, torque: TorqueMap) -> InequalityRows:
         T, t0 = torque
-        if self._all:
+        if self.all_finite:
             return InequalityRows(T, -self.tau_max - t0, self.tau_max - t0)
-        r = self._rows
+        r = self.finite_rows
         return InequalityRows(T[r], -self.tau_max[r] - t0[r], self.tau_max[r] - t0[r])
 
     def violation(self, tau: FloatArray) -> float:

@@ -52,7 +52,6 @@ from lqpscen.constraints.closure import ClosureSpec, LoopClosure
 from lqpscen.constraints.contacts import ContactSpec, InactiveContact, PointContact
 from lqpscen.constraints.dynamics import EquationOfMotion, TorqueMap
 from lqpscen.constraints.joint_limits import (
-    Bounds,
     JointPositionLimits,
     JointVelocityLimits,
     combine,
@@ -198,7 +197,15 @@ class Solution:
 
 
 class _Layout(NamedTuple):
-    """The variable layout for one set of active contacts and closures."""
+    """The variable layout for one set of active contacts and closures, and the
+    constant parts of every step's matrices for it.
+
+    The rows of one step's constraint matrix are stacked in one buffer ``K``
+    (``m_eq + na + m_cone`` × n): the base rows of eq. 1, the contact/closure
+    acceleration rows, the torque map T, the cone rows. A = ``K[:m_eq]``,
+    T = ``K[m_eq : m_eq + na]`` and (all torques bounded) G = ``K[m_eq:]`` are
+    views, so the step fills one copy of ``K_template`` (zeros and the constant
+    cone rows) in place instead of stacking blocks."""
 
     key: tuple[object, ...]
     n: int
@@ -209,6 +216,13 @@ class _Layout(NamedTuple):
     cone_G: FloatArray
     cone_lo: FloatArray
     cone_hi: FloatArray
+    m_eq: int  # base rows + acceleration rows
+    acc_rows: tuple[slice, ...]  # rows of K of each contact, then each closure
+    force_cols: tuple[slice, ...]  # columns of Φ (and of x − nv) of each, same order
+    K_template: FloatArray
+    h_l_template: FloatArray  # torque rows (−τ_max, + t₀ subtracted per step) then cones
+    h_u_template: FloatArray
+    x_template: FloatArray  # (2, n): −inf / +inf, the bounds of free variables
 
 
 class _Physics(NamedTuple):
@@ -302,6 +316,7 @@ class Controller:
         self.velocity_limits = JointVelocityLimits(lim.v_max, s.dt) if s.velocity_limits else None
         self._solvers: dict[str, Solver] = {}
         self._layout_cache: _Layout | None = None
+        self._force_diag_cache: tuple[_Layout, tuple[float, ...], FloatArray] | None = None
 
     # ------------------------------------------------------------------ public API
     def set_contact(
@@ -448,12 +463,19 @@ class Controller:
         closures: list[tuple[str, LoopClosure]] = []
         sizes: list[int] = []
         cones: list[FloatArray] = []
-        offset = nv
+        acc_rows: list[slice] = []
+        force_cols: list[slice] = []
+        nb = self._n_unactuated
+        offset, row = nv, nb
         for name, spec in self.contacts.items():
             if spec.active:
                 model = self._contact_models[name]
                 contacts.append((name, model))
                 blocks[f"f/{name}"] = slice(offset, offset + model.n_forces)
+                force_cols.append(slice(offset - nv, offset - nv + model.n_forces))
+                m_rows = 6 if model.frame_rows else model.n_forces
+                acc_rows.append(slice(row, row + m_rows))
+                row += m_rows
                 sizes.append(model.n_forces)
                 cones.append(model.cone())
                 offset += model.n_forces
@@ -462,9 +484,12 @@ class Controller:
                 cmodel = self._closure_models[name]
                 closures.append((name, cmodel))
                 blocks[f"closure/{name}"] = slice(offset, offset + cmodel.n_forces)
+                force_cols.append(slice(offset - nv, offset - nv + cmodel.n_forces))
+                acc_rows.append(slice(row, row + cmodel.n_forces))
+                row += cmodel.n_forces
                 sizes.append(cmodel.n_forces)
                 offset += cmodel.n_forces
-        n = offset
+        n, m_eq = offset, row
         m_cone = sum(c.shape[0] for c in cones)
         cone_G = np.zeros((m_cone, n), order="F")
         r, col = 0, nv
@@ -472,96 +497,121 @@ class Controller:
             cone_G[r : r + cone.shape[0], col : col + cone.shape[1]] = cone
             r += cone.shape[0]
             col += cone.shape[1]
+        na = nv - nb
+        K = np.zeros((m_eq + na + m_cone, n))
+        K[m_eq + na :] = cone_G
+        cone_lo, cone_hi = np.full(m_cone, -np.inf), np.zeros(m_cone)
+        if self.torque_bounds is not None:
+            tmax = self.torque_bounds.tau_max[self.torque_bounds.finite_rows]
+            h_l_t = np.concatenate((-tmax, cone_lo))
+            h_u_t = np.concatenate((tmax, cone_hi))
+        else:
+            h_l_t, h_u_t = cone_lo, cone_hi
+        x_t = np.empty((2, n))
+        x_t[0], x_t[1] = -np.inf, np.inf
         layout = _Layout(
-            tkey,
-            n,
-            blocks,
-            tuple(contacts),
-            tuple(closures),
-            np.array(sizes, dtype=np.intp),
-            cone_G,
-            np.full(m_cone, -np.inf),
-            np.zeros(m_cone),
-        )
+            tkey, n, blocks, tuple(contacts), tuple(closures),
+            np.array(sizes, dtype=np.intp), cone_G, cone_lo, cone_hi,
+            m_eq, tuple(acc_rows), tuple(force_cols), K, h_l_t, h_u_t, x_t,
+        )  # fmt: skip
         self._layout_cache = layout
         return layout
 
+    def _force_diagonal(self, lay: _Layout) -> FloatArray:
+        """``2 αf w_c`` per force variable, cached while the weights are unchanged
+        (they move only during transitions such as a lift-off)."""
+        weights = tuple(
+            [m.spec.weight for _, m in lay.contacts] + [m.spec.weight for _, m in lay.closures]
+        )
+        cached = self._force_diag_cache
+        if cached is not None and cached[0] is lay and cached[1] == weights:
+            return cached[2]
+        diag = (2.0 * self.settings.force_regularisation) * np.repeat(
+            np.asarray(weights, dtype=float), lay.sizes
+        )
+        self._force_diag_cache = (lay, weights, diag)
+        return diag
+
     def _physics(self, state: Any) -> _Physics:
+        """Everything of eq. 1–8 and the regularisation at the current state, filled
+        into one copy of the layout's constant buffers (see :class:`_Layout`)."""
         robot, s = self.robot, self.settings
         nv = robot.nv
         act, unact = self._actuated, self._unactuated
         lay = self._layout()
-        n = lay.n
-        acc_J: list[FloatArray] = []
-        acc_d: list[FloatArray] = []
-        maps: list[FloatArray] = []
+        n, m_eq, nb = lay.n, lay.m_eq, self._n_unactuated
+        na = nv - nb
+        nf = n - nv
+        K = lay.K_template.copy()
+        b = np.empty(m_eq)
+        Phi = np.empty((nv, nf))
         points: dict[str, FloatArray] = {}
-        weights: list[float] = []
+        k = 0
         for name, model in lay.contacts:
-            rows = model.rows(robot)
-            acc_J.append(rows.J)
-            acc_d.append(rows.drift)
-            maps.append(rows.force_map)
-            points[name] = rows.points
-            weights.append(model.spec.weight)
+            rows, cols = lay.acc_rows[k], lay.force_cols[k]
+            points[name] = model.fill(robot, K[rows, :nv], b[rows], Phi[:, cols])
+            k += 1
         for _, cmodel in lay.closures:
+            rows, cols = lay.acc_rows[k], lay.force_cols[k]
             crow = cmodel.rows(robot)
-            acc_J.append(crow.J)
-            acc_d.append(crow.drift)
-            maps.append(crow.J.T)
-            weights.append(cmodel.spec.weight)
+            K[rows, :nv] = crow.J
+            np.negative(crow.drift, out=b[rows])
+            Phi[:, cols] = crow.J.T
+            k += 1
         M, h = robot.M, robot.h
-        Phi = np.hstack(maps) if maps else np.zeros((nv, 0))
-
-        # τ = T x + t₀ (eq. 1, actuated rows) and the base rows A_b x = b_b
-        nb = self._n_unactuated
-        T = np.empty((nv - nb, n), order="F")
-        T[:, :nv] = M[act]
-        T[:, nv:] = -Phi[act]
-        t0 = np.array(h[act])  # a copy: the robot overwrites h in place at every update
+        # the base rows of eq. 1, [M_b, −Φ_b] x = −h_b, and τ = T x + t₀ with T = [S M, −S Φ]
+        tr = slice(m_eq, m_eq + na)
+        K[:nb, :nv] = M[unact]
+        K[tr, :nv] = M[act]
+        if nf:
+            np.negative(Phi[unact], out=K[:nb, nv:])
+            np.negative(Phi[act], out=K[tr, nv:])
+        np.negative(h[unact], out=b[:nb])
+        A = K[:m_eq]
+        T = K[tr]
+        t0 = h[act].copy()  # a copy: the robot overwrites h in place at every update
         torque = TorqueMap(T, t0)
-        m_acc = sum(j.shape[0] for j in acc_J)
-        A = np.empty((nb + m_acc, n), order="F")
-        A[:nb, :nv] = M[unact]
-        A[:nb, nv:] = -Phi[unact]
-        if m_acc:
-            A[nb:, :nv] = np.vstack(acc_J)
-            A[nb:, nv:] = 0.0
-            b = -np.concatenate([h[unact], *acc_d])
-        else:
-            b = -h[unact]
 
-        if self.torque_bounds is not None:
-            trows = self.torque_bounds.rows(torque)
-            G = np.vstack((trows.G, lay.cone_G))
-            h_l = np.concatenate((trows.lo, lay.cone_lo))
-            h_u = np.concatenate((trows.hi, lay.cone_hi))
+        tb = self.torque_bounds
+        h_l = lay.h_l_template.copy()
+        h_u = lay.h_u_template.copy()
+        if tb is None:
+            G = K[m_eq + na :]
+        elif tb.all_finite:
+            G = K[m_eq:]
+            h_l[:na] -= t0
+            h_u[:na] -= t0
         else:
-            G, h_l, h_u = lay.cone_G, lay.cone_lo, lay.cone_hi
+            r = tb.finite_rows
+            G = np.vstack((T[r], lay.cone_G))
+            t0r = t0[r]
+            h_l[: r.size] -= t0r
+            h_u[: r.size] -= t0r
 
-        x_l = np.full(n, -np.inf)
-        x_u = np.full(n, np.inf)
+        xb = lay.x_template.copy()
+        x_l, x_u = xb[0], xb[1]
         if self.position_limits is not None or self.velocity_limits is not None:
             qj = robot.joint_positions(state)
             vj = robot.joint_velocities(state)
-            pos = self.position_limits.bounds(qj, vj) if self.position_limits else None
-            vel = self.velocity_limits.bounds(vj) if self.velocity_limits else None
-            jb: Bounds = combine(pos, vel, nv - nb)
+            if self.position_limits is not None:
+                jb = self.position_limits.bounds(qj, vj, self.velocity_limits)
+            else:
+                jb = combine(None, self.velocity_limits.bounds(vj), na)  # type: ignore[union-attr]
             x_l[act] = jb.lo
             x_u[act] = jb.hi
 
-        # ατ ‖T x + t₀‖² + αf Σ w_c ‖f_c‖², as ½xᵀPx + cᵀx + k
-        a_tau, a_f = s.torque_regularisation, s.force_regularisation
-        P_reg = T.T @ T
+        # ατ ‖T x + t₀‖² + αf Σ w_c ‖f_c‖² + αv ‖v̇‖², as ½xᵀPx + cᵀx + k
+        a_tau = s.torque_regularisation
+        TT = T.T
+        P_reg = TT @ T
         P_reg *= 2.0 * a_tau
+        flat = P_reg.reshape(-1)
         if s.acceleration_regularisation:
-            P_reg.reshape(-1)[: nv * n : n + 1] += 2.0 * s.acceleration_regularisation
-        c_reg = T.T @ t0
+            flat[: nv * n : n + 1] += 2.0 * s.acceleration_regularisation
+        if nf:
+            flat[nv * n + nv :: n + 1] += self._force_diagonal(lay)
+        c_reg = TT @ t0
         c_reg *= 2.0 * a_tau
-        if n > nv:
-            diag = P_reg.reshape(-1)[nv * n + nv :: n + 1]  # diagonal of the force block
-            diag += (2.0 * a_f) * np.repeat(np.asarray(weights), lay.sizes)
-            P_reg.reshape(-1)[nv * n + nv :: n + 1] = diag
         return _Physics(
             n, lay.blocks, A, b, G, h_l, h_u, x_l, x_u, P_reg, c_reg,
             float(a_tau * (t0 @ t0)), torque, Phi, points,
