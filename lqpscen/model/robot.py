@@ -188,7 +188,6 @@ class Robot:
         # arrays cannot desynchronise it from the cached kinematics).
         self.q: NDArray[np.float64] = pin.neutral(model)
         self.v: NDArray[np.float64] = np.zeros(self.nv)
-        self._zero_v = np.zeros(self.nv)
         self._M_buf = np.zeros((self.nv, self.nv))
         self._strict_upper = np.triu(np.ones((self.nv, self.nv)), 1)
         self._updated = False
@@ -438,15 +437,16 @@ class Robot:
         """Compute M, h, joint Jacobians, frame kinematics and CoM terms at ``state``.
 
         ``computeAllTerms`` gives M (upper triangle), h, the joint Jacobians,
-        the CoM and its Jacobian; a second-order forward kinematics pass with
-        v̇ = 0 leaves in ``data.a`` the drift accelerations from which every
-        ``*_drift`` is read, and the CoM's drift follows from it.
+        the CoM and its Jacobian; its RNEA pass (h = RNEA(q, v, 0)) also leaves
+        in ``data.a`` the body accelerations at v̇ = 0 — exactly what a
+        second-order forward kinematics pass with v̇ = 0 would write (checked
+        bit for bit) — from which every ``*_drift`` is read, and the CoM's drift
+        follows from it.
         """
         full = self.full_state(state)
         q, v = full.q, full.v
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)
-        pin.forwardKinematics(model, data, q, v, self._zero_v)
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         # Pinocchio fills only M's upper triangle (the lower one holds stale values):
         # mirror it with preallocated buffers (np.triu allocates and is 4x slower).

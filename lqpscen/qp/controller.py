@@ -386,7 +386,7 @@ class Controller:
             Jt, dt, w = _stack_tasks(flat, nv)
             if names is not None:
                 base_meta["tasks"] = _task_meta([n for level in names for n in level], flat)
-            qp = self._level_qp(phys, Jt, dt, w, phys.A, phys.b, "weighted", base_meta)
+            qp = self._level_qp(phys, Jt, dt, w, phys.A, phys.b, "weighted", base_meta, last=True)
             res = self._solver("weighted").solve(qp)
             solve_s += res.solve_time
             x = res.x
@@ -403,7 +403,9 @@ class Controller:
                 level_meta = {**base_meta, "index": k}
                 if names is not None:
                     level_meta["tasks"] = _task_meta(names[k], level)
-                qp = self._level_qp(phys, Jt, dt, w, A, b, name, level_meta)
+                qp = self._level_qp(
+                    phys, Jt, dt, w, A, b, name, level_meta, last=k + 1 == len(levels)
+                )
                 res = self._solver(name).solve(qp)
                 solve_s += res.solve_time
                 x = res.x
@@ -627,14 +629,17 @@ class Controller:
         b: FloatArray,
         name: str,
         meta: dict[str, Any],
+        last: bool = False,
     ) -> QP:
         nv = self.robot.nv
-        P = phys.P_reg.copy()
-        c = phys.c_reg.copy()
+        # the last (or only) level may take the regularisation's arrays themselves
+        P = phys.P_reg if last else phys.P_reg.copy()
+        c = phys.c_reg if last else phys.c_reg.copy()
         if Jt.shape[0]:
-            Jw = Jt * w[:, None]
-            P[:nv, :nv] += 2.0 * (Jt.T @ Jw)
-            c[:nv] += 2.0 * (Jw.T @ dt)
+            # 2 (Jᵀ W J) and 2 Jᵀ W d with the 2 folded into W: scaling by 2 is exact
+            Jw = Jt * (2.0 * w)[:, None]
+            P[:nv, :nv] += Jt.T @ Jw
+            c[:nv] += Jw.T @ dt
         meta = {**meta, "level": name, "mode": self.settings.mode}
         meta["cost_constant"] = float(phys.k_reg + dt @ (w * dt))
         return QP(
@@ -717,20 +722,23 @@ def _stack_tasks(
     """All tasks of a level as one ``(J, drift − vdot_des, w)`` with per-row weights."""
     if not terms:
         return np.zeros((0, nv)), np.zeros(0), np.zeros(0)
-    J = np.vstack([t.J for t, _ in terms])
-    if J.shape[1] != nv:
-        raise CompileError(f"task Jacobians have {J.shape[1]} columns, the robot has nv = {nv}")
+    J = np.concatenate([t.J for t, _ in terms])
+    if J.ndim != 2 or J.shape[1] != nv:
+        raise CompileError(f"task Jacobians have {J.shape[-1]} columns, the robot has nv = {nv}")
     d = np.concatenate([t.drift for t, _ in terms])
     d -= np.concatenate([t.vdot_des for t, _ in terms])
-    if all(isinstance(wt, float | int) for _, wt in terms):
+    weights = [wt for _, wt in terms]
+    if all(isinstance(wt, float | int) for wt in weights):
+        # scalar weights (the usual case): checked in Python, one repeat builds the rows
+        if not all(0.0 <= wt < np.inf for wt in weights):  # also refuses NaN
+            raise CompileError(f"task weights must be finite and ≥ 0, got {weights}")
         sizes = [len(t.drift) for t, _ in terms]
-        w = np.repeat(np.array([float(wt) for _, wt in terms]), sizes)
-    else:
-        w = np.concatenate(
-            [np.broadcast_to(np.asarray(wt, dtype=float), (len(t.drift),)) for t, wt in terms]
-        )
+        return J, d, np.repeat(np.array(weights, dtype=float), sizes)
+    w = np.concatenate(
+        [np.broadcast_to(np.asarray(wt, dtype=float), (len(t.drift),)) for t, wt in terms]
+    )
     if not w.min() >= 0.0 or not np.isfinite(w.max()):
-        raise CompileError(f"task weights must be finite and ≥ 0, got {[wt for _, wt in terms]}")
+        raise CompileError(f"task weights must be finite and ≥ 0, got {weights}")
     return J, d, w
 
 
@@ -766,9 +774,9 @@ def _independent_rows(E: FloatArray, B: FloatArray, rtol: float = 1e-9) -> Float
     else:
         Ep = E
     H = Ep @ Ep.T
-    scale = max(float(np.max(np.abs(E))), 1.0) ** 2
+    scale = max(float(np.abs(E).max()), 1.0) ** 2
     Lh, info = lapack.dpotrf(H, lower=1, clean=0)
-    if info == 0 and float(np.min(np.abs(np.diag(Lh)))) ** 2 > rtol * scale * E.shape[1]:
+    if info == 0 and float(np.abs(Lh.diagonal()).min()) ** 2 > rtol * scale * E.shape[1]:
         return E
     lam, U = np.linalg.eigh(H)
     keep = lam > rtol * scale * E.shape[1]

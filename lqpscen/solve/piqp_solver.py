@@ -100,7 +100,7 @@ class Solver:
         """Solve ``qp``; raise :class:`SolverError` unless PIQP reports solved."""
         qp.check()
         G, h_l, h_u = qp.G, qp.h_l, qp.h_u
-        if np.isposinf(h_u).any():  # rarely: only then look for rows free on both sides
+        if h_u.size and h_u.max() == np.inf:  # rarely: only then look for rows free on both sides
             keep = ~(np.isneginf(h_l) & np.isposinf(h_u))
             G, h_l, h_u = G[keep], h_l[keep], h_u[keep]
         start = time.perf_counter()
@@ -179,7 +179,7 @@ class Solver:
             S = At @ YA
             # Jacobi-scale the Schur complement: the base rows of eq. 1 see the
             # weakly regularised forces (P⁻¹ ~ 1/αf) and dwarf the task rows
-            d = 1.0 / np.sqrt(np.abs(np.diag(S)) + 1e-300)
+            d = 1.0 / np.sqrt(np.abs(S.diagonal()) + 1e-300)
             S *= d[:, None]
             S *= d[None, :]
             Ls, info = _potrf(S, lower=1, clean=0, overwrite_a=1)
@@ -188,10 +188,10 @@ class Solver:
             lt, info = _potrs(Ls, d * (-bt - At @ yc), lower=1)
             lam = d * lt
             x = -(yc + YA @ lam)
-            scale = 1e-9 * (1.0 + float(np.max(np.abs(bt))))
+            scale = 1e-9 * (1.0 + float(np.abs(bt).max()))
             for _ in range(2):  # iterative refinement with the same factors
                 r2 = At @ x - bt
-                if float(np.max(np.abs(r2))) <= scale:
+                if float(np.abs(r2).max()) <= scale:
                     break
                 r1 = qp.P @ x + At.T @ lam + qp.c
                 u, _ = _potrs(L, r1, lower=1)
@@ -200,7 +200,7 @@ class Solver:
                 x = x - (u + YA @ dlam)
                 lam = lam + dlam
             else:
-                if not float(np.max(np.abs(At @ x - bt))) <= scale:
+                if not float(np.abs(At @ x - bt).max()) <= scale:
                     return None  # ill-conditioned equalities: let PIQP decide
             m0 = qp.n_eq
             if m > m0:
@@ -209,7 +209,7 @@ class Solver:
                 k_l = k_u + rl.size
                 k_bu = k_l + bu.size
                 sign = np.concatenate((-lam[m0:k_u], lam[k_u:k_l], -lam[k_l:k_bu], lam[k_bu:]))
-                tol = self.settings.eps_abs * max(1.0, float(np.max(np.abs(lam))))
+                tol = self.settings.eps_abs * max(1.0, float(np.abs(lam).max()))
                 if sign.max() > tol:
                     return None
         else:

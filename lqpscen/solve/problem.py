@@ -16,6 +16,7 @@ JSON-serialisable facts about where it came from (level, time, task names).
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -72,30 +73,41 @@ class QP:
     def check(self) -> None:
         """Raise :class:`SolverError` if shapes disagree or any input is NaN/inf
         where only finite numbers make sense (bounds may be infinite, not NaN)."""
-        n = self.n
-        shapes = {
-            "P": (n, n),
-            "A": (self.n_eq, n),
-            "G": (self.n_in, n),
-            "h_u": (self.n_in,),
-            "x_l": (n,),
-            "x_u": (n,),
-        }
-        for key, shape in shapes.items():
-            got = getattr(self, key).shape
-            if got != shape:
-                raise SolverError(
-                    f"QP '{self.name}': {key} has shape {got}, expected {shape}",
-                    status="invalid_input",
-                    problem=self,
-                )
+        n, m_eq, m_in = self.n, self.n_eq, self.n_in
+        P, c, A, b, G = self.P, self.c, self.A, self.b, self.G
+        h_l, h_u, x_l, x_u = self.h_l, self.h_u, self.x_l, self.x_u
+        # one tuple comparison on the hot path; the per-array message only on failure
+        if (P.shape, A.shape, G.shape, h_u.shape, x_l.shape, x_u.shape) != (
+            (n, n),
+            (m_eq, n),
+            (m_in, n),
+            (m_in,),
+            (n,),
+            (n,),
+        ):
+            shapes = {
+                "P": (n, n),
+                "A": (m_eq, n),
+                "G": (m_in, n),
+                "h_u": (m_in,),
+                "x_l": (n,),
+                "x_u": (n,),
+            }
+            for key, shape in shapes.items():
+                got = getattr(self, key).shape
+                if got != shape:
+                    raise SolverError(
+                        f"QP '{self.name}': {key} has shape {got}, expected {shape}",
+                        status="invalid_input",
+                        problem=self,
+                    )
         # Fast path: a sum is finite iff no entry is NaN/inf (barring overflow,
         # which only sends us to the exact per-array check below).
-        total = self.P.sum() + self.c.sum() + self.A.sum() + self.b.sum() + self.G.sum()
+        total = float(P.sum()) + float(c.sum()) + float(A.sum()) + float(b.sum()) + float(G.sum())
         # lower bounds may hold −inf, upper ones +inf, never the other sign
-        lower = self.h_l.sum() + self.x_l.sum()
-        upper = self.h_u.sum() + self.x_u.sum()
-        if np.isfinite(total) and not np.isnan(lower) and not np.isnan(upper):
+        lower = float(h_l.sum()) + float(x_l.sum())
+        upper = float(h_u.sum()) + float(x_u.sum())
+        if math.isfinite(total) and lower == lower and upper == upper:  # x == x: not NaN
             return
         for key in ("P", "c", "A", "b", "G"):
             arr = getattr(self, key)
