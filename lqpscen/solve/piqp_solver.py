@@ -47,6 +47,7 @@ _EMPTY: _ActiveSet = (_NONE, _NONE, _NONE, _NONE)
 
 _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
+_trtrs = lapack.dtrtrs
 
 
 class Result(NamedTuple):
@@ -150,7 +151,7 @@ class Solver:
         ``A x = b``, giving ``Ã x = b̃``; the KKT system ``[P Ãᵀ; Ã 0] [x; λ] =
         [−c; b̃]`` is solved by its Schur complement (``P = LLᵀ``,
         ``(Ã P⁻¹ Ãᵀ) λ = −b̃ − Ã P⁻¹ c``, ``x = −P⁻¹ (c + Ãᵀ λ)``; LAPACK
-        potrf/potrs called directly, their Python wrappers' overhead dominating
+        potrf/trtrs/potrs called directly, their Python wrappers' overhead dominating
         at this size). ``x`` is optimal for the convex QP iff it satisfies every
         other inequality and bound and the multipliers of the active ones have
         the sign of a pushing constraint (KKT conditions) — both checked within
@@ -171,12 +172,14 @@ class Solver:
         B = np.empty((n, m + 1), order="F")
         B[:, :m] = At.T
         B[:, m] = qp.c
-        Y, info = _potrs(L, B, lower=1, overwrite_b=1)
+        # W = L⁻¹ [Ãᵀ c]: one triangular solve instead of potrs's two, since
+        # Ã P⁻¹ Ãᵀ = Wₐᵀ Wₐ and P⁻¹ v = L⁻ᵀ (L⁻¹ v)
+        W, info = _trtrs(L, B, lower=1, overwrite_b=1)
         if info != 0:
             return None
         if m:
-            YA, yc = Y[:, :m], Y[:, m]
-            S = At @ YA
+            Wa, wc = W[:, :m], W[:, m]
+            S = Wa.T @ Wa
             # Jacobi-scale the Schur complement: the base rows of eq. 1 see the
             # weakly regularised forces (P⁻¹ ~ 1/αf) and dwarf the task rows
             d = 1.0 / np.sqrt(np.abs(S.diagonal()) + 1e-300)
@@ -185,19 +188,21 @@ class Solver:
             Ls, info = _potrf(S, lower=1, clean=0, overwrite_a=1)
             if info != 0:
                 return None
-            lt, info = _potrs(Ls, d * (-bt - At @ yc), lower=1)
+            lt, info = _potrs(Ls, d * (-bt - Wa.T @ wc), lower=1)
             lam = d * lt
-            x = -(yc + YA @ lam)
+            x, _ = _trtrs(L, wc + Wa @ lam, lower=1, trans=1)
+            x = -x
             scale = 1e-9 * (1.0 + float(np.abs(bt).max()))
             for _ in range(2):  # iterative refinement with the same factors
                 r2 = At @ x - bt
                 if float(np.abs(r2).max()) <= scale:
                     break
                 r1 = qp.P @ x + At.T @ lam + qp.c
-                u, _ = _potrs(L, r1, lower=1)
-                dl, _ = _potrs(Ls, d * (r2 - At @ u), lower=1)
+                u1, _ = _trtrs(L, r1, lower=1)  # L⁻¹ r1; Ã P⁻¹ r1 = Wₐᵀ u1
+                dl, _ = _potrs(Ls, d * (r2 - Wa.T @ u1), lower=1)
                 dlam = d * dl
-                x = x - (u + YA @ dlam)
+                dx, _ = _trtrs(L, u1 + Wa @ dlam, lower=1, trans=1)
+                x = x - dx
                 lam = lam + dlam
             else:
                 if not float(np.abs(At @ x - bt).max()) <= scale:
@@ -213,7 +218,8 @@ class Solver:
                 if sign.max() > tol:
                     return None
         else:
-            x = -Y[:, 0]
+            x, _ = _trtrs(L, W[:, 0], lower=1, trans=1)
+            x = -x
         # every inequality and bound as "≤ 0" in one vector: one reduction decides
         gx = G @ x
         slack = np.concatenate((gx - h_u, h_l - gx, x - qp.x_u, qp.x_l - x))
