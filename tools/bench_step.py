@@ -128,7 +128,12 @@ class Scene:
         )
 
 
-def run(mode: str, steps: int, dt: float, backend: str) -> dict[str, Any]:
+def sample_indices(total: int, sample: int) -> set[int]:
+    """The QPs (global index over the run) re-solved by the baselines: evenly spread."""
+    return set(np.linspace(0, total - 1, min(sample, total)).round().astype(int).tolist())
+
+
+def run(mode: str, steps: int, dt: float, backend: str, sample: int) -> dict[str, Any]:
     robot = Robot.icub()
     scene = Scene(robot)
     settings = ControllerSettings(
@@ -144,8 +149,14 @@ def run(mode: str, steps: int, dt: float, backend: str) -> dict[str, Any]:
     }
     iterations: list[int] = []
     screened = 0
-    qps: list[QP] = []
-    ours_ms: list[float] = []
+    # Only the QPs the baselines re-solve are kept: holding every step's arrays would
+    # grow the heap by ~70 kB a step, and the page faults would be timed as assembly
+    # (the control loop keeps none).
+    kept: list[tuple[QP, float]] = []
+    keep: set[int] | None = None
+    n_qps = 0
+    first: QP | None = None
+    n_eq: list[int] = []
     warm = 20  # first steps: imports, allocations, PIQP set-up
     for k in range(steps + warm):
         t = k * dt
@@ -173,27 +184,33 @@ def run(mode: str, steps: int, dt: float, backend: str) -> dict[str, Any]:
         parts["solve"].append(sol.solve_ms)
         iterations.append(sol.iterations)
         screened += sum(1 for r in sol.levels if r.iterations == 0)
-        qps.extend(sol.qps)
-        ours_ms.extend(r.solve_ms for r in sol.levels)
-    n_levels = len(qps) // steps
+        if keep is None:
+            keep = sample_indices(steps * len(sol.qps), sample)
+            first, n_eq = sol.qps[0], [q.n_eq for q in sol.qps]
+        for qp, rep in zip(sol.qps, sol.levels, strict=True):
+            if n_qps in keep:
+                kept.append((qp, rep.solve_ms))
+            n_qps += 1
+    if first is None:
+        raise SystemExit("--steps must be at least 1")
+    n_levels = n_qps // steps
     foot_drift = [float(np.abs(robot.frame_velocity(c.frame)).max()) for c in scene.contacts]
     robot.update(state)
     return {
         "levels": n_levels,
-        "qp_size": {"n": qps[0].n, "n_eq": [q.n_eq for q in qps[:n_levels]], "n_in": qps[0].n_in},
+        "qp_size": {"n": first.n, "n_eq": n_eq, "n_in": first.n_in},
         "step_ms": stats(parts["step"]),
         "solve_ms": stats(parts["solve"]),
         "update_ms": stats(parts["update"]),
         "tasks_ms": stats(parts["tasks"]),
         "assemble_ms": stats(parts["assemble"]),
         "iterations": stats([float(i) for i in iterations]),
-        "screened_fraction": round(screened / len(qps), 3),
+        "screened_fraction": round(screened / n_qps, 3),
         "hand_error_mm": round(
             1e3 * float(np.linalg.norm(scene.hand.evaluate(robot, steps * dt).error)), 2
         ),
         "foot_speed_max": max(foot_drift),
-        "_qps": qps,
-        "_ours_ms": ours_ms,
+        "_kept": kept,
     }
 
 
@@ -223,14 +240,11 @@ def cvxopt_solve(qp: QP) -> tuple[np.ndarray, float]:
     return np.array(res["x"]).ravel(), elapsed
 
 
-def baselines(result: dict[str, Any], sample: int, backend: str) -> dict[str, Any]:
-    qps: list[QP] = result.pop("_qps")
-    ours: list[float] = result.pop("_ours_ms")
-    idx = np.linspace(0, len(qps) - 1, min(sample, len(qps))).round().astype(int)
+def baselines(result: dict[str, Any], backend: str) -> dict[str, Any]:
+    kept: list[tuple[QP, float]] = result.pop("_kept")
     cvx_ms, our_ms, piqp_ms, dx = [], [], [], []
     piqp_only: dict[str, Solver] = {}
-    for i in idx:
-        qp = qps[i]
+    for qp, ours in kept:
         x_cvx, t_cvx = cvxopt_solve(qp)
         solver = piqp_only.setdefault(
             qp.name,
@@ -238,7 +252,7 @@ def baselines(result: dict[str, Any], sample: int, backend: str) -> dict[str, An
         )
         res = solver.solve(qp)
         cvx_ms.append(t_cvx)
-        our_ms.append(ours[i])
+        our_ms.append(ours)
         piqp_ms.append(res.solve_time * 1e3)
         dx.append(float(np.abs(res.x - x_cvx).max() / max(1.0, np.abs(x_cvx).max())))
     result["cvxopt_ms"] = stats(cvx_ms)
@@ -246,7 +260,7 @@ def baselines(result: dict[str, Any], sample: int, backend: str) -> dict[str, An
     result["cvxopt_speedup"] = round(float(np.median(cvx_ms) / np.median(our_ms)), 1)
     result["cvxopt_speedup_piqp_only"] = round(float(np.median(cvx_ms) / np.median(piqp_ms)), 1)
     result["cvxopt_max_rel_dx"] = float(max(dx))
-    result["cvxopt_sample"] = len(idx)
+    result["cvxopt_sample"] = len(kept)
     return result
 
 
@@ -269,8 +283,8 @@ def main(argv: list[str] | None = None) -> int:
         "backend": args.backend,
     }
     for mode, key in (("weighted", "weighted"), ("hierarchical", "cascade")):
-        res = run(mode, args.steps, args.dt, args.backend)
-        out[key] = baselines(res, args.cvxopt_sample, args.backend)
+        res = run(mode, args.steps, args.dt, args.backend, args.cvxopt_sample)
+        out[key] = baselines(res, args.backend)
     out["cvxopt_speedup"] = {k: out[k]["cvxopt_speedup"] for k in ("weighted", "cascade")}
     print(json.dumps(out, indent=2))
     return 0
