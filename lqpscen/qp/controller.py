@@ -722,11 +722,16 @@ def _stack_tasks(
     """All tasks of a level as one ``(J, drift − vdot_des, w)`` with per-row weights."""
     if not terms:
         return np.zeros((0, nv)), np.zeros(0), np.zeros(0)
-    J = np.concatenate([t.J for t, _ in terms])
+    if len(terms) == 1:  # a level of one task (common in a cascade): nothing to stack
+        term = terms[0][0]
+        J = np.asarray(term.J)
+        d = term.drift - term.vdot_des
+    else:
+        J = np.concatenate([t.J for t, _ in terms])
+        d = np.concatenate([t.drift for t, _ in terms])
+        d -= np.concatenate([t.vdot_des for t, _ in terms])
     if J.ndim != 2 or J.shape[1] != nv:
         raise CompileError(f"task Jacobians have {J.shape[-1]} columns, the robot has nv = {nv}")
-    d = np.concatenate([t.drift for t, _ in terms])
-    d -= np.concatenate([t.vdot_des for t, _ in terms])
     weights = [wt for _, wt in terms]
     if all(isinstance(wt, float | int) for wt in weights):
         # scalar weights (the usual case): checked in Python, one repeat builds the rows
