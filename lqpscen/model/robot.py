@@ -560,10 +560,19 @@ class Robot:
         off = np.asarray(offsets, dtype=float).reshape(-1, 3)
         k = off.shape[0]
         oMf = pin.updateFramePlacement(model, data, fid)
-        r = off @ oMf.rotation.T  # (k, 3) lever arms in world axes
         J6 = pin.getFrameJacobian(model, data, fid, _LWA)
         vel = pin.getFrameVelocity(model, data, fid, _LWA).vector
         acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
+        if k == 1 and not off.any():
+            # the frame origin itself (a hand or foot task's usual point): r = 0 makes
+            # every lever-arm term vanish exactly, so skip the products
+            return PointsKinematics(
+                oMf.translation.reshape(1, 3).copy(),
+                vel[:3].reshape(1, 3).copy(),
+                np.ascontiguousarray(J6[:3]),
+                acc[:3].copy(),
+            )
+        r = off @ oMf.rotation.T  # (k, 3) lever arms in world axes
         w, alpha = vel[3:], acc[3:]
         # J_i = J_lin − [r_i]× J_ang for every point at once; [r_i]× = (r_i · _SKEW_BASIS)
         skews = (r @ _SKEW_BASIS).reshape(k, 3, 3)
