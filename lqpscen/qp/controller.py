@@ -32,7 +32,11 @@ Speed (issue 3 item 8, measured with ``tools/bench_step.py``): τ eliminated
 (62 instead of 94 variables for the iCub on two feet); 6 rows per planar
 contact instead of 3 per point; joint limits as variable bounds; constant
 parts (cone rows, layout) cached while the set of active contacts is
-unchanged; one solver per level updated in place; and the solver's active-set
+unchanged; the rows of A, the torque map T and G filled into one copy of a
+per-layout buffer whose constant parts (zeros, cone rows, bound templates) are
+built once (:class:`_Layout`), so a step makes few, large numpy calls (about
+2 µs each here, whatever their size); one solver per level updated in place;
+and the solver's active-set
 screening (:mod:`lqpscen.solve.piqp_solver`), which answers most steps with one
 KKT solve. Every one of these is exact: the tests check the original eqs. 1–8.
 """
