@@ -88,6 +88,10 @@ class WalkRuntime(Protocol):
         ...
 
 
+#: Depth (m) by which ``on_ground`` starts the lowest contact points inside the ground,
+#: so that every standing contact touches from the first step whatever the rounding.
+INITIAL_PENETRATION = 1e-4
+
 #: Force weight a contact is ramped to before it is deactivated (and from which an
 #: activated one starts): αf·W on its forces makes the QP move the load elsewhere.
 RELEASE_FORCE_WEIGHT = 1e4
@@ -174,7 +178,8 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     ``on_ground``: the posture is stood on the bodies of the initially active
     contacts (soles made flat), turned by ``rpy`` about the world z axis through
     the origin (only the yaw is used), moved to ``position``'s x, y, and lowered
-    until the lowest active contact point is at the ground height.
+    until the lowest active contact point is :data:`INITIAL_PENETRATION` below the
+    ground height.
     """
     spec = scenario.robot
     base = spec.initial_base
@@ -219,7 +224,9 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
         float(np.min(robot.points_kinematics(frame, pts).positions[:, 2]))
         for frame, pts in point_sets
     )
-    q[2] += ground - lowest
+    # a hair into the ground: points exactly at z = 0 would make whether a foot touches
+    # at the first step a matter of the last bit (and runs on two machines part there)
+    q[2] += ground - lowest - INITIAL_PENETRATION
     return State(q, np.zeros(robot.nv_robot))
 
 

@@ -241,6 +241,7 @@ class ControlLoop:
         self._body_of_contact = {n: c.body for n, c in program.contacts.items()}
         self._ground = program.scenario.simulation.ground.height
         self._lost_since: dict[str, float] = {}
+        self._last_quat: dict[str, FloatArray] = {}
 
     # ------------------------------------------------------------------ run
     def run(self, progress: Callable[[float, float], None] | None = None) -> RunResult:
@@ -350,6 +351,20 @@ class ControlLoop:
             fid = model.frames[fid].parentFrame
         return str(model.frames[fid].name) if links else frame
 
+    def _continuous(self, key: str, quat: FloatArray) -> FloatArray:
+        """``quat`` or ``-quat`` (the same rotation), whichever continues the last one
+        recorded under ``key``; the first is chosen with its largest component > 0.
+        A trace is then continuous in time and two runs that differ in the last bits
+        (a yaw of π has w ≈ 0) record the same sign, so diffs compare rotations."""
+        last = self._last_quat.get(key)
+        if last is None:
+            flip = quat[int(np.argmax(np.abs(quat)))] < 0
+        else:
+            flip = float(np.dot(quat, last)) < 0
+        out = -quat if flip else quat.copy()
+        self._last_quat[key] = out
+        return out
+
     def _world(self, contacts: list[ContactSample]) -> WorldState:
         objects = {}
         for name in self.layout.objects:
@@ -406,7 +421,8 @@ class ControlLoop:
         row[L.v_slice] = robot.joint_velocities(state)
         row[L.tau_slice] = tau
         if robot.floating_base:
-            row[L.base : L.base + 7] = state.q[:7]
+            row[L.base : L.base + 3] = state.q[:3]
+            row[L.base + 3 : L.base + 7] = self._continuous("base", state.q[3:7])
         else:
             row[L.base : L.base + 7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
         L.set3("com", robot.com())
@@ -428,7 +444,7 @@ class ControlLoop:
             p, R, _, _ = program.world.objects[o]
             i = L.index[f"object/{o}/x"]
             row[i : i + 3] = p
-            row[i + 3 : i + 7] = _quat_of(R)
+            row[i + 3 : i + 7] = self._continuous(o, _quat_of(R))
         for name, cslot in program.contacts.items():
             i = L.index[f"contact/{name}/active"]
             row[i] = 1.0 if cslot.active else 0.0

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from lqpscen import spec
-from lqpscen.compile.program import Program, WorldState, load_robot
+from lqpscen.compile.program import INITIAL_PENETRATION, Program, WorldState, load_robot
 
 BASE = """
 [scenario]
@@ -68,7 +68,7 @@ def test_initial_state_stands_on_the_ground_turned_and_placed() -> None:
     program = _program()
     q = program.initial_state.q
     assert q[0] == pytest.approx(0.3, abs=1e-9) and q[1] == pytest.approx(-0.2, abs=1e-9)
-    assert _lowest(program, ["left_foot", "right_foot"]) == pytest.approx(0.0, abs=1e-9)
+    assert _lowest(program, ["left_foot", "right_foot"]) == pytest.approx(-INITIAL_PENETRATION)
     # both soles flat: all 8 sole points at the same height
     robot = program.robot
     for name in ("left_foot", "right_foot"):
@@ -84,8 +84,9 @@ def test_a_contact_with_listed_points_takes_part_in_the_lowering() -> None:
     # a point 1 m below the pelvis: the robot is lowered until that point touches
     extra = '\n[contacts.prop]\nbody = "root_link"\npoints = [[0.0, 0.0, -1.0]]\n'
     program = _program(extra_contacts=extra)
-    assert _lowest(program, ["left_foot", "right_foot", "prop"]) == pytest.approx(0.0, abs=1e-9)
-    assert _lowest(program, ["prop"]) == pytest.approx(0.0, abs=1e-9)
+    low = -INITIAL_PENETRATION
+    assert _lowest(program, ["left_foot", "right_foot", "prop"]) == pytest.approx(low)
+    assert _lowest(program, ["prop"]) == pytest.approx(low)
 
 
 def test_levels_follow_the_tasks_and_their_weights() -> None:
