@@ -46,7 +46,8 @@ def test_stand_keeps_the_com_within_5_mm(stand_run: Path) -> None:
     assert trace.array("base/z").min() > 0.5
     # both feet carry the robot: total normal force ≈ m g once settled
     fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
-    assert np.median(fz[len(fz) // 2 :]) == pytest.approx(33.06 * 9.81, rel=0.05)
+    weight = Robot.icub().total_mass * 9.81
+    assert np.median(fz[len(fz) // 2 :]) == pytest.approx(weight, rel=0.05)
 
 
 def test_stand_trace_has_the_documented_columns(stand_run: Path) -> None:

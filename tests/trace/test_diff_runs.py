@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from lqpscen.cli import main
@@ -163,4 +162,3 @@ def test_a_truncated_trace_is_a_clear_error(runs: dict[str, Path], tmp_path: Pat
     assert main(["diff", str(bad), str(runs["a"])]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err
-    assert np.isfinite(len(data))
