@@ -20,7 +20,6 @@ and of the events fired so far (:mod:`lqpscen.compile.schedule`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,7 +50,7 @@ from lqpscen.tasks import (
     TaskTerm,
 )
 from lqpscen.tasks.frame_pose import PoseReference
-from lqpscen.tasks.references import Fixed, FixedRotation
+from lqpscen.tasks.references import Fixed
 
 if TYPE_CHECKING:
     from lqpscen.sim.world import Box, Cylinder, Sphere
@@ -801,17 +800,10 @@ def _parse_ref(value: Any, union: Any, task: str) -> Any:
         raise CompileError(f"task '{task}': bad set_target reference: {exc}") from None
 
 
-def quat_angle(qa: FloatArray, qb: FloatArray) -> float:
-    """Angle (rad) between two unit quaternions (x, y, z, w)."""
-    d = abs(float(np.dot(qa, qb)))
-    return 2.0 * math.acos(min(1.0, d))
-
-
 __all__ = [
     "ClosureSlot",
     "ContactSlot",
     "FiredEvent",
-    "FixedRotation",
     "Program",
     "SimAction",
     "TaskSlot",

@@ -62,11 +62,6 @@ def _kind(ref: Any) -> str:
     raise CompileError(f"unsupported reference {name}")
 
 
-def _waypoint_profile(profile: str) -> str:
-    # the language's waypoint profiles are the task library's (min_jerk, linear)
-    return profile
-
-
 def vector_reference(
     ref: Any,
     *,
@@ -104,7 +99,7 @@ def vector_reference(
             times, values = times[1:], values[1:]
         if len(times) == 1:
             return Fixed(values[0])
-        return Waypoints(times, values, _waypoint_profile(ref.profile))
+        return Waypoints(times, values, ref.profile)
     # attached
     if ref.target == INITIAL:
         return Fixed(current + np.asarray(ref.offset, dtype=float))
