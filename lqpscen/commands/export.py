@@ -1,8 +1,9 @@
-"""``lqpscen export RUN --csv [--out FILE]``: a run's trace as CSV."""
+"""``lqpscen export RUN [--csv] [--out FILE]``: a run's trace as CSV (the default).
+
+``--csv`` names the format explicitly; Parquet needs no export (the trace is one)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -14,7 +15,9 @@ from lqpscen.cli import app
 @app.command("export")
 def export_command(
     run: Annotated[Path, typer.Argument(help="Run directory or trace file (.parquet).")],
-    csv: Annotated[bool, typer.Option("--csv", help="Write CSV (the only format so far).")] = False,
+    csv: Annotated[
+        bool, typer.Option("--csv", help="Write CSV (the default, and the only format so far).")
+    ] = True,
     out: Annotated[
         Path | None,
         typer.Option("--out", "-o", help="Output file (default: trace.csv beside the trace)."),
@@ -24,9 +27,6 @@ def export_command(
     from lqpscen.trace.export import export_csv
     from lqpscen.trace.reader import Trace, resolve_trace_path
 
-    if not csv:
-        print("error: choose an export format: --csv", file=sys.stderr)
-        return 2
     source = resolve_trace_path(run)
     trace = Trace.load(source)
     target = out if out is not None else source.with_suffix(".csv")

@@ -57,11 +57,21 @@ def golden_command(
     if duration is not None and duration <= 0:
         print(f"error: --duration must be > 0 s, got {duration}", file=sys.stderr)
         return 2
+    from lqpscen.errors import TraceError
+
     worst = 0
     for path in scenarios:
         scenario = spec.validate(path)
         name = path.stem
-        t_run = duration if duration is not None else _stored_duration(golden_path(directory, name))
+        try:
+            stored = _stored_duration(golden_path(directory, name))
+        except TraceError as exc:
+            if not update:  # an unreadable golden trace cannot be compared: exit 2
+                print(f"{name}: UNREADABLE golden trace: {exc}")
+                worst = 2
+                continue
+            stored = None  # --update replaces it
+        t_run = duration if duration is not None else stored
         with tempfile.TemporaryDirectory(prefix="lqpscen-golden-") as tmp:
             out = run_scenario(
                 scenario,

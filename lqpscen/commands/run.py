@@ -29,8 +29,9 @@ def run_command(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="print summary.json to stdout")] = False,
 ) -> int:
-    """Simulate a scenario. Exit codes: 0 ok, 1 invalid scenario, 3 the robot fell or
-    lost a contact, 4 a QP was not solved, 5 non-finite numbers, 130 interrupted."""
+    """Simulate a scenario. Exit codes: 0 ok, 1 invalid scenario, 2 bad command line,
+    3 the robot fell or lost a contact, 4 a QP was not solved, 5 non-finite numbers,
+    130 interrupted."""
     from lqpscen import spec
     from lqpscen.control.loop import RunOptions
     from lqpscen.control.run import default_run_dir, run_scenario

@@ -98,8 +98,6 @@ def snapshot(program: Program, t: float) -> Snapshot:
     )
     levels, terms = program.levels(t)
     program.sync_contacts(controller, t)
-    solution = controller.solve(state, levels, meta={"t": t})
-    lines: list[list[TaskLine]] = []
     by_level: dict[int, list[TaskLine]] = {}
     for slot in program.tasks.values():
         term = terms.get(slot.name)
@@ -120,7 +118,10 @@ def snapshot(program: Program, t: float) -> Snapshot:
                 float(np.linalg.norm(term.error)),
             )
         )
-    lines = [by_level[k] for k in sorted(by_level)]
+    # the same grouping as Program.levels: the task names go into each QP's meta
+    lines = [by_level[k] for k in sorted(by_level)] if any(levels) else []
+    names = [[line.name for line in level] for level in lines] if lines else None
+    solution = controller.solve(state, levels, names=names, meta={"t": t})
     s = program.settings
     constraints = ["equation of motion (eq. 1, base rows)"]
     if s.torque_limits:

@@ -165,7 +165,8 @@ def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
     return Robot.icub(floating_base=floating, limit_overrides=overrides, objects=objects)
 
 
-def _quat_xyzw(R: FloatArray) -> FloatArray:
+def quat_xyzw(R: FloatArray) -> FloatArray:
+    """The unit quaternion (x, y, z, w) of a rotation matrix."""
     q = pin.Quaternion(R)
     q.normalize()
     return np.array([q.x, q.y, q.z, q.w])
@@ -187,7 +188,7 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
         return robot.state_from_posture(posture)
     R_cmd = rpy_matrix(base.rpy)
     if not base.on_ground:
-        return robot.state_from_posture(posture, base.position, _quat_xyzw(R_cmd))
+        return robot.state_from_posture(posture, base.position, quat_xyzw(R_cmd))
     ground = scenario.simulation.ground.height
     active = [c for c in scenario.contacts.values() if c.active]
     if not active:
@@ -206,7 +207,7 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     Rz = rpy_matrix([0.0, 0.0, yaw])
     q = state.q.copy()
     R0 = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
-    q[3:7] = _quat_xyzw(Rz @ R0)
+    q[3:7] = quat_xyzw(Rz @ R0)
     q[:3] = Rz @ q[:3]
     q[0] += base.position[0]
     q[1] += base.position[1]
@@ -357,6 +358,7 @@ class Program:
                     "eps_abs": ctrl.solver.eps_abs,
                     "eps_rel": ctrl.solver.eps_rel,
                     "max_iter": ctrl.solver.max_iter,
+                    "screening": ctrl.solver.warm_start,
                 }
             ),
         )

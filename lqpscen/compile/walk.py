@@ -18,8 +18,8 @@ is the protocol):
   control step, open loop from the CoM measured at activation). At control time
   ``t_k`` its step gives the model CoM ``c_k``, velocity ``ċ_k`` and the mean
   acceleration over the period ``c̈_k``, the first element of the optimal sequence
-  re-solved at every step; the task's reference is ``(c_k, z_c)``, ``(ċ_k, 0)``,
-  ``(c̈_k, 0)`` (m, m/s, m/s²), so eq. 11 reads
+  re-solved at every step; the task's reference is ``(c_k, z_ref)``,
+  ``(ċ_k, ż_ref)``, ``(c̈_k, z̈_ref)`` (m, m/s, m/s²), so eq. 11 reads
   ``c̈_des = c̈_k + Kp (c_k − c) + Kd (ċ_k − ċ)``. ``z_c`` is ``com_height`` or the
   CoM height at activation; the height reference moves there from the measured one
   along a minimum-jerk trajectory over ``start`` seconds.

@@ -294,7 +294,8 @@ class ControlLoop:
                         last_tau, held = tau, 0
                     except SolverError as exc:
                         held += 1
-                        status = C.PIQP_STATUS_CODE.get(exc.status, -1)
+                        # PIQP's own code (1-6) when it has one; -2 "held last torques" else
+                        status = C.PIQP_STATUS_CODE.get(f"PIQP_{exc.status.upper()}", -2)
                         if held > opts.max_held_steps:
                             result.failure = Failure(
                                 "solver",
@@ -304,7 +305,6 @@ class ControlLoop:
                             )
                             break
                         tau = last_tau
-                        status = -2
                     failure = self._check_fall(state, contacts, t)
                     self.sim.set_torques(tau)
                     self._record(t, state, tau, solution, terms, contacts, status)

@@ -41,7 +41,7 @@ def compile_scenario(scenario: sm.Scenario) -> Program:
 
 def sim_objects(scenario: sm.Scenario) -> list[object]:
     """The scenario's world objects as the simulator's dataclasses."""
-    from lqpscen.compile.program import _quat_xyzw, object_shape
+    from lqpscen.compile.program import object_shape, quat_xyzw
     from lqpscen.sim.world import WorldObject
 
     out: list[object] = []
@@ -52,7 +52,7 @@ def sim_objects(scenario: sm.Scenario) -> list[object]:
                 shape=object_shape(o),
                 mass=None if o.fixed else o.mass,
                 position=o.pose.position,  # type: ignore[arg-type]
-                quaternion=_quat_xyzw(rpy_matrix(o.pose.rpy)),
+                quaternion=quat_xyzw(rpy_matrix(o.pose.rpy)),
                 friction=o.friction,
             )
         )
@@ -171,9 +171,10 @@ def write_run_directory(
 def task_joints(program: Program) -> list[str]:
     """Joints whose torques the plots show: those the tasks move.
 
-    Posture/joint tasks name theirs; a frame task involves the joints on the
-    chain from the root to its frame; the CoM involves every joint (then the
-    legs and torso are shown, not all 32)."""
+    A joint task names its joint; a frame task involves the joints on the chain
+    from the root to its frame; the CoM involves every joint (then the legs and
+    torso are shown, not all 32); a whole-body posture task is left out (it
+    involves everything, which says nothing)."""
     robot = program.robot
     model = robot.model
     names: list[str] = []

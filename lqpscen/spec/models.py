@@ -193,7 +193,11 @@ class SolverSettings(SpecModel):
     eps_abs: float = Field(default=1e-8, gt=0, description="absolute tolerance (-)")
     eps_rel: float = Field(default=1e-9, gt=0, description="relative tolerance (-)")
     max_iter: int = Field(default=250, ge=1, description="iteration limit (-)")
-    warm_start: bool = Field(default=True, description="warm-start from the previous step")
+    warm_start: bool = Field(
+        default=True,
+        description="start from the previous step's active set (an exact check; PIQP "
+        "solves only when that set is no longer optimal)",
+    )
 
 
 class ControllerSpec(SpecModel):

@@ -110,8 +110,10 @@ def test_force_weights_shift_the_load_continuously_and_release_it_at_the_switche
         assert inv[sw.foot][near] / total[near] < 2.0 / RELEASE_FORCE_WEIGHT
 
 
-def test_force_weights_split_the_load_as_the_shares() -> None:
-    # minimising W_l f_l² + W_r f_r² with f_l + f_r = F gives f ∝ 1/W
+def test_force_weights_give_the_lighter_foot_share_over_share_plus_half() -> None:
+    # minimising W_l f_l² + W_r f_r² with f_l + f_r = F gives f ∝ 1/W: with the
+    # weights 1/(2 s) (clipped at 1) the lighter foot (share s ≤ ½) carries s/(s + ½)
+    # of the load by regularisation alone — the tasks and contacts decide the rest
     for s in (0.05, 0.2, 0.35, 0.5):
         w_light, w_heavy = force_weight(s), force_weight(1.0 - s)
         assert w_heavy == 1.0
@@ -148,9 +150,12 @@ def test_cart_table_zmp_of_the_reference_stays_in_the_support_polygon(
     plan = walk.plan
     assert plan is not None
     ox, oy = SOLE_BOX_CENTRE
+    # the sole's extent from the robot's own contact geometry (the collision box)
+    corners = program.robot.contact_points("l_foot").points
+    length, width = (float(np.ptp(corners[:, i])) for i in (0, 1))
     feet = {
-        "left": Footprint(0.16, 0.072, (ox, oy)),
-        "right": Footprint(0.16, 0.072, (ox, -oy)),
+        "left": Footprint(length, width, (ox, oy)),
+        "right": Footprint(length, width, (ox, -oy)),
     }
     zmp = sweep["ref"][:, :2] - walk.com_height / GRAVITY * sweep["acc"][:, :2]
     margins = [

@@ -10,13 +10,26 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lqpscen import spec
 from lqpscen.cli import main
+from lqpscen.model import Robot
 from lqpscen.trace.reader import Trace
 
 from .conftest import SCENARIOS  # type: ignore[import-not-found]
 
-MASS = 3.0  # kg, scenarios/box.toml
-G = 9.81
+SCENARIO = spec.load(SCENARIOS / "box.toml")
+_BOX = SCENARIO.world.object("box")
+assert _BOX is not None and _BOX.mass is not None
+MASS = float(_BOX.mass)  # kg
+G = -float(SCENARIO.simulation.gravity[2])
+#: the earliest grasp: the lift event's `after` condition (s)
+AFTER = next(
+    c.after
+    for e in SCENARIO.events
+    if e.grasp and e.when is not None
+    for c in getattr(e.when, "all", [e.when])
+    if hasattr(c, "after")
+)
 CLOSURES = ("l_hand-box.left_handle", "r_hand-box.right_handle")
 
 
@@ -37,7 +50,8 @@ def _grasp_time(trace: Trace) -> float:
 def test_the_grasp_fires_and_is_recorded(box_run: Path) -> None:
     trace = Trace.load(box_run)
     t_grasp = _grasp_time(trace)
-    assert 1.5 - 1e-9 <= t_grasp < 1.7  # the trigger: after 1.5 s and both hands at a handle
+    # the trigger: after AFTER and both hands at their handle, which they are by then
+    assert AFTER - 1e-9 <= t_grasp < AFTER + 0.2
     assert json.loads(trace.metadata["closures"]) == {
         CLOSURES[0]: "l_hand",
         CLOSURES[1]: "r_hand",
@@ -49,8 +63,9 @@ def test_the_grasp_fires_and_is_recorded(box_run: Path) -> None:
 
 
 def test_the_closures_carry_the_box(box_run: Path) -> None:
-    """Before the grasp the closure forces are zero; once the box is off the table the
-    forces the hands apply on it (−f) sum to its weight (plus m a, small here)."""
+    """Once the box is off the table the forces the hands apply on it (−f) sum to its
+    weight (plus m a, small here). (Before the grasp the recorder writes 0 for
+    inactive closures: that part checks the trace layout, not the physics.)"""
     trace = Trace.load(box_run)
     t = trace.time
     t_grasp = _grasp_time(trace)
@@ -59,7 +74,7 @@ def test_the_closures_carry_the_box(box_run: Path) -> None:
     lifted = t > t_grasp + 0.2
     assert lifted.any()
     np.testing.assert_allclose(-fz[lifted], MASS * G, rtol=0.1)
-    # the simulator agrees: nothing but the hands holds the box then (it is off the table)
+    # the simulator lifted it: the box is off the table, so only the hands can hold it
     z = trace.array("object/box/z")
     assert z[-1] - z[0] > 0.01
 
@@ -92,4 +107,5 @@ def test_the_robot_neither_falls_nor_slips(box_run: Path) -> None:
             assert np.linalg.norm(xy - xy[0], axis=1).max() < 5e-3, base
     # the feet carry robot and box once it is lifted
     fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
-    assert np.median(fz[-100:]) == pytest.approx((33.06 + MASS) * G, rel=0.05)
+    robot_mass = Robot.icub().total_mass
+    assert np.median(fz[-100:]) == pytest.approx((robot_mass + MASS) * G, rel=0.05)

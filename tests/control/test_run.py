@@ -84,7 +84,8 @@ def test_stand_summary(stand_run: Path) -> None:
     summary = json.loads((stand_run / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["failure"] is None
     assert summary["sim_time"] == pytest.approx(1.0)
-    assert summary["steps"] == 500
+    dt = spec.load(SCENARIOS / "stand.toml").controller.dt
+    assert summary["steps"] == round(1.0 / dt)
     assert summary["real_time_factor"] > 0
     assert set(summary["timing"]) == {"step_ms", "solve_ms"}
     assert (stand_run / "plots").is_dir() and list((stand_run / "plots").glob("*.png"))
@@ -168,7 +169,10 @@ def test_a_kept_contact_that_carries_nothing_is_lost(write_scenario, tmp_path: P
         "left_foot" in summary["failure"]["message"]
         or "right_foot" in summary["failure"]["message"]
     )
-    assert summary["failure"]["time"] == pytest.approx(0.02, abs=0.005)
+    from lqpscen.control.loop import RunOptions
+
+    lost_after = RunOptions().contact_lost_time
+    assert summary["failure"]["time"] == pytest.approx(lost_after, abs=0.005)
 
 
 def test_ctrl_c_ends_the_run_interrupted_with_its_trace(write_scenario, tmp_path: Path) -> None:

@@ -60,7 +60,9 @@ def test_the_robot_does_not_fall(run: Path, figures: dict[str, Any]) -> None:
     assert trace.array("base/z").min() > 0.5
     # the simulator carries the whole weight on the feet throughout
     fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
-    assert np.median(fz[1:]) == pytest.approx(33.06 * 9.81, rel=0.05)
+    from lqpscen.model import Robot
+
+    assert np.median(fz[1:]) == pytest.approx(Robot.icub().total_mass * 9.81, rel=0.05)
 
 
 def test_zmp_stays_inside_the_support_polygon(figures: dict[str, Any]) -> None:
@@ -106,6 +108,9 @@ def test_the_com_moves_forward_with_the_steps(run: Path) -> None:
     trace = Trace.load(run)
     com = trace.array("com/x")
     right = trace.array("frame/r_sole/x")
-    # the left foot made a half stride (0.1 m), the right a full one (0.2 m): the CoM follows
-    assert com[-1] - com[0] > 0.08
-    assert right[-1] - right[0] == pytest.approx(0.2, abs=0.01)
+    walk = spec.load(WALK_FLAT).tasks["walk"]
+    assert isinstance(walk, sm.WalkTask) and walk.generator is not None
+    stride = walk.generator.stride
+    # the left foot made one stride, the right two by now: the CoM follows
+    assert com[-1] - com[0] > 0.8 * stride
+    assert right[-1] - right[0] == pytest.approx(2 * stride, abs=0.01)

@@ -121,8 +121,10 @@ def test_an_event_moved_by_a_tenth_of_a_second_is_found_at_that_time(
     assert code == 1
     first = min(c["first_beyond"] for c in report["channels"] if c["first_beyond"] is not None)
     assert first == pytest.approx(T_EVENT, abs=0.005)
-    # and the event itself is reported as moved
-    assert report["events"]
+    # and the event itself is reported as moved: A (late) fires it 0.1 s after B
+    [moved] = report["events"]
+    assert moved["a"]["time"] == pytest.approx(T_EVENT + 0.1, abs=1e-9)
+    assert moved["b"]["time"] == pytest.approx(T_EVENT, abs=1e-9)
 
 
 def test_traces_of_different_joint_sets_are_incompatible(
@@ -162,3 +164,17 @@ def test_a_truncated_trace_is_a_clear_error(runs: dict[str, Path], tmp_path: Pat
     assert main(["diff", str(bad), str(runs["a"])]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err
+
+
+def test_an_unreadable_golden_trace_exits_2_and_update_replaces_it(
+    runs: dict[str, Path], tmp_path: Path, capsys
+) -> None:
+    golden = tmp_path / "golden"
+    golden.mkdir()
+    (golden / "a.parquet").write_bytes(b"not a parquet file")
+    scenario = runs["a"].parent / "a.toml"
+    assert main(["golden", str(scenario), "--dir", str(golden), "--duration", "0.1"]) == 2
+    assert "UNREADABLE" in capsys.readouterr().out
+    args = ["golden", str(scenario), "--dir", str(golden), "--duration", "0.1", "--update"]
+    assert main(args) == 0
+    assert main(["golden", str(scenario), "--dir", str(golden)]) == 0

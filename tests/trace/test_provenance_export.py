@@ -72,8 +72,10 @@ def test_export_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     target = tmp_path / "elsewhere" / "x.csv"
     assert main(["export", str(run), "--csv", "--out", str(target)]) == 0
     assert target.read_text().splitlines()[0].startswith("time,q/l_hip_pitch,")
-    assert main(["export", str(run)]) == 2
-    assert "--csv" in capsys.readouterr().err
+    (run / "trace.csv").unlink()
+    assert main(["export", str(run)]) == 0  # CSV is the default format
+    assert (run / "trace.csv").is_file()
+    capsys.readouterr()
     assert main(["export", str(tmp_path / "none"), "--csv"]) == 1
     assert "no such trace file or run directory" in capsys.readouterr().err
 
