@@ -37,8 +37,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from lqpscen import spec
-from lqpscen.compile.program import load_robot
+from lqpscen import api
+from lqpscen.compile.setup import load_robot
 from lqpscen.trace.reader import Trace
 
 FloatArray = NDArray[np.float64]
@@ -128,9 +128,7 @@ def _summary(run: Path) -> dict[str, Any]:
 def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> dict[str, Any]:
     """Every acceptance figure of issue 6 item 3 (see the module docstring)."""
     ta, ts = Trace.load(run_a), Trace.load(run_s)
-    scenario = spec.validate_text(
-        ta.metadata["scenario_text"], ta.metadata.get("scenario_path", "")
-    )
+    scenario = api.validate_text(ta.metadata["scenario_text"], ta.metadata.get("scenario_path", ""))
     robot = load_robot(scenario)
     lift, put = _events(ta)
     lift_s, put_s = _events(ts)

@@ -28,7 +28,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from lqpscen import spec  # noqa: E402
+from lqpscen import api  # noqa: E402
 from lqpscen.control.run import run_scenario  # noqa: E402
 from lqpscen.model import Robot  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
@@ -37,7 +37,7 @@ JOINTS = ("l_shoulder_pitch", "l_shoulder_roll")
 
 
 def run_with_horizon(path: Path, h: float, out: Path) -> Trace:
-    scenario = spec.validate(path)
+    scenario = api.validate(path)
     scenario.controller.joint_limits.horizon = h
     run_scenario(scenario, out, recording=False, plots=False)
     return Trace.load(out)
@@ -52,7 +52,7 @@ def main() -> None:
     args = parser.parse_args()
 
     robot = Robot.icub()
-    scenario = spec.validate(args.scenario)
+    scenario = api.validate(args.scenario)
     overrides = scenario.robot.limits
     limits = {}
     for j in JOINTS:

@@ -24,10 +24,9 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from lqpscen import spec  # noqa: E402
-from lqpscen.compile.walk import build_plan  # noqa: E402
-from lqpscen.spec import models as sm  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
 from lqpscen.walk import FootPose, convex_hull  # noqa: E402
+from lqpscen.walk.behaviour import WalkSpec, build_plan  # noqa: E402
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -42,7 +41,7 @@ def draw(run_dir: Path, out: Path) -> Path:
     name = prov.get("scenario_path") or "walk.toml"
     fmt = "yaml" if name.endswith((".yaml", ".yml")) else "toml"
     scenario = spec.loads(prov["scenario_text"], name, fmt)
-    walks = [(n, w) for n, w in scenario.tasks.items() if isinstance(w, sm.WalkTask)]
+    walks = [(n, w) for n, w in scenario.tasks.items() if isinstance(w, WalkSpec)]
     if not walks:
         raise SystemExit(f"{run_dir}: the run's scenario has no walk task")
     walk_name, walk = walks[0]

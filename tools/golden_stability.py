@@ -22,8 +22,8 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 
-from lqpscen import spec  # noqa: E402
-from lqpscen.control.loop import RunOptions  # noqa: E402
+from lqpscen import api  # noqa: E402
+from lqpscen.control.result import RunOptions  # noqa: E402
 from lqpscen.control.run import compile_scenario, run_scenario  # noqa: E402
 from lqpscen.trace.golden import GoldenResult, check_golden, golden_path  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
@@ -35,7 +35,7 @@ def perturbed_check(path: Path, golden_dir: Path, eps: float, seed: int = 0) -> 
     golden = Trace.load(golden_path(golden_dir, name))
     dt = float(golden.time[1] - golden.time[0])
     duration = float(golden.time[-1] + dt)
-    scenario = spec.validate(path)
+    scenario = api.validate(path)
 
     def compile_perturbed(sc):  # type: ignore[no-untyped-def]
         program = compile_scenario(sc)

@@ -36,9 +36,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lqpscen import spec
-from lqpscen.compile.program import load_robot
+from lqpscen.compile.setup import load_robot
 from lqpscen.spec import models as sm
 from lqpscen.trace.reader import Trace
+from lqpscen.walk.behaviour import WalkSpec
 from lqpscen.walk.support import convex_hull, signed_distance
 
 FloatArray = NDArray[np.float64]
@@ -50,9 +51,9 @@ CONTACT_FORCE = 5.0
 TOUCH_FORCE = 1.0
 
 
-def _walk_of(scenario: sm.Scenario) -> tuple[str, sm.WalkTask]:
+def _walk_of(scenario: sm.Scenario) -> tuple[str, WalkSpec]:
     for name, task in scenario.tasks.items():
-        if isinstance(task, sm.WalkTask):
+        if isinstance(task, WalkSpec):
             return name, task
     raise SystemExit("the run's scenario has no walk task")
 

@@ -25,11 +25,11 @@ def compile_command(
     from rich.console import Console
     from rich.table import Table
 
-    from lqpscen import spec
+    from lqpscen import api
     from lqpscen.compile.inspect import save_qps, snapshot
     from lqpscen.control.run import compile_scenario
 
-    scenario = spec.validate(file)
+    scenario = api.validate(file)
     program = compile_scenario(scenario)
     snap = snapshot(program, at)
     saved = save_qps(snap, save) if save is not None else []

@@ -48,8 +48,8 @@ def golden_command(
     """One line per scenario, and a diff table for each that fails. Exit 0 when every
     scenario is within tolerance, 1 when any is beyond, 2 when any is incompatible or
     has no golden trace (create it with --update)."""
-    from lqpscen import spec
-    from lqpscen.control.loop import RunOptions
+    from lqpscen import api
+    from lqpscen.control.result import RunOptions
     from lqpscen.control.run import run_scenario
     from lqpscen.trace.golden import golden_path, run_golden
     from lqpscen.trace.reader import Trace
@@ -61,7 +61,7 @@ def golden_command(
 
     worst = 0
     for path in scenarios:
-        scenario = spec.validate(path)
+        scenario = api.validate(path)
         name = path.stem
         try:
             stored = _stored_duration(golden_path(directory, name))

@@ -32,14 +32,14 @@ def run_command(
     """Simulate a scenario. Exit codes: 0 ok, 1 invalid scenario, 2 bad command line,
     3 the robot fell or lost a contact, 4 a QP was not solved, 5 non-finite numbers,
     130 interrupted."""
-    from lqpscen import spec
-    from lqpscen.control.loop import RunOptions
+    from lqpscen import api
+    from lqpscen.control.result import RunOptions
     from lqpscen.control.run import default_run_dir, run_scenario
 
     if duration is not None and duration <= 0:
         print(f"error: --duration must be > 0 s, got {duration}", file=sys.stderr)
         return 2
-    scenario = spec.validate(file)
+    scenario = api.validate(file)
     out_dir = out if out is not None else default_run_dir(scenario)
     total = (
         scenario.scenario.duration

@@ -19,7 +19,7 @@ from lqpscen.errors import Diagnostic, SpecError
 
 def validate_files(files: list[str]) -> list[tuple[str, list[Diagnostic]]]:
     """(path, diagnostics) per file; an empty list means valid."""
-    from lqpscen.spec import validate
+    from lqpscen.api import validate
 
     results: list[tuple[str, list[Diagnostic]]] = []
     for f in files:

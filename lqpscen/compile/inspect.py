@@ -14,10 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from lqpscen.compile.program import FiredEvent, Program, WorldState
-from lqpscen.compile.references import rpy_matrix
+from lqpscen.compile.command import FiredEvent
+from lqpscen.compile.program import Program
 from lqpscen.qp.controller import Controller, Solution
 from lqpscen.solve import QP
+from lqpscen.tasks import Observation
+from lqpscen.tasks.targets import rpy_matrix
 
 
 @dataclass(frozen=True)
@@ -77,7 +79,7 @@ def snapshot(program: Program, t: float) -> Snapshot:
     robot.update(state)
     zero = np.zeros(3)
     program.observe(
-        WorldState(
+        Observation(
             objects={
                 o.name: (np.asarray(o.pose.position, float), rpy_matrix(o.pose.rpy), zero, zero)
                 for o in program.scenario.world.objects
@@ -91,37 +93,35 @@ def snapshot(program: Program, t: float) -> Snapshot:
         fired += program.fire_events(te)
     fired += program.fire_events(t)
     controller = Controller(
-        robot,
-        [c.spec for c in program.contacts.values()],
-        program.closure_specs,
-        settings=program.settings,
+        robot, program.contact_specs, program.closure_specs, settings=program.settings
     )
-    levels, terms = program.levels(t)
-    program.sync_contacts(controller, t)
+    command = program.command(t, tuple(fired))
     by_level: dict[int, list[TaskLine]] = {}
-    for slot in program.tasks.values():
-        term = terms.get(slot.name)
-        if term is None:
+    for name, status in command.tasks.items():
+        slot = program.tasks[name]
+        if status.term is None or status.weight <= 0.0:
             continue
-        w = slot.weight.value(t)
-        if w <= 0.0:
-            continue
-        level = 0 if program.mode == "weighted" else slot.level
+        level = 0 if program.mode == "weighted" else status.level
         by_level.setdefault(level, []).append(
             TaskLine(
-                slot.name,
+                name,
                 slot.kind,
-                slot.level,
-                w,
-                slot.stiffness.value(t),
-                int(term.J.shape[0]),
-                float(np.linalg.norm(term.error)),
+                status.level,
+                status.weight,
+                slot.task.kp,
+                int(status.term.J.shape[0]),
+                float(np.linalg.norm(status.term.error)),
             )
         )
-    # the same grouping as Program.levels: the task names go into each QP's meta
-    lines = [by_level[k] for k in sorted(by_level)] if any(levels) else []
-    names = [[line.name for line in level] for level in lines] if lines else None
-    solution = controller.solve(state, levels, names=names, meta={"t": t})
+    lines = [by_level[k] for k in sorted(by_level)] if any(command.levels) else []
+    for name, cmd in command.contacts.items():
+        controller.set_contact(name, active=cmd.active, weight=cmd.weight)
+    for name, cl in command.closures.items():
+        if cl.offset_a is not None:
+            program.closures[name].spec.offset_a = cl.offset_a
+        controller.set_closure(name, active=cl.active)
+    names = [list(n) for n in command.level_names] if lines else None
+    solution = controller.solve(state, command.levels, names=names, meta={"t": t})
     s = program.settings
     constraints = ["equation of motion (eq. 1, base rows)"]
     if s.torque_limits:
@@ -130,19 +130,19 @@ def snapshot(program: Program, t: float) -> Snapshot:
         constraints.append(f"joint position limits, horizon h = {s.horizon:g} s (eq. 3)")
     if s.velocity_limits:
         constraints.append(f"joint velocity limits, dt = {s.dt:g} s (eq. 4)")
-    active = [n for n, c in program.contacts.items() if c.active]
+    active = [n for n, c in command.contacts.items() if c.active]
     if active:
         constraints.append(f"point contacts + friction cones (eqs. 5-6): {', '.join(active)}")
-    held = [n for n, c in program.closures.items() if c.spec.active]
+    held = [n for n, c in command.closures.items() if c.active]
     if held:
         constraints.append(f"loop closures (eq. 8): {', '.join(held)}")
     return Snapshot(
         t=t,
         mode=program.mode,
         levels=lines,
-        inactive_tasks=[n for n in program.tasks if n not in terms],
+        inactive_tasks=[n for n, st in command.tasks.items() if st.term is None],
         active_contacts=active,
-        inactive_contacts=[n for n, c in program.contacts.items() if not c.active],
+        inactive_contacts=[n for n, c in command.contacts.items() if not c.active],
         constraints=constraints,
         events=fired,
         solution=solution,

@@ -3,132 +3,49 @@
 Each control step (period ``controller.dt``):
 
 1. read the simulator's state and contacts; ``robot.update(state)``;
-2. give the program what was measured (objects, contact forces), fire events;
-3. evaluate the tasks by level, push contact activations into the controller,
-   solve the QP(s) → τ;
+2. the program's :class:`~lqpscen.compile.command.StepCommand` for what was measured
+   (objects, contact forces): events fired, levels, contacts, grasps;
+3. execute its simulator actions; solve the QP(s) → τ;
 4. record one trace row (state, τ, CoM, ZMP, forces, tasks, solver);
 5. hold τ over ``controller.dt / simulation.dt`` simulator steps.
 
 The run ends at the scenario's duration, or early on a failure: the robot
 falls (base below :attr:`RunOptions.fall_height` or a kept contact carries no
-force for :attr:`RunOptions.contact_lost_time`), a QP is not solved for more
-than :attr:`RunOptions.max_held_steps` consecutive steps (the last good torques
-are held meanwhile), a number is not finite, or the user interrupts (Ctrl-C /
-SIGTERM). In every case the trace up to that point is written.
+force for :attr:`RunOptions.contact_lost_time`, :mod:`lqpscen.control.failures`),
+a QP is not solved for more than :attr:`RunOptions.max_held_steps` consecutive
+steps (the last good torques are held meanwhile), a number is not finite, the
+user interrupts (Ctrl-C / SIGTERM), or an unexpected exception is raised
+(``internal``: its traceback is kept in :attr:`RunResult.traceback`). In every
+case the trace holds every step completed until then.
 """
 
 from __future__ import annotations
 
-import json
-import math
 import signal
-import statistics
 import time
+import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
-from pathlib import Path
 from types import FrameType
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lqpscen.compile.program import FiredEvent, Program, SimAction, WorldState
+from lqpscen.compile.command import SimAction, StepCommand
+from lqpscen.compile.program import Program
+from lqpscen.control.failures import FailureChecks
+from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.errors import SolverError
 from lqpscen.model import Robot, State
 from lqpscen.qp.controller import Controller, Solution
 from lqpscen.sim.protocol import Simulator
 from lqpscen.sim.world import GROUND_NAME, ContactSample
+from lqpscen.tasks import Observation
 from lqpscen.trace import columns as C
 from lqpscen.trace.writer import TraceWriter
 from lqpscen.walk.support import zmp_from_point_forces
 
 FloatArray = NDArray[np.float64]
-
-#: ``summary.json`` failure kinds, and the CLI exit code of each (README).
-FAILURE_EXIT_CODES: dict[str, int] = {
-    "fall": 3,
-    "contact_lost": 3,
-    "solver": 4,
-    "non_finite": 5,
-    "interrupted": 130,
-}
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """Limits of a run. ``duration`` cuts the scenario short (s); ``fall_height``:
-    the run fails when the base is lower than this above the ground (m);
-    ``contact_lost_time``: an active contact whose body the simulator sees carry
-    less than ``contact_lost_force`` (N) for this long (s) means the robot fell
-    or tipped; ``max_held_steps``: consecutive unsolved steps during which the
-    last good torques are held before the run stops."""
-
-    duration: float | None = None
-    fall_height: float = 0.25
-    contact_lost_time: float = 0.02
-    contact_lost_force: float = 1.0
-    max_held_steps: int = 5
-
-
-@dataclass(frozen=True)
-class Failure:
-    """Why a run stopped early: ``kind`` (a key of :data:`FAILURE_EXIT_CODES`), when
-    (simulated s), and a message naming the cause."""
-
-    kind: str
-    time: float
-    message: str
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"kind": self.kind, "time": self.time, "message": self.message}
-
-
-@dataclass
-class RunResult:
-    """What a run did (``summary.json`` is :meth:`summary`)."""
-
-    scenario: str
-    status: str  # ok | failed | interrupted
-    failure: Failure | None
-    sim_time: float
-    wall_time: float
-    steps: int
-    step_ms: list[float] = field(default_factory=list)
-    solve_ms: list[float] = field(default_factory=list)
-    events: list[FiredEvent] = field(default_factory=list)
-
-    @property
-    def real_time_factor(self) -> float:
-        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
-
-    @property
-    def exit_code(self) -> int:
-        return 0 if self.failure is None else FAILURE_EXIT_CODES[self.failure.kind]
-
-    def summary(self) -> dict[str, Any]:
-        def stats(xs: list[float]) -> dict[str, float]:
-            if not xs:
-                return {"median": math.nan, "p95": math.nan}
-            return {
-                "median": statistics.median(xs),
-                "p95": float(np.percentile(np.asarray(xs), 95)),
-            }
-
-        return {
-            "scenario": self.scenario,
-            "status": self.status,
-            "failure": None if self.failure is None else self.failure.as_dict(),
-            "sim_time": self.sim_time,
-            "wall_time": self.wall_time,
-            "real_time_factor": self.real_time_factor,
-            "steps": self.steps,
-            "timing": {"step_ms": stats(self.step_ms), "solve_ms": stats(self.solve_ms)},
-            "events": [
-                {"time": e.time, "event": e.name, "actions": list(e.actions)} for e in self.events
-            ],
-        }
 
 
 class _Interrupted(Exception):
@@ -231,21 +148,26 @@ class ControlLoop:
         self.sim = simulator
         self.options = options if options is not None else RunOptions()
         self.controller = Controller(
-            self.robot,
-            [c.spec for c in program.contacts.values()],
-            program.closure_specs,
-            settings=program.settings,
+            self.robot, program.contact_specs, program.closure_specs, settings=program.settings
         )
         self.layout = TraceLayout(program)
         self.writer = writer_factory(self.layout.columns)
         self._body_of_contact = {n: c.body for n, c in program.contacts.items()}
         self._ground = program.scenario.simulation.ground.height
-        self._lost_since: dict[str, float] = {}
+        self.checks = FailureChecks(
+            self.options,
+            floating_base=self.robot.floating_base,
+            ground_height=self._ground,
+            bodies=self._body_of_contact,
+        )
         self._last_quat: dict[str, FloatArray] = {}
 
     # ------------------------------------------------------------------ run
     def run(self, progress: Callable[[float, float], None] | None = None) -> RunResult:
-        """Simulate until the duration or a failure; the trace is in ``self.writer``."""
+        """Simulate until the duration or a failure; the trace is in ``self.writer``.
+
+        Every step completed is in the trace whatever stops the run; an exception that
+        is not one of the run's failures ends it as ``internal`` with its traceback."""
         program, opts = self.program, self.options
         duration = (
             program.duration if opts.duration is None else min(opts.duration, program.duration)
@@ -257,7 +179,7 @@ class ControlLoop:
         last_tau = np.zeros(self.robot.na)
         held = 0
         wall0 = time.perf_counter()
-        step = 0
+        t = 0.0
         try:
             with _interruptible():
                 for step in range(n_steps):
@@ -270,21 +192,17 @@ class ControlLoop:
                         )
                         break
                     contacts = self.sim.contacts()
-                    # objects first: their measured state completes the model's state
-                    program.observe(self._world(contacts))
-                    self.robot.update(state)
-                    fired = program.fire_events(t)
-                    for ev in fired:
+                    observation = self._observe(contacts)
+                    command = program.step(t, state, observation)
+                    for ev in command.events:
                         self.writer.add_event(ev.time, ev.name, list(ev.actions))
-                        for action in ev.sim_actions:
-                            self._execute(action)
-                    result.events.extend(fired)
-                    levels, terms = program.levels(t)
-                    program.sync_contacts(self.controller, t)
+                    for action in command.sim_actions:
+                        self._execute(action)
+                    result.events.extend(command.events)
                     solution: Solution | None = None
                     status = 0
                     try:
-                        solution = self.controller.solve(state, levels)
+                        solution = self._solve(state, command)
                         tau = solution.tau
                         if not np.all(np.isfinite(tau)):
                             result.failure = Failure(
@@ -305,9 +223,9 @@ class ControlLoop:
                             )
                             break
                         tau = last_tau
-                    failure = self._check_fall(state, contacts, t)
+                    failure = self.checks.check(t, state, command.contacts, observation.contact_fz)
                     self.sim.set_torques(tau)
-                    self._record(t, state, tau, solution, terms, contacts, status)
+                    self._record(t, state, tau, solution, command, contacts, status)
                     self.sim.step(program.substeps)
                     step_ms = (time.perf_counter() - t_step) * 1e3
                     self.layout.row[self.layout.index["step_ms"]] = step_ms
@@ -326,10 +244,29 @@ class ControlLoop:
             result.failure = Failure(
                 "interrupted", result.sim_time, f"interrupted by {exc} at t={result.sim_time:.3f} s"
             )
+        except Exception as exc:  # a defect: end the run as 'internal', keeping its trace
+            result.failure = Failure(
+                "internal",
+                t,
+                f"internal error at t={t:.3f} s: {type(exc).__name__}: {exc} "
+                "(the traceback is in the run directory's traceback.txt)",
+            )
+            result.traceback = traceback.format_exc()
         result.wall_time = time.perf_counter() - wall0
         if result.failure is not None:
             result.status = "interrupted" if result.failure.kind == "interrupted" else "failed"
         return result
+
+    def _solve(self, state: State, command: StepCommand) -> Solution:
+        """The controller's solution for the step's levels, contacts and closures."""
+        for name, cmd in command.contacts.items():
+            self.controller.set_contact(name, active=cmd.active, weight=cmd.weight)
+        for name, cl in command.closures.items():
+            spec = self.program.closures[name].spec
+            if cl.offset_a is not None:
+                spec.offset_a = cl.offset_a
+            self.controller.set_closure(name, active=cl.active)
+        return self.controller.solve(state, command.levels)
 
     # ------------------------------------------------------------------ pieces
     def _execute(self, action: SimAction) -> None:
@@ -365,7 +302,7 @@ class ControlLoop:
         self._last_quat[key] = out
         return out
 
-    def _world(self, contacts: list[ContactSample]) -> WorldState:
+    def _observe(self, contacts: list[ContactSample]) -> Observation:
         objects = {}
         for name in self.layout.objects:
             p, quat = self.sim.object_pose(name)
@@ -377,32 +314,7 @@ class ControlLoop:
             for name, body in self._body_of_contact.items():
                 if c.body == body:
                     fz[name] += float(c.force[2])
-        return WorldState(objects=objects, contact_fz=fz)
-
-    def _check_fall(self, state: State, contacts: list[ContactSample], t: float) -> Failure | None:
-        opts = self.options
-        if self.robot.floating_base and state.q[2] - self._ground < opts.fall_height:
-            return Failure(
-                "fall",
-                t,
-                f"the robot fell: base height {state.q[2] - self._ground:.3f} m above the ground "
-                f"at t={t:.3f} s (threshold {opts.fall_height} m)",
-            )
-        world = self.program.world
-        for name, slot in self.program.contacts.items():
-            kept = slot.active and slot.deactivate_at is None and slot.weight.value(t) <= 1.0
-            if not kept or world.contact_fz.get(name, 0.0) >= opts.contact_lost_force:
-                self._lost_since.pop(name, None)
-                continue
-            since = self._lost_since.setdefault(name, t)
-            if t - since >= opts.contact_lost_time:
-                return Failure(
-                    "contact_lost",
-                    t,
-                    f"contact '{name}' (body {slot.body}) carries no force since "
-                    f"t={since:.3f} s although the scenario keeps it: the robot tipped or fell",
-                )
-        return None
+        return Observation(objects=objects, contact_fz=fz)
 
     def _record(
         self,
@@ -410,11 +322,12 @@ class ControlLoop:
         state: State,
         tau: FloatArray,
         solution: Solution | None,
-        terms: dict[str, Any],
+        command: StepCommand,
         contacts: list[ContactSample],
         status: int,
     ) -> None:
         L, robot, program = self.layout, self.robot, self.program
+        observation = program.observation
         row = L.row
         row[0] = t
         row[L.q_slice] = robot.joint_positions(state)
@@ -432,23 +345,22 @@ class ControlLoop:
         i = L.index["zmp/x"]
         row[i : i + 2] = (np.nan, np.nan) if zmp is None else zmp
         for name in L.tasks:
-            slot = program.tasks[name]
-            term = terms.get(name)
+            task = command.tasks[name]
             i = L.index[f"task/{name}/error"]
-            row[i] = np.nan if term is None else float(np.linalg.norm(term.error))
-            row[i + 1] = slot.weight.value(t) if slot.active else 0.0
-            row[i + 2] = slot.level
+            row[i] = np.nan if task.term is None else float(np.linalg.norm(task.term.error))
+            row[i + 1] = task.weight
+            row[i + 2] = task.level
         for f in L.frames:
             L.set3(f"frame/{f}", robot.frame_pose(f).translation)
         for o in L.objects:
-            p, R, _, _ = program.world.objects[o]
+            p, R, _, _ = observation.objects[o]
             i = L.index[f"object/{o}/x"]
             row[i : i + 3] = p
             row[i + 3 : i + 7] = self._continuous(o, _quat_of(R))
         for name, cslot in program.contacts.items():
             i = L.index[f"contact/{name}/active"]
-            row[i] = 1.0 if cslot.active else 0.0
-            row[i + 1] = program.world.contact_fz.get(name, 0.0)
+            row[i] = 1.0 if command.contacts[name].active else 0.0
+            row[i + 1] = observation.contact_fz.get(name, 0.0)
             pts = robot.points_kinematics(cslot.spec.frame, cslot.spec.points).positions
             k = len(pts)
             row[i + 2 : i + 2 + 3 * k] = pts.reshape(-1)
@@ -468,17 +380,10 @@ class ControlLoop:
             i = L.index[f"closure/{name}/x"]
             row[i : i + 3] = (
                 solution.closure_forces[name][:3]
-                if solution is not None and program.closures[name].spec.active
+                if solution is not None and command.closures[name].active
                 else 0.0
             )
         i = L.index["solver/status"]
         row[i] = status
         row[i + 1] = solution.iterations if solution is not None else np.nan
         row[i + 2] = solution.solve_ms if solution is not None else np.nan
-
-
-def write_summary(result: RunResult, path: Path) -> None:
-    """``summary.json``, written atomically."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
-    tmp.replace(path)

@@ -14,10 +14,12 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
-from lqpscen.compile.program import Program, load_robot
-from lqpscen.compile.references import rpy_matrix
-from lqpscen.control.loop import ControlLoop, RunOptions, RunResult, write_summary
+from lqpscen.compile.program import Program
+from lqpscen.compile.setup import load_robot, object_shape, quat_xyzw
+from lqpscen.control.loop import ControlLoop
+from lqpscen.control.result import RunOptions, RunResult, write_summary
 from lqpscen.spec import models as sm
+from lqpscen.tasks.targets import rpy_matrix
 
 
 @dataclass(frozen=True)
@@ -41,7 +43,6 @@ def compile_scenario(scenario: sm.Scenario) -> Program:
 
 def sim_objects(scenario: sm.Scenario) -> list[object]:
     """The scenario's world objects as the simulator's dataclasses."""
-    from lqpscen.compile.program import object_shape, quat_xyzw
     from lqpscen.sim.world import WorldObject
 
     out: list[object] = []
@@ -164,8 +165,16 @@ def write_run_directory(
             loop.program.robot.urdf_path,
             list(default_package_dirs().values()),
         )
+    if result.traceback is not None:
+        _write_atomic(out_dir / "traceback.txt", result.traceback)
     write_summary(result, summary_path)
     return RunOutput(result, out_dir, trace_path, summary_path, rec_path, plot_files)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
 
 
 def task_joints(program: Program) -> list[str]:

@@ -5,36 +5,22 @@ Public API::
 
     load(path) -> Scenario              # structure only; raises SpecError
     loads(text, path_name, fmt) -> Scenario
-    validate(path) -> Scenario          # load + semantic checks against the robot
     dumps(scenario, fmt="toml") -> str  # the model back to a document
+
+Checks against the robot need its model: :func:`lqpscen.api.validate`.
 
 ``Scenario.source`` keeps the path, raw text and format for provenance.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 from lqpscen.spec.loader import load, loads
 from lqpscen.spec.models import Scenario
 from lqpscen.spec.source import Format
 
-__all__ = ["Scenario", "dumps", "load", "loads", "to_data", "validate", "validate_text"]
-
-
-def validate(path: str | Path, fmt: Format | None = None) -> Scenario:
-    """Load ``path`` and check it against its robot; raises SpecError with every diagnostic."""
-    from lqpscen.spec.semantic import validate_scenario
-
-    return validate_scenario(load(path, fmt))
-
-
-def validate_text(text: str, path_name: str = "<string>", fmt: Format = "toml") -> Scenario:
-    """:func:`validate` for text."""
-    from lqpscen.spec.semantic import validate_scenario
-
-    return validate_scenario(loads(text, path_name, fmt))
+__all__ = ["Scenario", "dumps", "load", "loads", "to_data"]
 
 
 def to_data(scenario: Scenario) -> dict[str, Any]:

@@ -19,6 +19,7 @@ from typing import Any, Union
 from pydantic import BaseModel, ValidationError
 
 from lqpscen.errors import Diagnostic, SpecError, did_you_mean
+from lqpscen.spec import kinds as kinds_registry
 from lqpscen.spec import models
 from lqpscen.spec.source import Document, Format, Key, detect_format, parse, read_text
 
@@ -199,8 +200,9 @@ def _message(err: Any, path: Key, root: Any = None, prefix: Key = ()) -> tuple[s
         return f"{where}: unknown value {shown}{hint}; valid: {', '.join(valid)}", False
     if typ in ("union_tag_not_found", "union_tag_invalid"):
         fn = _discriminator_of(_type_at(loc, root))
-        if fn is models._task_tag:
-            kinds = ", ".join(models.TASK_KINDS)
+        if fn is kinds_registry.task_tag:
+            names = list(kinds_registry.task_kinds())
+            kinds = ", ".join(names)
             if not isinstance(inp, dict):
                 return f"{where}: expected a table, got {describe(inp)}", False
             if "kind" not in inp:
@@ -208,7 +210,7 @@ def _message(err: Any, path: Key, root: Any = None, prefix: Key = ()) -> tuple[s
             kind = inp["kind"]
             if not isinstance(kind, str):
                 return f"{where}.kind: expected a string, got {describe(kind)}", (*path, "kind")
-            hint = did_you_mean(kind, models.TASK_KINDS)
+            hint = did_you_mean(kind, names)
             msg = f"{where}.kind: unknown task kind '{kind}'{hint}; valid: {kinds}"
             return msg, (*path, "kind")
         if fn is models._cond_tag:
@@ -320,6 +322,7 @@ def from_document(doc: Document) -> models.Scenario:
                 )
             ]
         )
+    kinds_registry.ensure_language()
     try:
         scenario = models.Scenario.model_validate(doc.data)
     except ValidationError as exc:

@@ -454,11 +454,24 @@ PostureRef, _POSTURE = _make_refs(dict[str, float], "rad by joint name", "Postur
 
 # --------------------------------------------------------------------------- tasks
 
+#: The reference union of each value kind a task target may have
+#: (:data:`lqpscen.spec.kinds.VALUE_KINDS`).
+REFERENCE_UNIONS: dict[str, Any] = {
+    "position": PositionRef,
+    "orientation": OrientationRef,
+    "joint": JointRef,
+    "posture": PostureRef,
+}
 
-class TaskBase(SpecModel):
-    """Common to every task: the task controller of paper eq. 11,
-    ``v̇des = v̇ref + Kp·err_p + Kd·err_d``, and the cost ``weight·‖v̇des − (J q̈ + J̇ q̇)‖²``."""
 
+class TaskSpec(SpecModel):
+    """Common to every task kind: the task controller of paper eq. 11,
+    ``v̇des = v̇ref + Kp·err_p + Kd·err_d``, and the cost ``weight·‖v̇des − (J q̈ + J̇ q̇)‖²``.
+
+    Each kind derives its language model from this class, adding its ``kind`` literal
+    and its own keys, in its own module (:mod:`lqpscen.spec.kinds`)."""
+
+    kind: str = Field(description="task kind")
     level: int = Field(
         default=0, ge=0, description="priority level, 0 = highest (hierarchical mode)"
     )
@@ -469,203 +482,6 @@ class TaskBase(SpecModel):
     )
     active: bool = Field(default=True, description="active at t = 0")
 
-
-class PostureTask(TaskBase):
-    """Joint-space posture: ``err_p = q_ref − q`` on the listed joints (all actuated joints
-    when omitted); the reference defaults to the initial posture (rad)."""
-
-    kind: Literal["posture"] = Field(default="posture", description="task kind")
-    joints: list[str] | None = Field(default=None, description="controlled joints; omitted: all")
-    position: PostureRef | None = Field(  # type: ignore[valid-type]
-        None,
-        description="joint targets by name (rad); unlisted joints keep the initial posture",
-    )
-
-
-class JointTask(TaskBase):
-    """One joint: ``err_p = q_ref − q`` (rad)."""
-
-    kind: Literal["joint"] = Field(default="joint", description="task kind")
-    joint: str = Field(description="controlled joint")
-    position: JointRef | None = Field(  # type: ignore[valid-type]
-        None, description="reference (rad); omitted: the initial position"
-    )
-
-
-class FrameTask(TaskBase):
-    """A robot frame's position (m, world axes) and/or orientation; the orientation error
-    is the imaginary part of the error quaternion (paper §3.2). Axis masks select rows."""
-
-    kind: Literal["frame"] = Field(default="frame", description="task kind")
-    frame: str = Field(description="controlled robot frame")
-    position: PositionRef | None = Field(default=None, description="position reference (m)")  # type: ignore[valid-type]
-    orientation: OrientationRef | None = Field(  # type: ignore[valid-type]
-        None, description="orientation reference, roll-pitch-yaw (rad) or a frame to align with"
-    )
-    position_axes: Axes = "xyz"
-    orientation_axes: Axes = "xyz"
-
-    @model_validator(mode="after")
-    def _something(self) -> FrameTask:
-        if self.position is None and self.orientation is None:
-            raise ValueError("a frame task needs 'position', 'orientation' or both")
-        return self
-
-
-class ComTask(TaskBase):
-    """The centre of mass: ``err_p = c_ref − c`` (m, world axes)."""
-
-    kind: Literal["com"] = Field(default="com", description="task kind")
-    position: PositionRef | None = Field(  # type: ignore[valid-type]
-        None, description="reference (m); omitted: the initial CoM"
-    )
-    axes: Axes = "xyz"
-
-
-class Footstep(SpecModel):
-    """Where and when one foot lands."""
-
-    foot: Literal["left", "right"] = Field(description="which foot")
-    position: Vec2 = Field(description="sole centre [x, y] on the ground (m)")
-    yaw: float = Field(default=0.0, description="sole heading (rad)")
-    time: float | None = Field(
-        default=None,
-        ge=0,
-        description="touch-down time since the first step started (s); omitted: one "
-        "step_duration after the previous touch-down",
-    )
-
-
-class StepGenerator(SpecModel):
-    """Straight-line footsteps: ``steps`` footsteps alternating from ``first``, each
-    ``stride`` ahead of the previous one; the last brings the feet side by side."""
-
-    steps: int = Field(ge=1, description="number of footsteps, the closing one included (-)")
-    stride: float = Field(description="forward distance between consecutive footsteps (m)")
-    step_width: float | None = Field(
-        default=None,
-        gt=0,
-        description="lateral distance between the feet (m); omitted: initial width",
-    )
-    first: Literal["left", "right"] = Field(default="left", description="foot that steps first")
-
-
-class PreviewSettings(SpecModel):
-    """ZMP preview control (Kajita et al. 2003, cart-table model): minimises
-    ``Σ qe·(p_ref − p)² + r·u²`` over the horizon, u the CoM jerk."""
-
-    horizon: float = Field(default=1.6, gt=0, description="preview horizon (s)")
-    qe: float = Field(default=1.0, gt=0, description="ZMP tracking weight Qe (1/m²)")
-    r: float = Field(default=1e-6, gt=0, description="jerk weight R (s⁶/m²)")
-
-
-class FootSpec(SpecModel):
-    """A foot: its sole frame and the contact that carries it."""
-
-    frame: str = Field(description="sole frame")
-    contact: str = Field(description="name of the contact of this foot")
-
-
-class Feet(SpecModel):
-    """Both feet."""
-
-    left: FootSpec = Field(
-        default_factory=lambda: FootSpec(frame="l_sole", contact="left_foot"),
-        description="left foot (default: frame l_sole, contact left_foot)",
-    )
-    right: FootSpec = Field(
-        default_factory=lambda: FootSpec(frame="r_sole", contact="right_foot"),
-        description="right foot (default: frame r_sole, contact right_foot)",
-    )
-
-
-class SwingSettings(SpecModel):
-    """Swing-foot frame tasks the walk creates (smooth lift, travel, touch-down)."""
-
-    height: float = Field(default=0.03, gt=0, description="swing apex height above the ground (m)")
-    level: int = Field(default=0, ge=0, description="priority level of the swing-foot tasks")
-    weight: float = Field(default=1.0, ge=0, description="weight of the swing-foot tasks (-)")
-    stiffness: float = Field(default=200.0, ge=0, description="Kp of the swing-foot tasks (1/s²)")
-    contact_ramp: float = Field(
-        default=0.05,
-        ge=0,
-        description="force-weight ramp before lift-off and after touch-down (s)",
-    )
-
-
-class WalkTask(TaskBase):
-    """ZMP preview control driving the CoM along a footstep plan, with swing-foot
-    tasks and contact switches that follow the plan.
-
-    Timing: the first step begins ``start`` seconds after the task's activation; step k
-    (1-based) is ``double_support`` seconds with both feet down, then the swing, and
-    touches down at ``k·step_duration`` after the first step began (explicit footsteps
-    may give their own touch-down ``time``). The ZMP reference moves to the stance foot
-    during each double support (Kajita et al. 2003)."""
-
-    kind: Literal["walk"] = Field(default="walk", description="task kind")
-    footsteps: list[Footstep] | None = Field(
-        default=None, min_length=1, description="explicit plan"
-    )
-    generator: StepGenerator | None = Field(default=None, description="generated plan")
-    start: float = Field(
-        default=0.0,
-        ge=0,
-        description="delay from activation to the first step (s); the ZMP reference stays "
-        "between the feet until then while the preview already sees the plan",
-    )
-    step_duration: float = Field(
-        default=0.8, gt=0, description="duration of one step: double support, then swing (s)"
-    )
-    double_support: float = Field(
-        default=0.2, ge=0, description="double-support part of a step (s)"
-    )
-    com_height: float | None = Field(
-        default=None,
-        gt=0,
-        description="cart-table CoM height (m); omitted: the CoM height at activation",
-    )
-    preview: PreviewSettings = Field(
-        default_factory=PreviewSettings, description="ZMP preview controller"
-    )
-    swing: SwingSettings = Field(default_factory=SwingSettings, description="swing-foot tasks")
-    feet: Feet = Field(default_factory=Feet, description="sole frames and contacts")
-
-    @model_validator(mode="after")
-    def _one_plan(self) -> WalkTask:
-        if (self.footsteps is None) == (self.generator is None):
-            raise ValueError("a walk task needs exactly one of 'footsteps' or 'generator'")
-        if self.double_support >= self.step_duration:
-            raise ValueError(
-                f"double_support ({self.double_support} s) must be shorter than "
-                f"step_duration ({self.step_duration} s)"
-            )
-        return self
-
-
-TASK_KINDS: tuple[str, ...] = ("posture", "joint", "frame", "com", "walk")
-
-
-def _task_tag(v: Any) -> str | None:
-    kind = v.get("kind") if isinstance(v, dict) else getattr(v, "kind", None)
-    return f"kind={kind}" if kind in TASK_KINDS else None
-
-
-Task = Annotated[
-    Annotated[PostureTask, Tag("kind=posture")]
-    | Annotated[JointTask, Tag("kind=joint")]
-    | Annotated[FrameTask, Tag("kind=frame")]
-    | Annotated[ComTask, Tag("kind=com")]
-    | Annotated[WalkTask, Tag("kind=walk")],
-    Discriminator(_task_tag),
-]
-TASK_CLASSES: dict[str, type[TaskBase]] = {
-    "posture": PostureTask,
-    "joint": JointTask,
-    "frame": FrameTask,
-    "com": ComTask,
-    "walk": WalkTask,
-}
 
 # --------------------------------------------------------------------------- conditions
 
@@ -784,12 +600,14 @@ SwitchItem = Annotated[
 ]
 
 
-class TargetChange(SpecModel):
-    """New references of a task (the same forms as in the task: fixed, attached,
-    trajectory, waypoints); checked against the task's kind."""
-
-    position: Any = Field(default=None, description="new position reference (task units)")
-    orientation: Any = Field(default=None, description="new orientation reference (frame tasks)")
+TargetChange = Annotated[
+    dict[str, Any],
+    Field(
+        description="new references by target field of the task's kind (e.g. 'position', "
+        "'orientation'), in the same forms as in the task: fixed, attached, trajectory, "
+        "waypoints; checked against the kind"
+    ),
+]
 
 
 class Grasp(SpecModel):
@@ -862,7 +680,12 @@ class SourceInfo(BaseModel):
 
 
 class Scenario(SpecModel):
-    """A whole scenario: robot, controller, simulation, world, contacts, tasks, events."""
+    """A whole scenario: robot, controller, simulation, world, contacts, tasks, events.
+
+    The model is completed once every task kind is registered
+    (:func:`lqpscen.spec.kinds.ensure_language`; the loader calls it)."""
+
+    model_config = ConfigDict(**SpecModel.model_config, defer_build=True)
 
     scenario: ScenarioInfo
     robot: RobotSpec = Field(default_factory=RobotSpec)  # type: ignore[arg-type]
@@ -870,7 +693,10 @@ class Scenario(SpecModel):
     simulation: SimulationSpec = Field(default_factory=SimulationSpec)  # type: ignore[arg-type]
     world: World = Field(default_factory=World)  # type: ignore[arg-type]
     contacts: dict[Name, Contact] = Field(default_factory=dict, description="contacts by name")
-    tasks: dict[Name, Task] = Field(default_factory=dict, description="tasks by name")  # type: ignore[valid-type]
+    # the union of the registered kinds' specs, completed by lqpscen.spec.kinds.ensure_language
+    tasks: dict[Name, TaskSpecUnion] = Field(  # type: ignore[name-defined]  # noqa: F821
+        default_factory=dict, description="tasks by name"
+    )
     events: list[Event] = Field(default_factory=list, description="events, in any order")
 
     _source: SourceInfo | None = PrivateAttr(None)

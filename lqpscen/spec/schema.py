@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from lqpscen.spec import models
+from lqpscen.spec import kinds, models
 
 SCHEMA_DIALECT = "http://json-schema.org/draft-07/schema#"
 SCHEMA_ID = "https://lqpscen.invalid/schemas/scenario.schema.json"
@@ -30,11 +30,14 @@ def _refs(node: dict[str, Any]) -> list[str]:
     return [m.get("$ref", "").rsplit("/", 1)[-1] for m in node.get("oneOf", [])]
 
 
+def _kind_specs() -> dict[str, str]:
+    """The registered kinds by the schema name of their spec."""
+    return {k.spec.__name__: k.name for k in kinds.task_kinds().values()}
+
+
 def _task_union(refs: list[str]) -> dict[str, Any]:
-    by_kind = {}
-    for ref in refs:
-        cls = getattr(models, ref)
-        by_kind[cls.model_fields["kind"].default] = ref
+    names = _kind_specs()
+    by_kind = {names[ref]: ref for ref in refs}
     return {
         "type": "object",
         "required": ["kind"],
@@ -99,7 +102,7 @@ def _rewrite(node: Any) -> Any:
     if "oneOf" in out:
         refs = _refs(out)
         rest = {k: v for k, v in out.items() if k != "oneOf"}
-        if refs and all(r.endswith("Task") for r in refs):
+        if refs and all(r in _kind_specs() for r in refs):
             return {**rest, **_task_union(refs)}
         if refs and all(r.endswith("Condition") for r in refs):
             return {**rest, **_condition_union(refs)}
@@ -115,6 +118,7 @@ def _rewrite(node: Any) -> Any:
 
 def build_schema() -> dict[str, Any]:
     """The scenario JSON Schema (draft-07) with precise per-kind dispatch."""
+    kinds.ensure_language()
     raw = models.Scenario.model_json_schema()
     schema = _rewrite(raw)
     head = {

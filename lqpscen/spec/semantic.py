@@ -22,10 +22,11 @@ from typing import Any
 
 from pydantic import TypeAdapter, ValidationError
 
-from lqpscen.errors import Diagnostic, ModelError, SpecError, did_you_mean, unknown_name
+from lqpscen.errors import Diagnostic, SpecError, did_you_mean, unknown_name
 from lqpscen.spec import models as m
+from lqpscen.spec.kinds import task_kind
 from lqpscen.spec.loader import _message, _raw_path, dotted
-from lqpscen.spec.robot_names import RobotNames, builtin_urdf, robot_names
+from lqpscen.spec.robot_names import RobotNames
 from lqpscen.spec.source import Document, Key
 
 _REF_ADAPTERS: dict[str, TypeAdapter[Any]] = {}
@@ -34,24 +35,19 @@ _REF_ADAPTERS: dict[str, TypeAdapter[Any]] = {}
 INITIAL = "initial"
 
 
-_REF_TYPES: dict[str, Any] = {
-    "position": m.PositionRef,
-    "orientation": m.OrientationRef,
-    "joint": m.JointRef,
-    "posture": m.PostureRef,
-}
+def reference_adapter(value_kind: str) -> TypeAdapter[Any]:
+    """A validator of the references of one value kind (``position``, ``orientation``,
+    ``joint``, ``posture``), cached."""
+    if value_kind not in _REF_ADAPTERS:
+        _REF_ADAPTERS[value_kind] = TypeAdapter(m.REFERENCE_UNIONS[value_kind])
+    return _REF_ADAPTERS[value_kind]
 
 
-def _adapter(name: str) -> TypeAdapter[Any]:
-    if name not in _REF_ADAPTERS:
-        _REF_ADAPTERS[name] = TypeAdapter(_REF_TYPES[name])
-    return _REF_ADAPTERS[name]
-
-
-def resolve_urdf(scenario: m.Scenario) -> str:
-    """The URDF path of the scenario's robot (built-in, or relative to the file)."""
+def resolve_urdf(scenario: m.Scenario, builtin_urdf: str) -> str:
+    """The URDF path of the scenario's robot: ``builtin_urdf`` for a built-in model, else
+    its ``urdf`` relative to the scenario file."""
     if scenario.robot.urdf is None:
-        return builtin_urdf(scenario.robot.builtin or "icub")
+        return builtin_urdf
     p = Path(scenario.robot.urdf).expanduser()
     if not p.is_absolute() and scenario.source is not None:
         p = Path(scenario.source.path).parent / p
@@ -82,6 +78,16 @@ class _Checker:
             pos = self.doc.positions
             line, col = pos.key(key) if at_key else pos.value(key)
         self.found.append(Diagnostic(self.path, line, col, message, dotted(key)))
+
+    @property
+    def scenario(self) -> m.Scenario:
+        return self.s
+
+    def contact(self, key: Key, name: str) -> bool:
+        if name not in self.s.contacts:
+            self.err(key, unknown_name("contact", name, self.s.contacts))
+            return False
+        return True
 
     def joint(self, key: Key, name: str) -> bool:
         if self.robot is not None and name not in self.robot.joints:
@@ -201,9 +207,8 @@ class _Checker:
 
     def _levels(self) -> Iterable[tuple[Key, int]]:
         for name, t in self.s.tasks.items():
-            yield ("tasks", name, "level"), t.level
-            if isinstance(t, m.WalkTask):
-                yield ("tasks", name, "swing", "level"), t.swing.level
+            for sub, level in task_kind(t.kind).task_levels(t):
+                yield ("tasks", name, *sub), level
 
     def check_tasks(self) -> None:
         levels = list(self._levels())
@@ -226,21 +231,13 @@ class _Checker:
                 )
         for name, t in self.s.tasks.items():
             key = ("tasks", name)
-            if isinstance(t, m.FrameTask):
-                self.frame((*key, "frame"), t.frame)
-                self.check_ref((*key, "position"), t.position, "position")
-                self.check_ref((*key, "orientation"), t.orientation, "orientation")
-            elif isinstance(t, m.ComTask):
-                self.check_ref((*key, "position"), t.position, "position")
-            elif isinstance(t, m.JointTask):
-                self.joint((*key, "joint"), t.joint)
-                self.check_ref((*key, "position"), t.position, "joint")
-            elif isinstance(t, m.PostureTask):
-                for i, j in enumerate(t.joints or []):
-                    self.joint((*key, "joints", i), j)
-                self.check_ref((*key, "position"), t.position, "posture", t.joints)
-            elif isinstance(t, m.WalkTask):
-                self.check_walk(key, t)
+            kind = task_kind(t.kind)
+            if kind.check is not None:
+                kind.check(t, key, self)
+            for field, value_kind in kind.targets.items():
+                self.check_ref(
+                    (*key, field), getattr(t, field), value_kind, getattr(t, "joints", None)
+                )
 
     def check_ref(
         self, key: Key, ref: Any, kind: str, posture_joints: list[str] | None = None
@@ -281,7 +278,7 @@ class _Checker:
                     self.err((*key, "target", j), f"joint '{j}' is not among the task's joints")
 
     def _check_values(self, values: list[tuple[Key, Any]], kind: str) -> None:
-        adapter = _adapter(kind)
+        adapter = reference_adapter(kind)
         for vkey, value in values:
             try:
                 adapter.validate_python({"target": value})
@@ -298,36 +295,7 @@ class _Checker:
                 for j in value:
                     self.joint((*vkey, j), j)
 
-    def check_walk(self, key: Key, t: m.WalkTask) -> None:
-        for side in ("left", "right"):
-            foot = getattr(t.feet, side)
-            self.frame((*key, "feet", side, "frame"), foot.frame)
-            if foot.contact not in self.s.contacts:
-                self.err(
-                    (*key, "feet", side, "contact"),
-                    unknown_name("contact", foot.contact, self.s.contacts),
-                )
-        if t.footsteps is not None:
-            last = 0.0
-            for i, st in enumerate(t.footsteps):
-                if st.time is not None:
-                    if st.time <= last:
-                        self.err(
-                            (*key, "footsteps", i, "time"),
-                            f"footstep times must increase ({st.time:g} s ≤ {last:g} s)",
-                        )
-                    last = st.time
-                else:
-                    last += t.step_duration
-            n_end = last
-        else:
-            steps = t.generator.steps if t.generator is not None else 0
-            n_end = steps * t.step_duration
-        start = self._activation_time(str(key[1]))
-        if start is not None:
-            self.time(key, start + t.start + n_end, "the last step ends")
-
-    def _activation_time(self, task: str) -> float | None:
+    def activation_time(self, task: str) -> float | None:
         t = self.s.tasks.get(task)
         if t is not None and t.active:
             return 0.0
@@ -428,40 +396,35 @@ class _Checker:
             return False
         return True
 
-    def check_target_change(self, key: Key, task: str, change: m.TargetChange) -> None:
+    def check_target_change(self, key: Key, task: str, change: dict[str, Any]) -> None:
         t = self.s.tasks[task]
-        allowed: dict[str, str] = {}
-        if isinstance(t, m.FrameTask):
-            allowed = {"position": "position", "orientation": "orientation"}
-        elif isinstance(t, m.ComTask):
-            allowed = {"position": "position"}
-        elif isinstance(t, m.JointTask):
-            allowed = {"position": "joint"}
-        elif isinstance(t, m.PostureTask):
-            allowed = {"position": "posture"}
-        if change.position is None and change.orientation is None:
-            self.err(key, "set_target needs 'position' or 'orientation'", at_key=True)
-        for field in ("position", "orientation"):
-            raw = getattr(change, field)
-            if raw is None:
-                continue
+        allowed = task_kind(t.kind).targets
+        valid = ", ".join(allowed) or "none"
+        if not change:
+            self.err(key, f"set_target needs a new reference: {valid}", at_key=True)
+        for field, raw in change.items():
             fkey: Key = (*key, field)
             if field not in allowed:
-                self.err(fkey, f"a {t.kind} task has no '{field}' reference", at_key=True)
+                self.err(
+                    fkey,
+                    f"a {t.kind} task has no '{field}' reference; valid: {valid}",
+                    at_key=True,
+                )
                 continue
-            adapter = _adapter(allowed[field])
+            value_kind = allowed[field]
             try:
-                ref = adapter.validate_python(raw)
+                ref = reference_adapter(value_kind).validate_python(raw)
             except ValidationError as exc:
                 for e in exc.errors(include_url=False):
                     path, _ = _raw_path(tuple(e["loc"]), raw)
-                    msg, at = _message(e, path, root=_REF_TYPES[allowed[field]], prefix=fkey)
+                    root = m.REFERENCE_UNIONS[value_kind]
+                    msg, at = _message(e, path, root=root, prefix=fkey)
                     if isinstance(at, tuple):
                         self.emit(at, msg)
                     else:
                         self.emit((*fkey, *path), msg, at_key=at)
                 continue
-            self.check_ref(fkey, ref, allowed[field], getattr(t, "joints", None))
+            self.check_ref(fkey, ref, value_kind, getattr(t, "joints", None))
 
     def check_condition(self, key: Key, cond: Any) -> None:
         if isinstance(cond, m.DistanceCondition):
@@ -508,28 +471,26 @@ class _Checker:
                     )
 
 
-def check(scenario: m.Scenario) -> list[Diagnostic]:
-    """Every semantic diagnostic of a structurally valid scenario (robot loaded once)."""
-    robot: RobotNames | None = None
-    path = scenario.source.path if scenario.source is not None else "<scenario>"
-    try:
-        urdf = resolve_urdf(scenario)
-        robot = robot_names(urdf, scenario.robot.base == "floating", scenario.robot.builtin)
-    except ModelError as exc:
+def check(scenario: m.Scenario, robot: RobotNames | str) -> list[Diagnostic]:
+    """Every semantic diagnostic of a structurally valid scenario against ``robot`` — the
+    names on its robot, or why the robot could not be loaded (then that is the only
+    diagnostic, located at ``robot.urdf`` or ``robot``)."""
+    if isinstance(robot, str):
+        path = scenario.source.path if scenario.source is not None else "<scenario>"
         doc = scenario._document
         key: Key = ("robot", "urdf") if scenario.robot.urdf is not None else ("robot",)
         line, col = (0, 0)
         if isinstance(doc, Document):
             line, col = doc.positions.value(key)
-        return [Diagnostic(path, line, col, f"{dotted(key)}: {exc}", dotted(key))]
+        return [Diagnostic(path, line, col, f"{dotted(key)}: {robot}", dotted(key))]
     found = _Checker(scenario, robot).run()
     found.sort(key=lambda d: (d.line, d.col))
     return found
 
 
-def validate_scenario(scenario: m.Scenario) -> m.Scenario:
+def validate_scenario(scenario: m.Scenario, robot: RobotNames | str) -> m.Scenario:
     """Raise SpecError with every semantic diagnostic, or return the scenario."""
-    found = check(scenario)
+    found = check(scenario, robot)
     if found:
         raise SpecError(found)
     return scenario

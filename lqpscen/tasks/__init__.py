@@ -1,11 +1,27 @@
-"""Tasks of the LQP controller (paper §3): one module per kind, a small class each."""
+"""Tasks of the LQP controller (paper §3): the task interface, references, behaviours,
+and one module per task kind, each registering itself (:mod:`lqpscen.spec.kinds`).
+
+The kind modules — ``com``, ``frame``, ``joint``, ``posture`` — register their kind
+when imported, which importing this package does; adding a kind is one module here
+and its import line below (``docs/architecture.md``).
+"""
 
 from lqpscen.tasks.base import FullTerm, Task, TaskTerm
+from lqpscen.tasks.behaviour import (
+    Behaviour,
+    BehaviourStep,
+    BehaviourTask,
+    ContactCommand,
+    Observation,
+)
 from lqpscen.tasks.com import ComTask
+from lqpscen.tasks.context import BuildContext
+from lqpscen.tasks.frame import FrameSpec
 from lqpscen.tasks.frame_orientation import FrameOrientationTask, orientation_error
 from lqpscen.tasks.frame_pose import FramePoseTask, PoseReference
 from lqpscen.tasks.frame_position import FramePositionTask
-from lqpscen.tasks.posture import JointTask, PostureTask
+from lqpscen.tasks.joint import JointTask
+from lqpscen.tasks.posture import PostureTask
 from lqpscen.tasks.references import (
     PROFILES,
     WAYPOINT_PROFILES,
@@ -21,32 +37,25 @@ from lqpscen.tasks.references import (
     time_scaling,
 )
 
-TASK_CLASSES: dict[str, type[Task]] = {
-    cls.kind: cls
-    for cls in (
-        PostureTask,
-        JointTask,
-        FramePositionTask,
-        FrameOrientationTask,
-        FramePoseTask,
-        ComTask,
-    )
-}
-"""Task classes by their ``kind``."""
-
 __all__ = [
     "PROFILES",
-    "TASK_CLASSES",
     "WAYPOINT_PROFILES",
     "Attached",
+    "Behaviour",
+    "BehaviourStep",
+    "BehaviourTask",
+    "BuildContext",
     "ComTask",
+    "ContactCommand",
     "Fixed",
     "FixedRotation",
-    "FramePoseTask",
     "FrameOrientationTask",
+    "FramePoseTask",
     "FramePositionTask",
+    "FrameSpec",
     "FullTerm",
     "JointTask",
+    "Observation",
     "PoseReference",
     "PostureTask",
     "RefSample",

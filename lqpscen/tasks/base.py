@@ -15,14 +15,13 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, ClassVar, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import CompileError
-from lqpscen.tasks.references import Fixed, Reference, RefSample, Trajectory
+from lqpscen.tasks.references import Reference, RefSample
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
@@ -52,20 +51,6 @@ class FullTerm(NamedTuple):
     acc_ref: NDArray[np.float64]
 
 
-def _vector_target(target: ArrayLike | pin.SE3, task: str) -> NDArray[np.float64]:
-    """A retarget value for a vector task; an SE3 makes no sense there."""
-    if isinstance(target, pin.SE3):
-        raise CompileError(f"task '{task}': the target must be a vector, not a pose")
-    return np.asarray(target, dtype=float)
-
-
-def _rotation_target(target: ArrayLike | pin.SE3, task: str) -> NDArray[np.float64]:
-    """A retarget value for an orientation task: a rotation matrix, or an SE3's rotation."""
-    if isinstance(target, pin.SE3):
-        return np.asarray(target.rotation)
-    return np.asarray(target, dtype=float)
-
-
 def _gain(value: float, what: str, task: str) -> float:
     g = float(value)
     if not np.isfinite(g) or g < 0:
@@ -81,7 +66,6 @@ class Task(ABC):
     the rows kept, ``None`` keeps all.
     """
 
-    kind: ClassVar[str] = ""
     full_dim: int = 0
     axis_names: tuple[str, ...] = ()
 
@@ -123,6 +107,11 @@ class Task(ABC):
     def kd(self, value: float | None) -> None:
         """Set Kd; ``None`` returns to critical damping."""
         self._kd = None if value is None else _gain(value, "damping kd", self.name)
+
+    @property
+    def frames(self) -> tuple[str, ...]:
+        """The robot frames this task moves (the trace records their positions)."""
+        return ()
 
     # ------------------------------------------------------------------ rows
     def set_mask(self, mask: Sequence[bool]) -> None:
@@ -173,30 +162,6 @@ class Task(ABC):
     def current(self, robot: Robot) -> NDArray[np.float64]:
         """The controlled quantity's current value (robot already updated)."""
 
-    def retarget(
-        self,
-        robot: Robot,
-        t: float,
-        target: ArrayLike | pin.SE3,
-        duration: float,
-        profile: str = "min_jerk",
-    ) -> None:
-        """Replace the reference by a trajectory from the current value (at rest) to
-        ``target``, starting at time t and lasting ``duration`` (s); used when an event
-        changes a target. The target's type is the task's: a vector (joint angles in rad,
-        a position in m), a rotation matrix (orientation) or an SE3 / 4×4 matrix (pose).
-
-        This implementation serves the vector tasks (a straight line, :class:`Trajectory`);
-        orientation and pose tasks override it."""
-        self.set_reference(
-            Trajectory(self.current(robot), _vector_target(target, self.name), t, duration, profile)
-        )
-
-    def hold(self, robot: Robot) -> None:
-        """Replace the reference by the current value, fixed (:class:`Fixed` for the vector
-        tasks; orientation and pose tasks override it)."""
-        self.set_reference(Fixed(self.current(robot)))
-
     def evaluate(self, robot: Robot, t: float) -> TaskTerm:
         """J, J̇v, v̇des (eq. 11), err_p, err_d at time t; ``robot.update`` already called."""
         f = self._full(robot, t)
@@ -230,3 +195,7 @@ class FramePointTask(Task):
         self.offset = np.array(offset, dtype=float).reshape(3)
         self._offsets = self.offset.reshape(1, 3)
         super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
+
+    @property
+    def frames(self) -> tuple[str, ...]:
+        return (self.frame,)

@@ -7,10 +7,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from lqpscen.tasks.base import FullTerm, Task, _rotation_target
-from lqpscen.tasks.references import FixedRotation, Reference, RotationTrajectory
+from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.references import Reference
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
@@ -39,7 +39,6 @@ class FrameOrientationTask(Task):
     (rx, ry, rz), e.g. (True, True, False) keeps a body upright, yaw free.
     """
 
-    kind = "frame_orientation"
     full_dim = 3
     axis_names = ("rx", "ry", "rz")
     expected_shape = (3, 3)
@@ -59,6 +58,10 @@ class FrameOrientationTask(Task):
         self.frame = frame
         super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
 
+    @property
+    def frames(self) -> tuple[str, ...]:
+        return (self.frame,)
+
     def current(self, robot: Robot) -> NDArray[np.float64]:
         """The frame's world orientation (3, 3)."""
         return robot.frame_pose(self.frame).rotation.copy()
@@ -69,22 +72,3 @@ class FrameOrientationTask(Task):
         err = orientation_error(ref.value, fk.pose.rotation)
         err_d = ref.velocity - fk.velocity[3:]
         return FullTerm(fk.jacobian[3:], fk.drift[3:], err, err_d, ref.acceleration)
-
-    def retarget(
-        self,
-        robot: Robot,
-        t: float,
-        target: ArrayLike | pin.SE3,
-        duration: float,
-        profile: str = "min_jerk",
-    ) -> None:
-        """SLERP from the current orientation to ``target`` (3, 3) over ``duration`` (s)."""
-        self.set_reference(
-            RotationTrajectory(
-                self.current(robot), _rotation_target(target, self.name), t, duration, profile
-            )
-        )
-
-    def hold(self, robot: Robot) -> None:
-        """Reference = the current orientation."""
-        self.set_reference(FixedRotation(self.current(robot)))

@@ -12,12 +12,8 @@ from lqpscen.errors import CompileError
 from lqpscen.tasks.base import FramePointTask, FullTerm
 from lqpscen.tasks.frame_orientation import orientation_error
 from lqpscen.tasks.references import (
-    Fixed,
-    FixedRotation,
     Reference,
     RefSample,
-    RotationTrajectory,
-    Trajectory,
 )
 
 if TYPE_CHECKING:
@@ -79,7 +75,6 @@ class FramePoseTask(FramePointTask):
     Reference: a :class:`PoseReference` (or any reference sampling 4×4 values).
     """
 
-    kind = "frame_pose"
     full_dim = 6
     axis_names = ("x", "y", "z", "rx", "ry", "rz")
     expected_shape = (4, 4)
@@ -105,26 +100,3 @@ class FramePoseTask(FramePointTask):
         J = np.vstack((pk.jacobian, fk.jacobian[3:]))
         drift = np.concatenate((pk.drift, fk.drift[3:]))
         return FullTerm(J, drift, err, ref.velocity - vel, ref.acceleration)
-
-    def retarget(
-        self,
-        robot: Robot,
-        t: float,
-        target: pin.SE3 | ArrayLike,
-        duration: float,
-        profile: str = "min_jerk",
-    ) -> None:
-        """Straight line for the point and SLERP for the orientation, from the current
-        pose to ``target`` (SE3 or 4×4) over ``duration`` (s) from t."""
-        T0, T1 = self.current(robot), _as_homogeneous(target)
-        self.set_reference(
-            PoseReference(
-                Trajectory(T0[:3, 3], T1[:3, 3], t, duration, profile),
-                RotationTrajectory(T0[:3, :3], T1[:3, :3], t, duration, profile),
-            )
-        )
-
-    def hold(self, robot: Robot) -> None:
-        """Reference = the current pose."""
-        T = self.current(robot)
-        self.set_reference(PoseReference(Fixed(T[:3, 3]), FixedRotation(T[:3, :3])))

@@ -22,7 +22,6 @@ class FramePositionTask(FramePointTask):
     ``v̇des = p̈_ref + Kp err_p + Kd err_d`` (m/s²). Mask: world axes (x, y, z).
     """
 
-    kind = "frame_position"
     full_dim = 3
     axis_names = ("x", "y", "z")
     expected_shape = (3,)

@@ -1,19 +1,49 @@
-"""Posture and joint tasks: joint angles towards a reference."""
+"""The ``posture`` task kind: joint angles of a set of joints towards a reference.
+
+Language (``kind = "posture"``)::
+
+    [tasks.posture]
+    kind = "posture"
+    joints = ["l_knee", "r_knee"]          # omitted: every actuated joint
+    position = { target = { l_knee = -0.5 } }   # rad by joint; others keep the initial posture
+    level = 2
+    weight = 0.1
+
+Events may retarget ``position`` (``set_target``).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field
 
 from lqpscen.errors import CompileError
+from lqpscen.spec.kinds import Checks, TaskKind, register_task_kind
+from lqpscen.spec.models import PostureRef, TaskSpec
 from lqpscen.tasks.base import FullTerm, Task
 from lqpscen.tasks.references import Reference
+from lqpscen.tasks.targets import joint_reference
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
+    from lqpscen.spec.source import Key
+    from lqpscen.tasks.context import BuildContext
+
+
+class PostureSpec(TaskSpec):
+    """Joint-space posture: ``err_p = q_ref − q`` on the listed joints (all actuated joints
+    when omitted); the reference defaults to the initial posture (rad)."""
+
+    kind: Literal["posture"] = Field(default="posture", description="task kind")
+    joints: list[str] | None = Field(default=None, description="controlled joints; omitted: all")
+    position: PostureRef | None = Field(  # type: ignore[valid-type]
+        None,
+        description="joint targets by name (rad); unlisted joints keep the initial posture",
+    )
 
 
 class PostureTask(Task):
@@ -23,8 +53,6 @@ class PostureTask(Task):
     ``err_p = q_ref − q_j`` (rad), ``err_d = q̇_ref − q̇_j`` (rad/s),
     ``v̇des = q̈_ref + Kp err_p + Kd err_d`` (rad/s²). No mask: choose the joints.
     """
-
-    kind = "posture"
 
     def __init__(
         self,
@@ -65,20 +93,34 @@ class PostureTask(Task):
         return FullTerm(self._J, self._drift, err, err_d, ref.acceleration)
 
 
-class JointTask(PostureTask):
-    """One joint's angle (rad): a posture task of one row; reference shape (1,)."""
+def _check(spec: PostureSpec, key: Key, checks: Checks) -> None:
+    for i, j in enumerate(spec.joints or []):
+        checks.joint((*key, "joints", i), j)
 
-    kind = "joint"
 
-    def __init__(
-        self,
-        name: str,
-        robot: Robot,
-        reference: Reference,
-        *,
-        joint: str,
-        kp: float,
-        kd: float | None = None,
-    ) -> None:
-        self.joint = joint
-        super().__init__(name, robot, reference, joints=(joint,), kp=kp, kd=kd)
+def _build(name: str, spec: PostureSpec, ctx: BuildContext) -> PostureTask:
+    robot = ctx.robot
+    joints = list(spec.joints or robot.joint_names)
+    q0 = robot.joint_positions(ctx.initial_state)[robot.joint_indices(joints)].copy()
+    ref = joint_reference(spec.position, joints, q0, 0.0)
+    return PostureTask(name, robot, ref, joints=joints, kp=spec.stiffness, kd=spec.damping)
+
+
+def retarget_joints(
+    task: PostureTask, refs: Mapping[str, Any], ctx: BuildContext, t: float
+) -> None:
+    """New joint references from the joints' angles now (posture and joint kinds)."""
+    ref = joint_reference(refs["position"], task.joints, task.current(ctx.robot), t)
+    task.set_reference(ref)
+
+
+KIND = register_task_kind(
+    TaskKind(
+        name="posture",
+        spec=PostureSpec,
+        build=_build,
+        check=_check,
+        targets={"position": "posture"},
+        retarget=retarget_joints,
+    )
+)

@@ -1,10 +1,11 @@
-"""Walking: footstep plans, ZMP reference, ZMP preview control, swing feet, support.
+"""Walking: footstep plans, ZMP reference, ZMP preview control, swing feet, support —
+and the ``walk`` task kind, the behaviour that wires them in
+(:mod:`lqpscen.walk.behaviour`): the CoM task's desired acceleration comes from
+:class:`PreviewController` each step, swing feet become frame tasks tracking
+:class:`SwingTrajectory` references, and contacts switch on the plan's timeline
+(:meth:`FootstepPlan.contact_switches`, :meth:`FootstepPlan.load_share`).
 
-Pure numpy/scipy. The controller wires these in: the CoM task's desired
-acceleration comes from :class:`PreviewController` each step, swing feet become
-frame tasks tracking :class:`SwingTrajectory` references, and contacts switch
-on the plan's timeline (:meth:`FootstepPlan.contact_switches`,
-:meth:`FootstepPlan.load_share`).
+The planning modules are pure numpy/scipy.
 """
 
 from lqpscen.walk.footsteps import (
@@ -60,3 +61,6 @@ __all__ = [
     "zmp_from_wrench",
     "zmp_reference",
 ]
+
+# the walk kind registers itself (lqpscen.spec.kinds) when imported
+from lqpscen.walk import behaviour as behaviour  # noqa: E402

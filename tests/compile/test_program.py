@@ -6,8 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lqpscen import spec
-from lqpscen.compile.program import INITIAL_PENETRATION, Program, WorldState, load_robot
+from lqpscen import api
+from lqpscen.compile.program import Program
+from lqpscen.compile.setup import INITIAL_PENETRATION, load_robot
+from lqpscen.tasks import Observation
 
 BASE = """
 [scenario]
@@ -47,10 +49,10 @@ weight = 0.1
 
 
 def _program(events: str = "", extra_contacts: str = "") -> Program:
-    sc = spec.validate_text(BASE.format(events=events, extra_contacts=extra_contacts), "p.toml")
+    sc = api.validate_text(BASE.format(events=events, extra_contacts=extra_contacts), "p.toml")
     program = Program(sc, load_robot(sc))
     program.robot.update(program.initial_state)
-    program.observe(WorldState())
+    program.observe(Observation())
     return program
 
 
@@ -91,10 +93,15 @@ def test_a_contact_with_listed_points_takes_part_in_the_lowering() -> None:
 
 def test_levels_follow_the_tasks_and_their_weights() -> None:
     program = _program()
-    levels, terms = program.levels(0.0)
-    assert [len(level) for level in levels] == [1, 1, 1]
-    assert [w for level in levels for _, w in level] == [1.0, 0.2, 0.1]
-    assert set(terms) == {"balance", "hand", "posture"}
+    command = program.command(0.0)
+    assert [len(level) for level in command.levels] == [1, 1, 1]
+    assert [w for level in command.levels for _, w in level] == [1.0, 0.2, 0.1]
+    assert command.level_names == (("balance",), ("hand",), ("posture",))
+    assert {n for n, st in command.tasks.items() if st.term is not None} == {
+        "balance",
+        "hand",
+        "posture",
+    }
 
 
 EVENTS = """
@@ -129,5 +136,4 @@ def test_events_fire_once_and_weights_stay_continuous() -> None:
     # the weights are a pure function of time once the events have fired
     again = [program.tasks["hand"].weight.value(k * dt) for k in range(int(2.5 / dt))]
     assert np.array_equal(w, np.array(again))
-    levels, _ = program.levels(2.0)
-    assert [len(level) for level in levels] == [1, 2]
+    assert [len(level) for level in program.command(2.0).levels] == [1, 2]

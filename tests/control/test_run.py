@@ -18,7 +18,7 @@ import pytest
 
 from lqpscen import spec
 from lqpscen.cli import main
-from lqpscen.control.loop import FAILURE_EXIT_CODES
+from lqpscen.control.result import FAILURE_EXIT_CODES
 from lqpscen.control.run import run_scenario
 from lqpscen.model import Robot
 from lqpscen.trace import columns as C
@@ -108,7 +108,7 @@ def test_reach_gets_the_hand_to_the_target_within_limits(tmp_path: Path) -> None
 
 def test_same_inputs_give_a_bit_identical_trace(tmp_path: Path) -> None:
     sc = spec.load(SCENARIOS / "stand.toml")
-    from lqpscen.control.loop import RunOptions
+    from lqpscen.control.result import RunOptions
 
     a = run_scenario(
         sc, tmp_path / "a", options=RunOptions(duration=0.2), recording=False, plots=False
@@ -169,7 +169,7 @@ def test_a_kept_contact_that_carries_nothing_is_lost(write_scenario, tmp_path: P
         "left_foot" in summary["failure"]["message"]
         or "right_foot" in summary["failure"]["message"]
     )
-    from lqpscen.control.loop import RunOptions
+    from lqpscen.control.result import RunOptions
 
     lost_after = RunOptions().contact_lost_time
     assert summary["failure"]["time"] == pytest.approx(lost_after, abs=0.005)

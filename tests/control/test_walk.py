@@ -14,10 +14,9 @@ import pytest
 
 from lqpscen import spec
 from lqpscen.cli import main
-from lqpscen.compile.walk import build_plan
-from lqpscen.spec import models as sm
 from lqpscen.trace.reader import Trace
 from lqpscen.walk import FootPose
+from lqpscen.walk.behaviour import WalkSpec, build_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 WALK_FLAT = ROOT / "scenarios" / "walk_flat.toml"
@@ -78,7 +77,7 @@ def test_each_swing_foot_clears_the_ground_and_lands_on_its_footstep(
 ) -> None:
     scenario = spec.load(WALK_FLAT)
     walk = scenario.tasks["walk"]
-    assert isinstance(walk, sm.WalkTask)
+    assert isinstance(walk, WalkSpec)
     swings = figures["swings"]
     assert [s["foot"] for s in swings] == ["left", "right"]
     for s in swings:
@@ -109,7 +108,7 @@ def test_the_com_moves_forward_with_the_steps(run: Path) -> None:
     com = trace.array("com/x")
     right = trace.array("frame/r_sole/x")
     walk = spec.load(WALK_FLAT).tasks["walk"]
-    assert isinstance(walk, sm.WalkTask) and walk.generator is not None
+    assert isinstance(walk, WalkSpec) and walk.generator is not None
     stride = walk.generator.stride
     # the left foot made one stride, the right two by now: the CoM follows
     assert com[-1] - com[0] > 0.8 * stride

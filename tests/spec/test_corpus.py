@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
+from lqpscen.api import validate
 from lqpscen.cli import main
 from lqpscen.errors import SpecError
-from lqpscen.spec import validate
 
 HERE = Path(__file__).parent
 ROOT = HERE.parents[1]

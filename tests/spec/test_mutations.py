@@ -9,8 +9,8 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from lqpscen.api import validate_text
 from lqpscen.errors import SpecError
-from lqpscen.spec import validate_text
 
 HERE = Path(__file__).parent
 ROOT = HERE.parents[1]

@@ -83,14 +83,19 @@ def _walk(node: object):  # type: ignore[no-untyped-def]
 
 
 def test_schema_uses_if_then_per_kind() -> None:
+    from lqpscen.spec.kinds import task_kinds
+
     schema = build_schema()
     assert schema["$schema"].startswith("http://json-schema.org/")
     assert not any("oneOf" in n for n in _walk(schema))
     task = schema["properties"]["tasks"]["patternProperties"]
     (union,) = task.values()
-    assert union["properties"]["kind"]["enum"] == ["posture", "joint", "frame", "com", "walk"]
+    # one branch per registered kind, each pointing at that kind's own model
+    kinds = task_kinds()
+    assert union["properties"]["kind"]["enum"] == list(kinds)
+    assert {"com", "frame", "joint", "posture", "walk"} <= set(kinds)
     thens = {b["if"]["properties"]["kind"]["const"]: b["then"]["$ref"] for b in union["allOf"]}
-    assert thens["frame"] == "#/$defs/FrameTask" and thens["walk"] == "#/$defs/WalkTask"
+    assert thens == {name: f"#/$defs/{k.spec.__name__}" for name, k in kinds.items()}
     # Every field of every model carries a description (units live there).
     for name, d in schema["$defs"].items():
         for field, prop in d.get("properties", {}).items():
@@ -127,7 +132,7 @@ def test_language_doc_example_is_a_valid_toml_1_0_scenario() -> None:
     import re
     import tomllib
 
-    from lqpscen.spec import validate_text
+    from lqpscen.api import validate_text
 
     text = (ROOT / "docs" / "language.md").read_text(encoding="utf-8")
     block = re.search(r"```toml\n(.*?)```", text, re.S)

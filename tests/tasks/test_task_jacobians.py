@@ -12,7 +12,6 @@ import pytest
 from lqpscen.errors import CompileError, ModelError
 from lqpscen.model import Robot, State
 from lqpscen.tasks import (
-    TASK_CLASSES,
     ComTask,
     Fixed,
     FixedRotation,
@@ -216,41 +215,3 @@ def test_references_and_masks_are_checked(icub: Robot) -> None:
         FramePositionTask("f", icub, Fixed([0, 0, 0]), frame="l_hnd", kp=1.0)
     with pytest.raises(ModelError, match=r"unknown joint 'l_kne'"):
         JointTask("j", icub, Fixed([0.0]), joint="l_kne", kp=1.0)
-    assert set(TASK_CLASSES) == {
-        "posture",
-        "joint",
-        "frame_position",
-        "frame_orientation",
-        "frame_pose",
-        "com",
-    }
-
-
-def test_retarget_starts_from_the_current_value(icub: Robot, random_state: RS) -> None:
-    s = random_state(icub, 8)
-    icub.update(s)
-    tasks: list[tuple[Task, object]] = [
-        (
-            FramePositionTask("f", icub, Fixed([0, 0, 0]), frame="l_hand", kp=1.0),
-            np.array([0.3, 0.2, 0.5]),
-        ),
-        (FrameOrientationTask("o", icub, FixedRotation(np.eye(3)), frame="chest", kp=1.0), R_REF),
-        (JointTask("j", icub, Fixed([0.0]), joint="l_elbow", kp=1.0), np.array([0.5])),
-        (
-            FramePoseTask(
-                "p",
-                icub,
-                PoseReference(Fixed([0, 0, 0]), FixedRotation(np.eye(3))),
-                frame="r_hand",
-                kp=1.0,
-            ),
-            pin.SE3(R_REF, np.array([0.2, -0.2, 0.4])),
-        ),
-    ]
-    for task, target in tasks:
-        task.retarget(icub, 2.0, target, 1.0)  # type: ignore[attr-defined]
-        term = task.evaluate(icub, 2.0)
-        np.testing.assert_allclose(term.error, 0.0, atol=1e-12)  # starts where it is
-        end = task.reference.sample(3.5).value
-        want = target.homogeneous if isinstance(target, pin.SE3) else target
-        np.testing.assert_allclose(end, want, atol=1e-12)

@@ -1,8 +1,20 @@
-"""The runtime of a ``walk`` task: ZMP preview control, swing feet and contact switches.
+"""The ``walk`` task kind: a behaviour (:mod:`lqpscen.tasks.behaviour`) that drives the
+CoM by ZMP preview control, two swing-foot tasks and the feet's contacts.
 
-A :class:`WalkRuntime` turns a :class:`lqpscen.spec.models.WalkTask` into what the
-program evaluates every control step (:class:`lqpscen.compile.program.WalkRuntime`
-is the protocol):
+Language (``kind = "walk"``)::
+
+    [tasks.walk]
+    kind = "walk"
+    generator = { steps = 6, stride = 0.1 }   # or footsteps = [{ foot, position, yaw, time }]
+    step_duration = 0.8                       # s: double support, then the swing
+    double_support = 0.2
+    start = 0.5                               # s after activation
+    stiffness = 50                            # the CoM task's Kp (1/s²)
+    swing = { height = 0.03, level = 0, weight = 1.0, stiffness = 200 }
+    feet = { left = { frame = "l_sole", contact = "left_foot" }, right = { ... } }
+
+A :class:`WalkBehaviour` turns a :class:`WalkSpec` into what the program evaluates
+every control step:
 
 - **the plan** (:class:`lqpscen.walk.FootstepPlan`), built when the task becomes
   active at ``t_a`` from the sole frames' poses measured then: the first step begins
@@ -12,7 +24,7 @@ is the protocol):
   CoM stop. Each foot's ZMP point is the centre of its contact points (the sole box:
   the iCub's ``l_sole``/``r_sole`` frames sit 2.65 cm behind it and 0.5 cm inside it).
 
-- **the CoM task** (``com_task``, the walk's own slot). The cart-table model of
+- **the CoM task** (:attr:`WalkBehaviour.task`, the walk's own slot). The cart-table model of
   Kajita et al. (2003), ``p = c − (z_c/g) c̈`` per horizontal axis, driven by the
   preview controller (:class:`lqpscen.walk.PreviewTracker`, one period ``dt`` per
   control step, open loop from the CoM measured at activation). At control time
@@ -31,7 +43,7 @@ is the protocol):
   task is active, with weight ``swing.weight``, only while its contact is off (the
   contact holds the foot otherwise; the task would only duplicate it).
 
-- **contact switches and force weights** (:meth:`WalkRuntime.contact_overrides`): a
+- **contact switches and force weights** (:meth:`WalkBehaviour.contact_commands`): a
   foot's contact is on while the plan says it supports (``plan.support_feet``) and
   off from lift-off to touch-down. Its force weight ``W`` multiplies the force
   regularisation ``αf ‖f‖²`` of that contact. The minimum of
@@ -40,7 +52,7 @@ is the protocol):
   forces shift between the feet with the ZMP reference (:func:`force_weight`;
   the moment balance the QP enforces decides the exact split). It is clipped to
   ``[1, W_max]``
-  (``W_max`` = :data:`lqpscen.compile.program.RELEASE_FORCE_WEIGHT`): 1 while the
+  (``W_max`` = :data:`lqpscen.tasks.behaviour.RELEASE_FORCE_WEIGHT`): 1 while the
   foot carries half the load or more, growing as its share vanishes before
   lift-off and falling from ``W_max`` after touch-down. On top, a log ramp over
   ``swing.contact_ramp`` seconds takes ``W`` to ``W_max`` just before lift-off and
@@ -59,34 +71,164 @@ from __future__ import annotations
 
 import bisect
 import math
-from typing import TYPE_CHECKING, Any
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, model_validator
 
-from lqpscen.compile.program import RELEASE_FORCE_WEIGHT, TaskSlot
-from lqpscen.compile.schedule import ScalarSchedule
 from lqpscen.errors import CompileError, unknown_name
-from lqpscen.spec import models as sm
-from lqpscen.tasks import ComTask, FramePoseTask, Task
-from lqpscen.tasks.references import RefSample, Trajectory
-from lqpscen.walk import (
-    FEET,
-    Foot,
-    FootPose,
-    Footstep,
-    FootstepPlan,
-    PreviewController,
-    PreviewStep,
-    PreviewTracker,
+from lqpscen.spec.kinds import Checks, TaskKind, register_task_kind
+from lqpscen.spec.models import SpecModel, TaskSpec, Vec2
+from lqpscen.tasks.behaviour import (
+    RELEASE_FORCE_WEIGHT,
+    Behaviour,
+    BehaviourStep,
+    BehaviourTask,
+    ContactCommand,
+    Observation,
 )
-from lqpscen.walk.preview import CartTableState
+from lqpscen.tasks.com import ComTask
+from lqpscen.tasks.frame_pose import FramePoseTask
+from lqpscen.tasks.references import RefSample, Trajectory
+from lqpscen.walk.footsteps import Footstep, FootstepPlan
+from lqpscen.walk.pose import FEET, Foot, FootPose
+from lqpscen.walk.preview import CartTableState, PreviewController, PreviewStep, PreviewTracker
 
 if TYPE_CHECKING:
-    from lqpscen.compile.program import Program
     from lqpscen.model import Robot
+    from lqpscen.spec.source import Key
+    from lqpscen.tasks.base import Task
+    from lqpscen.tasks.context import BuildContext
 
 FloatArray = NDArray[np.float64]
+
+# --------------------------------------------------------------------------- language
+
+
+class FootstepSpec(SpecModel):
+    """Where and when one foot lands."""
+
+    foot: Literal["left", "right"] = Field(description="which foot")
+    position: Vec2 = Field(description="sole centre [x, y] on the ground (m)")
+    yaw: float = Field(default=0.0, description="sole heading (rad)")
+    time: float | None = Field(
+        default=None,
+        ge=0,
+        description="touch-down time since the first step started (s); omitted: one "
+        "step_duration after the previous touch-down",
+    )
+
+
+class StepGenerator(SpecModel):
+    """Straight-line footsteps: ``steps`` footsteps alternating from ``first``, each
+    ``stride`` ahead of the previous one; the last brings the feet side by side."""
+
+    steps: int = Field(ge=1, description="number of footsteps, the closing one included (-)")
+    stride: float = Field(description="forward distance between consecutive footsteps (m)")
+    step_width: float | None = Field(
+        default=None,
+        gt=0,
+        description="lateral distance between the feet (m); omitted: initial width",
+    )
+    first: Literal["left", "right"] = Field(default="left", description="foot that steps first")
+
+
+class PreviewSettings(SpecModel):
+    """ZMP preview control (Kajita et al. 2003, cart-table model): minimises
+    ``Σ qe·(p_ref − p)² + r·u²`` over the horizon, u the CoM jerk."""
+
+    horizon: float = Field(default=1.6, gt=0, description="preview horizon (s)")
+    qe: float = Field(default=1.0, gt=0, description="ZMP tracking weight Qe (1/m²)")
+    r: float = Field(default=1e-6, gt=0, description="jerk weight R (s⁶/m²)")
+
+
+class FootSpec(SpecModel):
+    """A foot: its sole frame and the contact that carries it."""
+
+    frame: str = Field(description="sole frame")
+    contact: str = Field(description="name of the contact of this foot")
+
+
+class Feet(SpecModel):
+    """Both feet."""
+
+    left: FootSpec = Field(
+        default_factory=lambda: FootSpec(frame="l_sole", contact="left_foot"),
+        description="left foot (default: frame l_sole, contact left_foot)",
+    )
+    right: FootSpec = Field(
+        default_factory=lambda: FootSpec(frame="r_sole", contact="right_foot"),
+        description="right foot (default: frame r_sole, contact right_foot)",
+    )
+
+
+class SwingSettings(SpecModel):
+    """Swing-foot frame tasks the walk creates (smooth lift, travel, touch-down)."""
+
+    height: float = Field(default=0.03, gt=0, description="swing apex height above the ground (m)")
+    level: int = Field(default=0, ge=0, description="priority level of the swing-foot tasks")
+    weight: float = Field(default=1.0, ge=0, description="weight of the swing-foot tasks (-)")
+    stiffness: float = Field(default=200.0, ge=0, description="Kp of the swing-foot tasks (1/s²)")
+    contact_ramp: float = Field(
+        default=0.05,
+        ge=0,
+        description="force-weight ramp before lift-off and after touch-down (s)",
+    )
+
+
+class WalkSpec(TaskSpec):
+    """ZMP preview control driving the CoM along a footstep plan, with swing-foot
+    tasks and contact switches that follow the plan.
+
+    Timing: the first step begins ``start`` seconds after the task's activation; step k
+    (1-based) is ``double_support`` seconds with both feet down, then the swing, and
+    touches down at ``k·step_duration`` after the first step began (explicit footsteps
+    may give their own touch-down ``time``). The ZMP reference moves to the stance foot
+    during each double support (Kajita et al. 2003)."""
+
+    kind: Literal["walk"] = Field(default="walk", description="task kind")
+    footsteps: list[FootstepSpec] | None = Field(
+        default=None, min_length=1, description="explicit plan"
+    )
+    generator: StepGenerator | None = Field(default=None, description="generated plan")
+    start: float = Field(
+        default=0.0,
+        ge=0,
+        description="delay from activation to the first step (s); the ZMP reference stays "
+        "between the feet until then while the preview already sees the plan",
+    )
+    step_duration: float = Field(
+        default=0.8, gt=0, description="duration of one step: double support, then swing (s)"
+    )
+    double_support: float = Field(
+        default=0.2, ge=0, description="double-support part of a step (s)"
+    )
+    com_height: float | None = Field(
+        default=None,
+        gt=0,
+        description="cart-table CoM height (m); omitted: the CoM height at activation",
+    )
+    preview: PreviewSettings = Field(
+        default_factory=PreviewSettings, description="ZMP preview controller"
+    )
+    swing: SwingSettings = Field(default_factory=SwingSettings, description="swing-foot tasks")
+    feet: Feet = Field(default_factory=Feet, description="sole frames and contacts")
+
+    @model_validator(mode="after")
+    def _one_plan(self) -> WalkSpec:
+        if (self.footsteps is None) == (self.generator is None):
+            raise ValueError("a walk task needs exactly one of 'footsteps' or 'generator'")
+        if self.double_support >= self.step_duration:
+            raise ValueError(
+                f"double_support ({self.double_support} s) must be shorter than "
+                f"step_duration ({self.step_duration} s)"
+            )
+        return self
+
+
+# --------------------------------------------------------------------------- runtime
 
 #: Centre of the iCub sole box in its sole frame (m, x forward, y outward): the sole
 #: frames sit behind and inside the box (measured on iCubGazeboV2_5's collision boxes).
@@ -128,7 +270,7 @@ def log_ramp(u: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
 
 
 def build_plan(
-    spec: sm.WalkTask,
+    spec: WalkSpec,
     left: FootPose,
     right: FootPose,
     t: float,
@@ -190,7 +332,7 @@ class _FootReference:
     at construction, at rest; after a late touch-down, the landing pose lowered by
     ``DESCENT_SPEED (t − t_td)`` until the runtime sees the foot land."""
 
-    def __init__(self, runtime: WalkRuntime, foot: Foot, initial: FloatArray) -> None:
+    def __init__(self, runtime: WalkBehaviour, foot: Foot, initial: FloatArray) -> None:
         self.runtime = runtime
         self.foot = foot
         self.initial = initial
@@ -221,44 +363,31 @@ class _FootReference:
         )
 
 
-class _SwingWeight(ScalarSchedule):
-    """Weight of a swing-foot task: ``weight`` while the foot's contact is off, else 0."""
-
-    def __init__(self, runtime: WalkRuntime, foot: Foot, weight: float) -> None:
-        super().__init__(weight)
-        self.runtime = runtime
-        self.foot = foot
-
-    def value(self, t: float) -> float:
-        return self.initial if self.runtime.swinging(self.foot, t) else 0.0
-
-
-class WalkRuntime:
+class WalkBehaviour(Behaviour):
     """ZMP preview control, swing-foot tasks and contact switches of one walk task
-    (module docstring for the maths). Built by the program as
-    ``WalkRuntime(name, spec, program)``."""
+    (module docstring for the maths). Built by the ``walk`` kind's builder."""
 
-    def __init__(self, name: str, spec: sm.WalkTask, program: Program) -> None:
+    def __init__(self, name: str, spec: WalkSpec, ctx: BuildContext) -> None:
         self.name = name
         self.spec = spec
-        self.program = program
-        self.robot: Robot = program.robot
-        self.dt = program.settings.dt
+        self.robot: Robot = ctx.robot
+        self.dt = ctx.dt
         feet = {"left": spec.feet.left, "right": spec.feet.right}
         self.sole: dict[Foot, str] = {}
         self.contact: dict[Foot, str] = {}
         for foot in FEET:
             fs = feet[foot]
             self.robot.frame_id(fs.frame)
-            if fs.contact not in program.contacts:
+            if fs.contact not in ctx.contacts:
                 raise CompileError(
                     f"task '{name}': {foot} foot "
-                    + unknown_name("contact", fs.contact, program.contacts)
+                    + unknown_name("contact", fs.contact, ctx.contacts)
                 )
             self.sole[foot] = fs.frame
             self.contact[foot] = fs.contact
-        self.frames: tuple[str, ...] = (self.sole["left"], self.sole["right"])
-        self.sole_centre = self._sole_centre(program)
+        self.frames = (self.sole["left"], self.sole["right"])
+        self.sole_centre = self._sole_centre(ctx)
+        self.active = False
         self.plan: FootstepPlan | None = None
         self.tracker: PreviewTracker | None = None
         self.com_height = 0.0
@@ -271,7 +400,7 @@ class WalkRuntime:
         self._late: dict[Foot, float] = {}
         #: feet that landed late: when their contact came on (their ramp starts there)
         self._landed: dict[Foot, float] = {}
-        self.com_task: Task = ComTask(
+        self._com_task: Task = ComTask(
             name,
             self.robot,
             _ComReference(self),
@@ -279,7 +408,7 @@ class WalkRuntime:
             kd=spec.damping,
         )
         self._touch_downs: dict[Foot, list[float]] = {"left": [], "right": []}
-        self._slots: list[TaskSlot] = []
+        self._feet: list[BehaviourTask] = []
         swing = spec.swing
         for foot in FEET:
             pose = self.robot.frame_pose(self.sole[foot])
@@ -293,26 +422,15 @@ class WalkRuntime:
                 frame=self.sole[foot],
                 kp=swing.stiffness,
             )
-            self._slots.append(
-                TaskSlot(
-                    name=task.name,
-                    kind="frame",
-                    task=task,
-                    level=swing.level,
-                    weight=_SwingWeight(self, foot, swing.weight),
-                    stiffness=ScalarSchedule(swing.stiffness),
-                    active=False,
-                    nominal_weight=swing.weight,
-                )
-            )
+            self._feet.append(BehaviourTask(task.name, "frame", task, swing.level, swing.weight))
 
-    def _sole_centre(self, program: Program) -> tuple[float, float]:
+    def _sole_centre(self, ctx: BuildContext) -> tuple[float, float]:
         """Centre of the feet's contact points in their sole frames (m, x forward, y
         outward; both feet averaged), measured at the initial state."""
         xs, ys = [], []
         for foot in FEET:
-            spec = program.contacts[self.contact[foot]].spec
-            points = self.robot.points_kinematics(spec.frame, spec.points).positions
+            cps = ctx.contacts[self.contact[foot]]
+            points = self.robot.points_kinematics(cps.frame, cps.points).positions
             pose = self.robot.frame_pose(self.sole[foot])
             local = (points - pose.translation) @ pose.rotation
             centre = local.mean(axis=0)
@@ -321,9 +439,29 @@ class WalkRuntime:
         return (sum(xs) / 2.0, sum(ys) / 2.0)
 
     # ------------------------------------------------------------------ protocol
-    def extra_slots(self) -> list[TaskSlot]:
+    @property
+    def task(self) -> Task:
+        """The CoM task: its reference follows the preview controller."""
+        return self._com_task
+
+    def tasks(self) -> Sequence[BehaviourTask]:
         """The two swing-foot tasks; each is active only while its foot's contact is off."""
-        return list(self._slots)
+        return tuple(self._feet)
+
+    def stop(self, t: float) -> None:
+        """Once the walk is inactive its plan no longer drives the feet."""
+        self.active = False
+
+    def step(self, t: float, observation: Observation) -> BehaviourStep:
+        """Advance the preview to ``t``; the swing tasks' weights and the feet's contacts."""
+        self.update(t)
+        # a foot's task only acts while its contact is off: it is not evaluated otherwise
+        # (a frame pose task costs about 0.2 ms a step)
+        weights = {
+            ft.name: (ft.weight if self.swinging(foot, t) else None)
+            for foot, ft in zip(FEET, self._feet, strict=True)
+        }
+        return BehaviourStep(weights, self.contact_commands(t))
 
     def start(self, t: float) -> None:
         """Build the plan and the preview from the state measured now (robot updated)."""
@@ -366,8 +504,7 @@ class WalkRuntime:
         self._out = None
         self._late.clear()
         self._landed.clear()
-        for foot, slot in zip(FEET, self._slots, strict=True):
-            slot.active = self.swinging(foot, t)
+        self.active = True
 
     def update(self, t: float) -> None:
         """Advance the preview to control time ``t`` and watch the feet land."""
@@ -380,10 +517,6 @@ class WalkRuntime:
         if abs(tracker.time - t) < half:
             self._out = tracker.step()
         self._watch_landings(t)
-        # a foot's task only acts while its contact is off: skip evaluating it otherwise
-        # (a frame pose task costs about 0.2 ms a step)
-        for foot, slot in zip(FEET, self._slots, strict=True):
-            slot.active = self.swinging(foot, t)
 
     def _watch_landings(self, t: float) -> None:
         """A foot whose planned touch-down has come is on the ground, or late until it is."""
@@ -424,23 +557,23 @@ class WalkRuntime:
     def swinging(self, foot: Foot, t: float) -> bool:
         """True while ``foot``'s contact is off (in the air by the plan, or late) and the
         walk task is active (once deactivated, its plan no longer drives the feet)."""
-        slot = self.program.tasks.get(self.name)
-        if self.plan is None or (slot is not None and not slot.active):
+        if self.plan is None or not self.active:
             return False
         return foot in self._late or foot not in self.plan.support_feet(t)
 
-    def contact_overrides(self, t: float) -> dict[str, tuple[bool, float]]:
+    def contact_commands(self, t: float) -> dict[str, ContactCommand]:
         """Each foot's contact: on unless the foot swings; force weight from its load share
-        and the lift-off/touch-down ramps (module docstring)."""
+        and the lift-off/touch-down ramps (module docstring). A foot carries load while
+        its contact is on at the nominal weight (1), not while it takes or sheds it."""
         plan = self.plan
         if plan is None:
             return {}
-        out: dict[str, tuple[bool, float]] = {}
+        out: dict[str, ContactCommand] = {}
         ramp = self.spec.swing.contact_ramp
         for foot in FEET:
             name = self.contact[foot]
             if self.swinging(foot, t):
-                out[name] = (False, RELEASE_FORCE_WEIGHT)
+                out[name] = ContactCommand(False, RELEASE_FORCE_WEIGHT, False)
                 continue
             w = force_weight(plan.load_share(foot, t))
             if ramp > 0.0:
@@ -451,7 +584,7 @@ class WalkRuntime:
                 landed = self._last_touch_down(foot, t)
                 if landed is not None:
                     w = max(w, log_ramp(1.0 - (t - landed) / ramp))
-            out[name] = (True, w)
+            out[name] = ContactCommand(True, w, w <= 1.0)
         return out
 
     def _last_touch_down(self, foot: Foot, t: float) -> float | None:
@@ -481,7 +614,7 @@ class WalkRuntime:
 class _ComReference:
     """The walk's CoM reference (3,), sampled from the runtime's last preview step."""
 
-    def __init__(self, runtime: WalkRuntime) -> None:
+    def __init__(self, runtime: WalkBehaviour) -> None:
         self.runtime = runtime
 
     @property
@@ -492,10 +625,54 @@ class _ComReference:
         return self.runtime.com_reference(t)
 
 
+# --------------------------------------------------------------------------- the kind
+
+
+def _check(spec: WalkSpec, key: Key, checks: Checks) -> None:
+    for side in ("left", "right"):
+        foot = getattr(spec.feet, side)
+        checks.frame((*key, "feet", side, "frame"), foot.frame)
+        checks.contact((*key, "feet", side, "contact"), foot.contact)
+    if spec.footsteps is not None:
+        last = 0.0
+        for i, st in enumerate(spec.footsteps):
+            if st.time is not None:
+                if st.time <= last:
+                    checks.err(
+                        (*key, "footsteps", i, "time"),
+                        f"footstep times must increase ({st.time:g} s ≤ {last:g} s)",
+                    )
+                last = st.time
+            else:
+                last += spec.step_duration
+        n_end = last
+    else:
+        steps = spec.generator.steps if spec.generator is not None else 0
+        n_end = steps * spec.step_duration
+    start = checks.activation_time(str(key[-1]))
+    if start is not None:
+        checks.time(key, start + spec.start + n_end, "the last step ends")
+
+
+def _levels(spec: WalkSpec) -> Iterable[tuple[Key, int]]:
+    yield ("swing", "level"), spec.swing.level
+
+
+def _build(name: str, spec: WalkSpec, ctx: BuildContext) -> WalkBehaviour:
+    return WalkBehaviour(name, spec, ctx)
+
+
+KIND = register_task_kind(
+    TaskKind(name="walk", spec=WalkSpec, build=_build, check=_check, levels=_levels)
+)
+
 __all__ = [
     "DESCENT_SPEED",
+    "KIND",
     "SOLE_BOX_CENTRE",
-    "WalkRuntime",
+    "FootstepSpec",
+    "WalkBehaviour",
+    "WalkSpec",
     "build_plan",
     "force_weight",
     "log_ramp",

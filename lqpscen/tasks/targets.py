@@ -1,4 +1,4 @@
-"""Scenario references → task references (:mod:`lqpscen.tasks.references`).
+"""The language's references → task references (:mod:`lqpscen.tasks.references`).
 
 The language's reference forms (``lqpscen.spec.models``) are data; here they
 become objects that give value, velocity and acceleration at any time:
@@ -19,14 +19,14 @@ Orientations are roll-pitch-yaw ``[r, p, y]`` (rad), ``R = Rz(y)·Ry(p)·Rx(r)``
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from lqpscen.errors import CompileError
+from lqpscen.errors import CompileError, unknown_name
 from lqpscen.tasks.references import (
     Attached,
     Fixed,
@@ -158,3 +158,24 @@ def rotation_reference(
         return RefSample(R, w, zero)
 
     return Attached(follow, shape=(3, 3))
+
+
+def joint_reference(ref: Any, joints: Sequence[str], current: FloatArray, t0: float) -> Reference:
+    """A joint-space reference (rad) of the task controlling ``joints``, from ``current``
+    (their angles at ``t0``). A value is a number (one joint) or a table of angles by
+    joint name, unlisted joints keeping ``current``; ``None`` holds ``current``."""
+    if ref is None:
+        return Fixed(current)
+    index = {j: i for i, j in enumerate(joints)}
+
+    def convert(value: Any) -> FloatArray:
+        if isinstance(value, Mapping):
+            out = current.copy()
+            for joint, angle in value.items():
+                if joint not in index:
+                    raise CompileError(unknown_name("joint of this task", joint, joints))
+                out[index[joint]] = float(angle)
+            return out
+        return np.atleast_1d(np.asarray(value, dtype=float))
+
+    return vector_reference(ref, current=current, t0=t0, convert=convert)

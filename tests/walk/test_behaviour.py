@@ -1,4 +1,4 @@
-"""The walk task's runtime without a simulator: contacts, force weights and references
+"""The walk behaviour without a simulator: contacts, force weights and references
 follow the footstep plan; the CoM reference is the preview model's, consistent in time."""
 
 from __future__ import annotations
@@ -10,16 +10,19 @@ import numpy as np
 import pytest
 
 from lqpscen import spec
-from lqpscen.compile.program import RELEASE_FORCE_WEIGHT, Program, load_robot
-from lqpscen.compile.walk import (
+from lqpscen.compile.program import Program
+from lqpscen.compile.setup import load_robot
+from lqpscen.model import State
+from lqpscen.tasks import Observation
+from lqpscen.tasks.behaviour import RELEASE_FORCE_WEIGHT
+from lqpscen.walk import FEET, Footprint, signed_distance
+from lqpscen.walk.behaviour import (
     DESCENT_SPEED,
     SOLE_BOX_CENTRE,
-    WalkRuntime,
+    WalkBehaviour,
     force_weight,
     log_ramp,
 )
-from lqpscen.model import State
-from lqpscen.walk import FEET, Footprint, signed_distance
 from lqpscen.walk.preview import GRAVITY
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -31,6 +34,12 @@ def _program(text: str | None = None) -> Program:
     return Program(scenario, load_robot(scenario))
 
 
+def _walk(program: Program) -> WalkBehaviour:
+    walk = program.behaviours["walk"]
+    assert isinstance(walk, WalkBehaviour)
+    return walk
+
+
 @pytest.fixture(scope="module")
 def program() -> Program:
     return _program()
@@ -39,7 +48,7 @@ def program() -> Program:
 @pytest.fixture(scope="module")
 def sweep(program: Program) -> dict[str, np.ndarray]:
     """The runtime stepped over the whole plan at the control period, robot at rest."""
-    walk = program.walks["walk"]
+    walk = _walk(program)
     plan = walk.plan
     assert plan is not None
     dt = program.settings.dt
@@ -51,23 +60,27 @@ def sweep(program: Program) -> dict[str, np.ndarray]:
         out[f"share/{foot}"] = []
     for k in range(n):
         t = k * dt
-        walk.update(t)
-        ref = walk.com_task.reference.sample(t)
+        step = walk.step(t, Observation())
+        ref = walk.task.reference.sample(t)
         out["t"].append(t)
         out["ref"].append(ref.value)
         out["vel"].append(ref.velocity)
         out["acc"].append(ref.acceleration)
-        overrides = walk.contact_overrides(t)
         for foot in FEET:
-            active, w = overrides[walk.contact[foot]]
-            out[f"active/{foot}"].append(active)
-            out[f"weight/{foot}"].append(w)
+            cmd = step.contacts[walk.contact[foot]]
+            out[f"active/{foot}"].append(cmd.active)
+            out[f"weight/{foot}"].append(cmd.weight)
+            # a foot carries load only while on at the nominal weight
+            assert cmd.carries_load == (cmd.active and cmd.weight <= 1.0)
+            # its swing task is on exactly while its contact is off
+            w_swing = step.tasks[f"walk/{foot}_foot"]
+            assert w_swing == (None if cmd.active else walk.spec.swing.weight)
             out[f"share/{foot}"].append(plan.load_share(foot, t))
     return {k: np.asarray(v) for k, v in out.items()}
 
 
 def test_contacts_switch_exactly_as_the_plan_says(program: Program, sweep: dict) -> None:
-    walk = program.walks["walk"]
+    walk = _walk(program)
     plan = walk.plan
     assert plan is not None
     for foot in FEET:
@@ -89,7 +102,7 @@ def test_force_weights_shift_the_load_continuously_and_release_it_at_the_switche
     """The load fraction a foot gets under ``min Σ W_f ‖f_f‖²`` is ``(1/W_f) / Σ 1/W``
     (0 when its contact is off): it must move by small steps only, and be near 0 at every
     lift-off and touch-down, so the forces (and the torques) stay continuous."""
-    walk = program.walks["walk"]
+    walk = _walk(program)
     plan = walk.plan
     assert plan is not None
     inv = {f: np.where(sweep[f"active/{f}"], 1.0 / sweep[f"weight/{f}"], 0.0) for f in FEET}
@@ -136,7 +149,7 @@ def test_com_reference_is_a_consistent_trajectory(program: Program, sweep: dict)
         np.diff(ref[:, :2], axis=0), 0.5 * (vel[1:, :2] + vel[:-1, :2]) * dt, atol=1e-7
     )
     # the CoM reference walks as far as the feet: 0.5 m, ending at rest
-    walk = program.walks["walk"]
+    walk = _walk(program)
     plan = walk.plan
     assert plan is not None
     np.testing.assert_allclose(ref[-1, :2], plan.final_centre, atol=2e-3)
@@ -146,7 +159,7 @@ def test_com_reference_is_a_consistent_trajectory(program: Program, sweep: dict)
 def test_cart_table_zmp_of_the_reference_stays_in_the_support_polygon(
     program: Program, sweep: dict
 ) -> None:
-    walk = program.walks["walk"]
+    walk = _walk(program)
     plan = walk.plan
     assert plan is not None
     ox, oy = SOLE_BOX_CENTRE
@@ -175,17 +188,21 @@ def test_cart_table_zmp_of_the_reference_stays_in_the_support_polygon(
 def test_swing_tasks_track_the_plan_only_while_the_foot_is_off(
     program: Program, sweep: dict
 ) -> None:
-    walk = program.walks["walk"]
+    walk = _walk(program)
     plan = walk.plan
     assert plan is not None
-    slots = {s.name: s for s in walk.extra_slots()}
-    assert set(slots) == {"walk/left_foot", "walk/right_foot"}
+    owned = {bt.name: bt for bt in walk.tasks()}
+    assert set(owned) == {"walk/left_foot", "walk/right_foot"}
     height = walk.spec.swing.height
     for foot in FEET:
-        slot = slots[f"walk/{foot}_foot"]
-        for t, on in zip(sweep["t"][::10], sweep[f"active/{foot}"][::10], strict=True):
-            assert slot.weight.value(t) == (0.0 if on else walk.spec.swing.weight)
-            sample = slot.task.reference.sample(t)
+        bt = owned[f"walk/{foot}_foot"]
+        assert (bt.kind, bt.level, bt.weight) == (
+            "frame",
+            walk.spec.swing.level,
+            walk.spec.swing.weight,
+        )
+        for t in sweep["t"][::10]:
+            sample = bt.task.reference.sample(t)
             expected = plan.foot_reference(foot, t)
             np.testing.assert_allclose(sample.value[:3, 3], expected.position, atol=1e-12)
             np.testing.assert_allclose(sample.value[:3, :3], expected.rotation, atol=1e-12)
@@ -199,7 +216,7 @@ def test_swing_tasks_track_the_plan_only_while_the_foot_is_off(
 
 def test_a_late_foot_keeps_its_contact_off_and_descends_until_it_lands() -> None:
     program = _program()
-    walk: WalkRuntime = program.walks["walk"]
+    walk = _walk(program)
     plan = walk.plan
     assert plan is not None
     robot = program.robot
@@ -209,39 +226,34 @@ def test_a_late_foot_keeps_its_contact_off_and_descends_until_it_lands() -> None
     raised[2] += 0.01  # the whole robot 1 cm up: the landing foot is still in the air
     robot.update(State(raised, np.zeros(robot.nv)))
     t = first.time
-    walk.update(t)
     name = walk.contact[first.foot]
-    assert walk.contact_overrides(t)[name][0] is False
-    T_ref = walk.extra_slots()[FEET.index(first.foot)].task.reference.sample(t + 0.1)
+    assert walk.step(t, Observation()).contacts[name].active is False
+    T_ref = walk.tasks()[FEET.index(first.foot)].task.reference.sample(t + 0.1)
     landing = plan.phase_at(t).poses[first.foot].position[2]
     assert T_ref.value[2, 3] == pytest.approx(landing - DESCENT_SPEED * 0.1)
     # back on the ground: the contact comes on, its force weight starts from W_max
     robot.update(program.initial_state)
     t_land = t + 10 * dt
-    walk.update(t_land)
-    active, w = walk.contact_overrides(t_land)[name]
-    assert active and w == pytest.approx(RELEASE_FORCE_WEIGHT)
+    cmd = walk.step(t_land, Observation()).contacts[name]
+    assert cmd.active and cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
+    assert not cmd.carries_load
     assert walk.late_since(first.foot) is None
 
 
-def test_program_pushes_the_overrides_and_keeps_them_in_its_contact_slots() -> None:
+def test_the_program_commands_the_contacts_the_walk_drives() -> None:
     program = _program()
-
-    class Recorder:
-        def __init__(self) -> None:
-            self.calls: dict[str, tuple[bool, float]] = {}
-
-        def set_contact(self, name: str, *, active: bool, weight: float) -> None:
-            self.calls[name] = (active, weight)
-
-    walk = program.walks["walk"]
+    walk = _walk(program)
     plan = walk.plan
     assert plan is not None
     lift = next(sw for sw in plan.contact_switches() if sw.kind == "lift_off")
     t = lift.time - 0.01  # inside the release ramp
-    rec = Recorder()
-    walk.update(t)
-    program.sync_contacts(rec, t)
+    program.robot.update(program.initial_state)
+    command = program.command(t)
     name = walk.contact[lift.foot]
-    assert rec.calls[name] == walk.contact_overrides(t)[name]
-    assert program.contacts[name].weight.value(t) == rec.calls[name][1] > 1.0
+    expected = walk.contact_commands(t)[name]
+    assert command.contacts[name] == expected
+    assert expected.active and expected.weight > 1.0 and not expected.carries_load
+    # the step command is a value: the program's later steps do not change it
+    before = command.contacts[name]
+    program.command(lift.time + 0.05)
+    assert command.contacts[name] == before

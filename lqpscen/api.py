@@ -1,0 +1,45 @@
+"""The public Python API of lqpscen: what the command line does, as functions.
+
+    from lqpscen import api
+
+    scenario = api.load("scenarios/reach.toml")      # structure only; raises SpecError
+    scenario = api.validate("scenarios/reach.toml")  # + semantic checks against the robot
+
+Every error is a :class:`lqpscen.errors.LqpscenError`; a scenario's are
+:class:`~lqpscen.errors.SpecError` with located diagnostics (file:line:col, key).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lqpscen.errors import ModelError
+from lqpscen.spec import Scenario, dumps, load, loads, to_data
+from lqpscen.spec.semantic import resolve_urdf, validate_scenario
+from lqpscen.spec.source import Format
+
+
+def check(scenario: Scenario) -> Scenario:
+    """Check a loaded scenario against its robot (names, limits, geometry) and itself;
+    raises SpecError with every diagnostic, or returns the scenario."""
+    from lqpscen.model.names import builtin_urdf, robot_names
+
+    try:
+        urdf = resolve_urdf(scenario, builtin_urdf(scenario.robot.builtin or "icub"))
+        names = robot_names(urdf, scenario.robot.base == "floating", scenario.robot.builtin)
+    except ModelError as exc:
+        return validate_scenario(scenario, str(exc))
+    return validate_scenario(scenario, names)
+
+
+def validate(path: str | Path, fmt: Format | None = None) -> Scenario:
+    """Load ``path`` and check it against its robot; raises SpecError with every diagnostic."""
+    return check(load(path, fmt))
+
+
+def validate_text(text: str, path_name: str = "<string>", fmt: Format = "toml") -> Scenario:
+    """:func:`validate` for text."""
+    return check(loads(text, path_name, fmt))
+
+
+__all__ = ["Scenario", "check", "dumps", "load", "loads", "to_data", "validate", "validate_text"]

@@ -1,0 +1,113 @@
+"""What a run did: its options, its failure if any, its result and ``summary.json``.
+
+Every run ends with a :class:`RunResult`: ``status`` ``ok``, ``failed`` or
+``interrupted``, and for the last two a :class:`Failure` whose ``kind`` maps to the
+command line's exit code (:data:`FAILURE_EXIT_CODES`, README).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lqpscen.compile.command import FiredEvent
+
+#: ``summary.json`` failure kinds, and the CLI exit code of each (README).
+FAILURE_EXIT_CODES: dict[str, int] = {
+    "fall": 3,
+    "contact_lost": 3,
+    "solver": 4,
+    "non_finite": 5,
+    "internal": 6,
+    "interrupted": 130,
+}
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Limits of a run. ``duration`` cuts the scenario short (s); ``fall_height``:
+    the run fails when the base is lower than this above the ground (m);
+    ``contact_lost_time``: an active contact whose body the simulator sees carry
+    less than ``contact_lost_force`` (N) for this long (s) means the robot fell
+    or tipped; ``max_held_steps``: consecutive unsolved steps during which the
+    last good torques are held before the run stops."""
+
+    duration: float | None = None
+    fall_height: float = 0.25
+    contact_lost_time: float = 0.02
+    contact_lost_force: float = 1.0
+    max_held_steps: int = 5
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Why a run stopped early: ``kind`` (a key of :data:`FAILURE_EXIT_CODES`), when
+    (simulated s), and a message naming the cause."""
+
+    kind: str
+    time: float
+    message: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "time": self.time, "message": self.message}
+
+
+@dataclass
+class RunResult:
+    """What a run did (``summary.json`` is :meth:`summary`)."""
+
+    scenario: str
+    status: str  # ok | failed | interrupted
+    failure: Failure | None
+    sim_time: float
+    wall_time: float
+    steps: int
+    step_ms: list[float] = field(default_factory=list)
+    solve_ms: list[float] = field(default_factory=list)
+    events: list[FiredEvent] = field(default_factory=list)
+    #: the formatted traceback of an ``internal`` failure (written to traceback.txt)
+    traceback: str | None = None
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.failure is None else FAILURE_EXIT_CODES[self.failure.kind]
+
+    def summary(self) -> dict[str, Any]:
+        def stats(xs: list[float]) -> dict[str, float]:
+            if not xs:
+                return {"median": math.nan, "p95": math.nan}
+            return {
+                "median": statistics.median(xs),
+                "p95": float(np.percentile(np.asarray(xs), 95)),
+            }
+
+        return {
+            "scenario": self.scenario,
+            "status": self.status,
+            "failure": None if self.failure is None else self.failure.as_dict(),
+            "sim_time": self.sim_time,
+            "wall_time": self.wall_time,
+            "real_time_factor": self.real_time_factor,
+            "steps": self.steps,
+            "timing": {"step_ms": stats(self.step_ms), "solve_ms": stats(self.solve_ms)},
+            "events": [
+                {"time": e.time, "event": e.name, "actions": list(e.actions)} for e in self.events
+            ],
+        }
+
+
+def write_summary(result: RunResult, path: Path) -> None:
+    """``summary.json``, written atomically."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
+    tmp.replace(path)

@@ -1,0 +1,229 @@
+"""The registry of task kinds: the one list that the language, the semantic checker,
+the compiler, ``lqpscen schema`` and the language docs read.
+
+A kind is one module (``lqpscen/tasks/com.py`` is the simplest) holding everything
+about it and registering it when imported::
+
+    class ComSpec(TaskSpec):                      # the language model, with its kind literal
+        kind: Literal["com"] = Field(default="com", description="task kind")
+        position: PositionRef | None = ...
+
+    class ComTask(Task): ...                      # the runtime task (error, Jacobian, drift)
+
+    def _build(name, spec, ctx): ...              # spec + robot -> task object
+
+    register_task_kind(TaskKind(
+        name="com", spec=ComSpec, build=_build,
+        targets={"position": "position"},          # fields events may retarget, by value kind
+        retarget=_retarget,
+    ))
+
+The scenario's ``tasks`` table is a discriminated union on ``kind`` over the
+registered specs; :func:`ensure_language` completes the :class:`Scenario` model once
+every kind is known (the loader and the schema call it).
+
+Where kinds come from: the built-in ones live in the packages of
+:data:`BUILTIN_KIND_PACKAGES` (each package's ``__init__`` imports its kind modules),
+imported on first use; other installed packages add theirs through the entry-point
+group ``lqpscen.kinds`` (an entry is a module that registers its kinds when imported).
+This is a plugin mechanism: no module of the language layer imports a kind by name in
+code, so the layering of ``docs/architecture.md`` (the language below the tasks) holds.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Annotated, Any, Protocol, Union
+
+from pydantic import Discriminator, Tag
+
+from lqpscen.errors import CompileError, LqpscenError, unknown_name
+
+if TYPE_CHECKING:
+    from lqpscen.spec.models import TaskSpec
+    from lqpscen.spec.source import Key
+
+#: Packages whose import registers the built-in kinds.
+BUILTIN_KIND_PACKAGES: tuple[str, ...] = ("lqpscen.tasks", "lqpscen.walk")
+#: Entry-point group through which other packages add kinds.
+ENTRY_POINT_GROUP = "lqpscen.kinds"
+#: Value kinds a retargetable field may have: the reference forms of the language
+#: (:data:`lqpscen.spec.models.REFERENCE_UNIONS`).
+VALUE_KINDS: tuple[str, ...] = ("position", "orientation", "joint", "posture")
+
+
+class Checks(Protocol):
+    """What a kind's semantic check may use (``lqpscen.spec.semantic``'s checker).
+
+    ``key`` arguments are key paths of the document (``("tasks", "reach", "frame")``);
+    every method that checks a name reports a located error itself and returns whether
+    the name was valid."""
+
+    @property
+    def scenario(self) -> Any: ...
+
+    def err(self, key: Key, message: str, at_key: bool = False) -> None: ...
+    def joint(self, key: Key, name: str) -> bool: ...
+    def frame(self, key: Key, name: str) -> bool: ...
+    def contact(self, key: Key, name: str) -> bool: ...
+    def time(self, key: Key, t: float, what: str = "fires") -> None: ...
+    def activation_time(self, task: str) -> float | None: ...
+
+
+@dataclass(frozen=True)
+class TaskKind:
+    """One kind of task: the language model and what turns it into a runtime object.
+
+    - ``name``: the value of ``kind`` in the language (the spec's literal);
+    - ``spec``: its pydantic model, derived from :class:`lqpscen.spec.models.TaskSpec`;
+    - ``build(name, spec, ctx) -> task``: the runtime task
+      (:class:`lqpscen.tasks.Task`) or behaviour (:class:`lqpscen.tasks.Behaviour`)
+      from a validated spec and the compile context (:class:`lqpscen.tasks.BuildContext`);
+    - ``check(spec, key, checks)``: semantic checks beyond structure (names on the
+      robot, contacts) — the references of ``targets`` are checked for every kind;
+    - ``targets``: the reference fields events may retarget (``set_target``), each with
+      its value kind (one of :data:`VALUE_KINDS`);
+    - ``retarget(task, refs, ctx, t)``: apply new references (validated specs by field)
+      to a task built by ``build``, starting at time ``t``;
+    - ``levels(spec)``: the priority levels the kind uses besides ``level``, as
+      (key path below the task, level) — a behaviour's own tasks (the walk's swing feet).
+    """
+
+    name: str
+    spec: type[TaskSpec]
+    build: Callable[[str, Any, Any], Any]
+    check: Callable[[Any, Key, Checks], None] | None = None
+    targets: Mapping[str, str] = field(default_factory=dict)
+    retarget: Callable[[Any, Mapping[str, Any], Any, float], None] | None = None
+    levels: Callable[[Any], Iterable[tuple[Key, int]]] | None = None
+
+    def __post_init__(self) -> None:
+        literal = self.spec.model_fields.get("kind")
+        if literal is None or literal.default != self.name:
+            raise LqpscenError(
+                f"task kind '{self.name}': its spec {self.spec.__name__} needs "
+                f"kind: Literal['{self.name}'] = '{self.name}'"
+            )
+        for fname, value_kind in self.targets.items():
+            if fname not in self.spec.model_fields:
+                raise LqpscenError(
+                    f"task kind '{self.name}': target '{fname}' is not a field of "
+                    f"{self.spec.__name__}"
+                )
+            if value_kind not in VALUE_KINDS:
+                raise LqpscenError(
+                    unknown_name(f"value kind of target '{fname}'", value_kind, VALUE_KINDS)
+                )
+        if self.targets and self.retarget is None:
+            raise LqpscenError(f"task kind '{self.name}': targets given without a retarget")
+
+    @property
+    def summary(self) -> str:
+        """The first line of the spec's docstring (the language docs' list of kinds)."""
+        return (self.spec.__doc__ or "").strip().splitlines()[0] if self.spec.__doc__ else ""
+
+    def task_levels(self, spec: Any) -> list[tuple[Key, int]]:
+        """Every (key path below the task, level) this task uses, its own first."""
+        out: list[tuple[Key, int]] = [(("level",), int(spec.level))]
+        if self.levels is not None:
+            out += [(k, int(lv)) for k, lv in self.levels(spec)]
+        return out
+
+
+_KINDS: dict[str, TaskKind] = {}
+_lock = threading.RLock()
+_loaded = False
+_language_ready = False
+
+
+def register_task_kind(kind: TaskKind) -> TaskKind:
+    """Add ``kind`` to the registry (once per name); returns it."""
+    global _language_ready
+    with _lock:
+        old = _KINDS.get(kind.name)
+        if old is not None and old is not kind:
+            raise LqpscenError(
+                f"task kind '{kind.name}' is registered twice "
+                f"({old.spec.__module__} and {kind.spec.__module__})"
+            )
+        _KINDS[kind.name] = kind
+        _language_ready = False  # a kind added late: the next load rebuilds the union
+    return kind
+
+
+def _load() -> None:
+    global _loaded
+    with _lock:
+        if _loaded:
+            return
+        _loaded = True  # set first: kind modules import the language while they load
+        for package in BUILTIN_KIND_PACKAGES:
+            importlib.import_module(package)
+        from importlib.metadata import entry_points
+
+        for ep in entry_points(group=ENTRY_POINT_GROUP):
+            try:
+                ep.load()
+            except Exception as exc:  # a broken plugin must say which one it is
+                raise LqpscenError(
+                    f"entry point '{ep.name}' ({ep.value}) of group '{ENTRY_POINT_GROUP}' "
+                    f"failed to load: {exc}"
+                ) from exc
+
+
+def task_kinds() -> Mapping[str, TaskKind]:
+    """Every registered kind by name, in alphabetical order (whatever the import order)."""
+    _load()
+    return {name: _KINDS[name] for name in sorted(_KINDS)}
+
+
+def task_kind(name: str) -> TaskKind:
+    """The kind called ``name``; an unknown one is a :class:`CompileError` listing the valid."""
+    kinds = task_kinds()
+    if name not in kinds:
+        raise CompileError(f"{unknown_name('task kind', name, kinds)}; valid: {', '.join(kinds)}")
+    return kinds[name]
+
+
+def task_tag(value: Any) -> str | None:
+    """The discriminator of the task union: ``kind=<name>`` for a registered kind."""
+    kind = value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
+    return f"kind={kind}" if isinstance(kind, str) and kind in _KINDS else None
+
+
+def task_union() -> Any:
+    """The discriminated union of every registered kind's spec."""
+    kinds = task_kinds()
+    members = tuple(Annotated[k.spec, Tag(f"kind={k.name}")] for k in kinds.values())
+    return Annotated[Union[members], Discriminator(task_tag)]  # type: ignore[valid-type]  # noqa: UP007
+
+
+def ensure_language() -> None:
+    """Load every kind and complete the :class:`Scenario` model with their union (once)."""
+    global _language_ready
+    with _lock:
+        if _language_ready:
+            return
+        from lqpscen.spec import models
+
+        union = task_union()
+        models.Scenario.model_rebuild(force=True, _types_namespace={"TaskSpecUnion": union})
+        _language_ready = True
+
+
+__all__ = [
+    "BUILTIN_KIND_PACKAGES",
+    "ENTRY_POINT_GROUP",
+    "VALUE_KINDS",
+    "Checks",
+    "TaskKind",
+    "ensure_language",
+    "register_task_kind",
+    "task_kind",
+    "task_kinds",
+    "task_tag",
+    "task_union",
+]
