@@ -1,8 +1,8 @@
 """The ``lqpscen`` command line: thin.
 
 Each command lives in its own module under :mod:`lqpscen.commands` and registers
-itself on :data:`app`; this module only collects them and maps the library's
-exceptions to exit codes in one place (:func:`main`).
+itself on :data:`lqpscen.commands.app.app`; this module only collects them and maps
+the library's exceptions to exit codes in one place (:func:`main`).
 """
 
 from __future__ import annotations
@@ -17,28 +17,10 @@ import sys
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import typer  # noqa: E402
-
+from lqpscen.commands.app import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, app  # noqa: E402
 from lqpscen.errors import LqpscenError  # noqa: E402
 
-app = typer.Typer(
-    name="lqpscen",
-    help="Scenario language and tool for whole-body LQP control of humanoid robots.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-)
-
-
-@app.callback()
-def _root() -> None:
-    """Scenario language and tool for whole-body LQP control of humanoid robots."""
-
-
-#: Exit codes shared by every command (documented in the README).
-EXIT_OK = 0
-EXIT_FAILURE = 1  # invalid input, or a comparison beyond tolerance
-EXIT_USAGE = 2  # bad command line, incompatible inputs
+__all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "app", "main"]
 
 
 def _register_commands() -> None:

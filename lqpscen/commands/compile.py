@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from lqpscen.cli import app
+from lqpscen.commands.app import app
 
 
 @app.command("compile")

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from lqpscen.cli import app
+from lqpscen.commands.app import app
 
 if TYPE_CHECKING:
     from lqpscen.trace.diff import Tolerance

@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from lqpscen.cli import app
+from lqpscen.commands.app import app
 
 
 @app.command("export")

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from lqpscen.cli import EXIT_FAILURE, EXIT_OK, app
+from lqpscen.commands.app import EXIT_FAILURE, EXIT_OK, app
 
 
 @app.command("schema")

@@ -13,7 +13,7 @@ from typing import Annotated, Any
 
 import typer
 
-from lqpscen.cli import EXIT_FAILURE, EXIT_OK, app
+from lqpscen.commands.app import EXIT_FAILURE, EXIT_OK, app
 from lqpscen.errors import Diagnostic, SpecError
 
 

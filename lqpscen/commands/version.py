@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
-from lqpscen.cli import app
+from lqpscen.commands.app import app
 
 
 @app.command("version")
