@@ -14,9 +14,12 @@ Columns
 ``tau/<joint>``                           commanded joint torque (N·m)
 ``base/x|y|z``                            floating base position in the world (m)
 ``base/qx|qy|qz|qw``                      floating base orientation, unit quaternion
+                                          (a fixed base records the identity pose)
 ``com/x|y|z``                             centre of mass in the world (m)
-``zmp/x|y``                               ZMP from the simulator's contact forces (m)
-``task/<name>/error``                     norm of the task's error (m, rad, or mixed)
+``zmp/x|y``                               ZMP from the simulator's contact forces (m);
+                                          NaN without load on the ground
+``task/<name>/error``                     norm of the task's error (m, rad, or mixed);
+                                          NaN when the task was not evaluated (inactive)
 ``task/<name>/weight``                    the task's weight at this step (1)
 ``task/<name>/level``                     the task's priority level (0 = highest)
 ``frame/<frame>/x|y|z``                   position of a frame a task controls (m)
@@ -24,13 +27,20 @@ Columns
 ``contact/<name>/active``                 1.0 when the contact is active, else 0.0
 ``contact/<name>/fz``                     the simulator's total normal force on it (N)
 ``contact/<name>/p<i>/x|y|z``             position of its i-th point, i = 0, 1, ... (m)
-``qp_force/<contact>/x|y|z``              total contact force of the QP solution (N, world)
+``qp_force/<contact>/x|y|z``              total contact force of the QP solution (N, world);
+                                          NaN on a step the QP was not solved
 ``sim_force/<contact>/x|y|z``             total contact force in the simulator (N, world)
 ``closure/<name>/x|y|z``                  total force of a loop closure (N, world)
 ``solver/status``                         solver status code (see :data:`SOLVER_STATUS`)
-``solver/iterations``                     solver iterations, summed over the levels
-``solver/solve_ms``                       wall time of the QP solves of the step (ms)
+``solver/iterations``                     solver iterations, summed over the levels (NaN
+                                          on a step the QP was not solved)
+``solver/solve_ms``                       wall time of the QP solves of the step (ms; idem)
 ``step_ms``                               wall time of the whole control step (ms)
+
+Quaternions are ``(x, y, z, w)``, their sign chosen for continuity in time
+(:meth:`lqpscen.trace.recorder.TraceRecorder.continuous`). Every row is built by
+:class:`lqpscen.trace.recorder.TraceRecorder` from a
+:class:`~lqpscen.trace.recorder.TraceSchema`, whose column order is the one above.
 
 Metadata (Parquet schema metadata)
 ==================================
