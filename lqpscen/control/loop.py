@@ -41,6 +41,7 @@ from lqpscen.qp.controller import Controller, Solution
 from lqpscen.sim.protocol import Simulator
 from lqpscen.sim.world import GROUND_NAME, ContactSample
 from lqpscen.trace import columns as C
+from lqpscen.trace.recorder import TraceRecorder, TraceSchema
 from lqpscen.trace.writer import TraceWriter
 from lqpscen.walk.support import zmp_from_point_forces
 
@@ -154,59 +155,22 @@ def _interruptible() -> Iterator[None]:
             signal.signal(s, h)
 
 
-class TraceLayout:
-    """The trace's columns for one program, and a preallocated row filled in place."""
-
-    def __init__(self, program: Program) -> None:
-        robot = program.robot
-        self.joints = list(robot.joint_names)
-        self.tasks = list(program.tasks)
+def trace_schema(program: Program) -> TraceSchema:
+    """What the trace of a run of ``program`` holds."""
+    return TraceSchema(
+        joints=tuple(program.robot.joint_names),
+        tasks=tuple(program.tasks),
         # the hands of the grasps too: the recording draws closure forces at them
-        self.frames = list(
+        frames=tuple(
             dict.fromkeys(
                 [f for s in program.tasks.values() for f in s.frames]
                 + [c.hand for c in program.closures.values()]
             )
-        )
-        self.closures = list(program.closures)
-        self.objects = [o.name for o in program.scenario.world.objects if not o.fixed]
-        self.contacts = {n: c.spec.n_points for n, c in program.contacts.items()}
-        cols = [C.TIME]
-        cols += C.joint_columns("q", self.joints)
-        cols += C.joint_columns("v", self.joints)
-        cols += C.joint_columns("tau", self.joints)
-        cols += C.base_columns() + C.com_columns() + C.zmp_columns()
-        for t in self.tasks:
-            cols += C.task_columns(t)
-        for f in self.frames:
-            cols += C.frame_columns(f)
-        for o in self.objects:
-            cols += C.object_columns(o)
-        for n, k in self.contacts.items():
-            cols += C.contact_columns(n, k)
-        for n in self.closures:
-            cols += C.closure_columns(n)
-        cols += C.solver_columns()
-        self.columns = cols
-        self.index = {c: i for i, c in enumerate(cols)}
-        na = len(self.joints)
-        i0 = self.index[f"q/{self.joints[0]}"] if na else 1
-        self.q_slice = slice(i0, i0 + na)
-        self.v_slice = slice(i0 + na, i0 + 2 * na)
-        self.tau_slice = slice(i0 + 2 * na, i0 + 3 * na)
-        self.base = self.index["base/x"]
-        self.row = np.full(len(cols), np.nan)
-
-    def set3(self, prefix: str, value: FloatArray) -> None:
-        i = self.index[f"{prefix}/x"]
-        self.row[i : i + 3] = value
-
-
-def _quat_of(R: FloatArray) -> FloatArray:
-    import pinocchio as pin
-
-    q = pin.Quaternion(R)
-    return np.array([q.x, q.y, q.z, q.w])
+        ),
+        objects=tuple(o.name for o in program.scenario.world.objects if not o.fixed),
+        contacts={n: c.spec.n_points for n, c in program.contacts.items()},
+        closures=tuple(program.closures),
+    )
 
 
 def _rotation_of(quat_xyzw: FloatArray) -> FloatArray:
@@ -236,12 +200,12 @@ class ControlLoop:
             program.closure_specs,
             settings=program.settings,
         )
-        self.layout = TraceLayout(program)
-        self.writer = writer_factory(self.layout.columns)
+        schema = trace_schema(program)
+        self.writer = writer_factory(list(schema.columns))
+        self.recorder = TraceRecorder(schema, self.writer)
         self._body_of_contact = {n: c.body for n, c in program.contacts.items()}
         self._ground = program.scenario.simulation.ground.height
         self._lost_since: dict[str, float] = {}
-        self._last_quat: dict[str, FloatArray] = {}
 
     # ------------------------------------------------------------------ run
     def run(self, progress: Callable[[float, float], None] | None = None) -> RunResult:
@@ -310,8 +274,7 @@ class ControlLoop:
                     self._record(t, state, tau, solution, terms, contacts, status)
                     self.sim.step(program.substeps)
                     step_ms = (time.perf_counter() - t_step) * 1e3
-                    self.layout.row[self.layout.index["step_ms"]] = step_ms
-                    self.writer.append(self.layout.row)
+                    self.recorder.commit(step_ms)
                     result.step_ms.append(step_ms)
                     if solution is not None:
                         result.solve_ms.append(solution.solve_ms)
@@ -351,23 +314,9 @@ class ControlLoop:
             fid = model.frames[fid].parentFrame
         return str(model.frames[fid].name) if links else frame
 
-    def _continuous(self, key: str, quat: FloatArray) -> FloatArray:
-        """``quat`` or ``-quat`` (the same rotation), whichever continues the last one
-        recorded under ``key``; the first is chosen with its largest component > 0.
-        A trace is then continuous in time and two runs that differ in the last bits
-        (a yaw of π has w ≈ 0) record the same sign, so diffs compare rotations."""
-        last = self._last_quat.get(key)
-        if last is None:
-            flip = quat[int(np.argmax(np.abs(quat)))] < 0
-        else:
-            flip = float(np.dot(quat, last)) < 0
-        out = -quat if flip else quat.copy()
-        self._last_quat[key] = out
-        return out
-
     def _world(self, contacts: list[ContactSample]) -> WorldState:
         objects = {}
-        for name in self.layout.objects:
+        for name in self.recorder.schema.objects:
             p, quat = self.sim.object_pose(name)
             R = _rotation_of(quat)
             vel = self.sim.object_velocity(name)  # local linear, local angular
@@ -414,67 +363,79 @@ class ControlLoop:
         contacts: list[ContactSample],
         status: int,
     ) -> None:
-        L, robot, program = self.layout, self.robot, self.program
-        row = L.row
-        row[0] = t
-        row[L.q_slice] = robot.joint_positions(state)
-        row[L.v_slice] = robot.joint_velocities(state)
-        row[L.tau_slice] = tau
-        if robot.floating_base:
-            row[L.base : L.base + 3] = state.q[:3]
-            row[L.base + 3 : L.base + 7] = self._continuous("base", state.q[3:7])
-        else:
-            row[L.base : L.base + 7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
-        L.set3("com", robot.com())
-        ground_pts = [c.point for c in contacts if c.other == GROUND_NAME]
-        ground_f = [c.force for c in contacts if c.other == GROUND_NAME]
-        zmp = zmp_from_point_forces(ground_pts, ground_f, self._ground) if ground_pts else None
-        i = L.index["zmp/x"]
-        row[i : i + 2] = (np.nan, np.nan) if zmp is None else zmp
-        for name in L.tasks:
-            slot = program.tasks[name]
+        """Hand this step's values to the trace recorder (all but the step's wall time)."""
+        robot, program = self.robot, self.program
+        schema = self.recorder.schema
+        world = program.world
+        ground = [c for c in contacts if c.other == GROUND_NAME]
+        zmp = (
+            zmp_from_point_forces(
+                [c.point for c in ground], [c.force for c in ground], self._ground
+            )
+            if ground
+            else None
+        )
+        task_error: list[float] = []
+        task_weight: list[float] = []
+        task_level: list[int] = []
+        for name, slot in program.tasks.items():
             term = terms.get(name)
-            i = L.index[f"task/{name}/error"]
-            row[i] = np.nan if term is None else float(np.linalg.norm(term.error))
-            row[i + 1] = slot.weight.value(t) if slot.active else 0.0
-            row[i + 2] = slot.level
-        for f in L.frames:
-            L.set3(f"frame/{f}", robot.frame_pose(f).translation)
-        for o in L.objects:
-            p, R, _, _ = program.world.objects[o]
-            i = L.index[f"object/{o}/x"]
-            row[i : i + 3] = p
-            row[i + 3 : i + 7] = self._continuous(o, _quat_of(R))
-        for name, cslot in program.contacts.items():
-            i = L.index[f"contact/{name}/active"]
-            row[i] = 1.0 if cslot.active else 0.0
-            row[i + 1] = program.world.contact_fz.get(name, 0.0)
-            pts = robot.points_kinematics(cslot.spec.frame, cslot.spec.points).positions
-            k = len(pts)
-            row[i + 2 : i + 2 + 3 * k] = pts.reshape(-1)
-            j = i + 2 + 3 * k
-            qp_f = (
-                solution.contact_forces[name].sum(axis=0)
-                if solution is not None and name in solution.contact_forces
-                else np.full(3, np.nan)
-            )
-            row[j : j + 3] = qp_f
-            sim_f = np.zeros(3)
-            for c in contacts:
-                if c.body == cslot.body:
-                    sim_f += c.force
-            row[j + 3 : j + 6] = sim_f
-        for name in L.closures:
-            i = L.index[f"closure/{name}/x"]
-            row[i : i + 3] = (
-                solution.closure_forces[name][:3]
-                if solution is not None and program.closures[name].spec.active
-                else 0.0
-            )
-        i = L.index["solver/status"]
-        row[i] = status
-        row[i + 1] = solution.iterations if solution is not None else np.nan
-        row[i + 2] = solution.solve_ms if solution is not None else np.nan
+            if term is None:
+                task_error.append(math.nan)
+            else:
+                # np.linalg.norm's own formula for a vector, without its overhead
+                e = term.error.ravel(order="K")
+                task_error.append(math.sqrt(e.dot(e)))
+            task_weight.append(slot.weight.value(t) if slot.active else 0.0)
+            task_level.append(slot.level)
+        # summed in the order the simulator reports the points, from zero
+        sim_force = {c.body: np.zeros(3) for c in program.contacts.values()}
+        for c in contacts:
+            f = sim_force.get(c.body)
+            if f is not None:
+                f += c.force
+        cslots = program.contacts.values()
+        contact_forces = solution.contact_forces if solution is not None else {}
+        no_force = np.full(3, np.nan)
+        self.recorder.record(
+            t,
+            q=robot.joint_positions(state),
+            v=robot.joint_velocities(state),
+            tau=tau,
+            base=(state.q[:3], state.q[3:7]) if robot.floating_base else None,
+            com=robot.com(),
+            zmp=zmp,
+            task_error=task_error,
+            task_weight=task_weight,
+            task_level=task_level,
+            frames=[robot.frame_pose(f).translation for f in schema.frames],
+            objects=[world.objects[o][:2] for o in schema.objects],
+            contact_active=[1.0 if c.active else 0.0 for c in cslots],
+            contact_fz=[world.contact_fz.get(n, 0.0) for n in program.contacts],
+            contact_points=[self._points(c.spec.frame, c.spec.points) for c in cslots],
+            qp_force=[
+                contact_forces[n].sum(axis=0) if n in contact_forces else no_force
+                for n in program.contacts
+            ],
+            sim_force=[sim_force[c.body] for c in cslots],
+            closure_force=[
+                solution.closure_forces[n][:3]
+                if solution is not None and program.closures[n].spec.active
+                else np.zeros(3)
+                for n in schema.closures
+            ],
+            status=status,
+            iterations=solution.iterations if solution is not None else None,
+            solve_ms=solution.solve_ms if solution is not None else None,
+        )
+
+    def _points(self, frame: str, offsets: FloatArray) -> FloatArray:
+        """World positions (k, 3) of points fixed in ``frame``: the numbers of
+        ``Robot.points_kinematics(frame, offsets).positions``, without its Jacobians."""
+        pose = self.robot.frame_pose(frame)
+        if len(offsets) == 1 and not offsets.any():
+            return pose.translation.reshape(1, 3)
+        return pose.translation + offsets @ pose.rotation.T
 
 
 def write_summary(result: RunResult, path: Path) -> None:
