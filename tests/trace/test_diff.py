@@ -158,14 +158,16 @@ def test_globs_and_groups_select_channels(base: Trace) -> None:
 
 
 def test_provenance_differences_are_reported(base: Trace) -> None:
+    # the other build than this machine's: PIQP picks AVX2 or AVX-512 at import
+    other = "avx2" if base.metadata["piqp_instruction_set"] == "avx512" else "avx512"
     b = _edited(
         base,
         {},
-        {"piqp_instruction_set": "avx512", "version/piqp": "0.8.0", "scenario_sha256": "0" * 64},
+        {"piqp_instruction_set": other, "version/piqp": "0.8.0", "scenario_sha256": "0" * 64},
     )
     r = compare(b, base)
     keys = {p.key: (p.a, p.b) for p in r.provenance}
-    assert keys["piqp_instruction_set"] == ("avx512", base.metadata["piqp_instruction_set"])
+    assert keys["piqp_instruction_set"] == (other, base.metadata["piqp_instruction_set"])
     assert set(keys) == {"piqp_instruction_set", "version/piqp", "scenario_sha256"}
 
 
