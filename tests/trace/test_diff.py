@@ -158,15 +158,43 @@ def test_globs_and_groups_select_channels(base: Trace) -> None:
 
 
 def test_provenance_differences_are_reported(base: Trace) -> None:
-    b = _edited(
+    """The same trace as if run on an AVX2 and on an AVX-512 host, with another PIQP
+    and scenario: those keys are reported, A's value first; this host's build plays no part."""
+    a = _edited(
         base,
         {},
-        {"piqp_instruction_set": "avx512", "version/piqp": "0.8.0", "scenario_sha256": "0" * 64},
+        {
+            "piqp_instruction_set": "avx2",
+            "cpu_flags": "avx2",
+            "version/piqp": "0.8.0",
+            "scenario_sha256": "0" * 64,
+        },
     )
-    r = compare(b, base)
+    b = _edited(base, {}, {"piqp_instruction_set": "avx512", "cpu_flags": "avx2,avx512f"})
+    r = compare(a, b)
+    assert r.within  # provenance is reported, it does not decide
     keys = {p.key: (p.a, p.b) for p in r.provenance}
-    assert keys["piqp_instruction_set"] == ("avx512", base.metadata["piqp_instruction_set"])
-    assert set(keys) == {"piqp_instruction_set", "version/piqp", "scenario_sha256"}
+    assert keys == {
+        "scenario_sha256": ("0" * 64, base.metadata["scenario_sha256"]),
+        "version/piqp": ("0.8.0", base.metadata["version/piqp"]),
+        "piqp_instruction_set": ("avx2", "avx512"),
+        "cpu_flags": ("avx2", "avx2,avx512f"),
+    }
+    # in the documented order (COMPARED_KEYS), and symmetric
+    assert [p.key for p in r.provenance] == [
+        "scenario_sha256",
+        "version/piqp",
+        "piqp_instruction_set",
+        "cpu_flags",
+    ]
+    assert {p.key: (p.b, p.a) for p in compare(b, a).provenance} == keys
+    # the same build on both sides is no difference; a key only one trace has is
+    assert not compare(b, _edited(b, {})).provenance
+    meta = {k: v for k, v in b.metadata.items() if k != "piqp_instruction_set"}
+    absent = compare(b, Trace({c: b.array(c) for c in b.columns}, meta, b.events))
+    assert [(p.key, p.a, p.b) for p in absent.provenance] == [
+        ("piqp_instruction_set", "avx512", "(absent)")
+    ]
 
 
 def test_tolerance_files_and_precedence(tmp_path: Path) -> None:
@@ -220,6 +248,8 @@ def runs(tmp_path_factory: pytest.TempPathFactory, base: Trace) -> dict[str, Pat
             base, {"tau/r_knee": base.array("tau/r_knee") + 0.02 * (base.time >= 0.75)}
         ),
         "joints": _without(base, "tau/torso"),
+        "avx2": _edited(base, {}, {"piqp_instruction_set": "avx2"}),
+        "avx512": _edited(base, {}, {"piqp_instruction_set": "avx512"}),
     }.items():
         (root / name).mkdir()
         out[name] = trace.write(root / name / "trace.parquet").parent
@@ -246,6 +276,17 @@ def test_cli_beyond_exit_1_json(runs: dict[str, Path], capsys: pytest.CaptureFix
         main(["diff", str(runs["moved"]), str(runs["a"]), "--group-tol", "tau=0.03", "--json"]) == 0
     )
     capsys.readouterr()
+
+
+def test_cli_reports_another_piqp_build_and_still_exits_0(
+    runs: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["diff", str(runs["avx2"]), str(runs["avx512"])]) == 0
+    out = capsys.readouterr().out
+    assert "provenance differs:\n  piqp_instruction_set: A 'avx2'  B 'avx512'\n" in out
+    assert main(["diff", str(runs["avx512"]), str(runs["avx2"]), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["provenance"] == [{"key": "piqp_instruction_set", "a": "avx512", "b": "avx2"}]
 
 
 def test_cli_incompatible_exit_2_names_the_difference(

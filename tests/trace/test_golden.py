@@ -193,6 +193,9 @@ def _piqp_builds() -> tuple[ModuleType, ModuleType]:
         generic = importlib.import_module("piqp.piqp_python")
     except ImportError:  # pragma: no cover - every piqp 0.7 wheel ships the generic build
         pytest.skip("this piqp has no generic build to compare with")
+    if piqp.DenseSolver is generic.DenseSolver:
+        # a CPU without AVX2 runs the generic build: there is no second build to compare
+        pytest.skip("PIQP runs its generic build on this CPU")
     return piqp, generic
 
 
@@ -241,7 +244,7 @@ def _qp_loop(piqp: ModuleType, kp: float, steps: int = 800) -> Trace:
 
 
 def test_piqp_instruction_sets_agree_within_default_tolerances(tmp_path: Path) -> None:
-    """The closed loop solved by the build PIQP picked (AVX2 or AVX-512 here) and by its
+    """The closed loop solved by the build PIQP picked (AVX2 or AVX-512) and by its
     generic build stays within the default tolerances, while a 1 % change of the gain
     is far beyond them: the defaults separate machine noise from real changes."""
     native, generic = _piqp_builds()

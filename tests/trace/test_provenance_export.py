@@ -7,6 +7,7 @@ import hashlib
 import json
 import sys
 from pathlib import Path
+from types import ModuleType, SimpleNamespace
 
 import numpy as np
 import pytest
@@ -37,19 +38,74 @@ def test_provenance_keys_and_hash(monkeypatch: pytest.MonkeyPatch) -> None:
         collect_provenance(text, "x", {"dt": 0.001})  # type: ignore[dict-item]
 
 
-def test_piqp_build_follows_piqps_own_loading_rule() -> None:
-    """PIQP loads the AVX-512 build when the CPU has AVX-512F, else AVX2, else generic."""
+_BUILD_MODULES = ("piqp.piqp_python_avx512", "piqp.piqp_python_avx2", "piqp.piqp_python")
+
+
+def _fake_piqp(monkeypatch: pytest.MonkeyPatch, cpu: set[str], loaded: list[str] | None) -> None:
+    """Stand in for PIQP as imported on a CPU with the flags ``cpu``, after ``loaded``
+    builds were imported (``None``: PIQP is not installed).
+
+    PIQP's ``__init__`` keeps its ``instruction_set`` extension as an attribute and
+    deletes each build's attribute, leaving the build only in ``sys.modules``: the
+    fake has exactly that shape, so the detection is exercised whatever this host is.
+    """
+    for name in _BUILD_MODULES:
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    if loaded is None:
+        monkeypatch.setitem(sys.modules, "piqp", None)  # import piqp raises ImportError
+        return
+    fake = ModuleType("piqp")
+    fake.instruction_set = SimpleNamespace(  # type: ignore[attr-defined]
+        avx2="avx2" in cpu, avx512f="avx512f" in cpu
+    )
+    monkeypatch.setitem(sys.modules, "piqp", fake)
+    for name in loaded:
+        monkeypatch.setitem(sys.modules, name, ModuleType(name))
+
+
+@pytest.mark.parametrize(
+    ("cpu", "loaded", "expected"),
+    [
+        ({"avx2", "avx512f"}, ["piqp.piqp_python_avx512"], ("avx512", "avx2,avx512f")),
+        ({"avx2"}, ["piqp.piqp_python_avx2"], ("avx2", "avx2")),
+        (set(), ["piqp.piqp_python"], ("generic", "")),
+        # the generic build imported explicitly beside the native one (as the golden
+        # tests do to compare builds) does not hide the native one
+        (
+            {"avx2", "avx512f"},
+            ["piqp.piqp_python", "piqp.piqp_python_avx512"],
+            ("avx512", "avx2,avx512f"),
+        ),
+        ({"avx2"}, ["piqp.piqp_python", "piqp.piqp_python_avx2"], ("avx2", "avx2")),
+        ({"avx2"}, [], ("unknown", "avx2")),
+        (set(), None, ("not installed", "")),
+    ],
+    ids=["avx512", "avx2", "generic", "avx512+generic", "avx2+generic", "unknown", "absent"],
+)
+def test_piqp_build_detection(
+    monkeypatch: pytest.MonkeyPatch,
+    cpu: set[str],
+    loaded: list[str] | None,
+    expected: tuple[str, str],
+) -> None:
+    _fake_piqp(monkeypatch, cpu, loaded)
+    assert piqp_instruction_set() == expected
+    p = collect_provenance("", "x.toml")
+    assert (p["piqp_instruction_set"], p["cpu_flags"]) == expected
+
+
+def test_piqp_build_in_this_process_is_one_the_cpu_supports() -> None:
+    """Whatever this host is: the build reported is loaded, and is one PIQP would pick
+    only on a CPU with the flags it reports (AVX-512 needs avx512f, AVX2 needs avx2)."""
     import piqp
 
     build, flags = piqp_instruction_set()
     has = set(flags.split(",")) - {""}
     assert has == {f for f in ("avx2", "avx512f") if getattr(piqp.instruction_set, f)}
-    expected = "avx512" if "avx512f" in has else "avx2" if "avx2" in has else "generic"
-    assert build == expected
+    assert build in ("avx512", "avx2", "generic")
     assert f"piqp.piqp_python_{build}" in sys.modules or build == "generic"
-    if Path("/proc/cpuinfo").exists():
-        cpu = Path("/proc/cpuinfo").read_text().split()
-        assert ("avx2" in cpu) == ("avx2" in has)
+    assert build != "avx512" or "avx512f" in has
+    assert build != "avx2" or "avx2" in has
 
 
 def test_csv_export_round_trips_values(tmp_path: Path) -> None:
