@@ -12,6 +12,10 @@ import typer
 
 from lqpscen.cli import app
 
+#: The line written to stderr, when it is not a terminal and progress is on, once the
+#: control loop runs (from then on, Ctrl-C ends the run with its trace: README, "run").
+STARTED = "{name}: simulation started"
+
 
 @app.command("run")
 def run_command(
@@ -72,8 +76,15 @@ def run_command(
             transient=False,
         )
         task = bar.add_task("sim", total=total, rtf=0.0)
+        started = console.is_terminal  # a terminal sees the live bar instead
 
         def progress(sim_t: float, wall: float) -> None:
+            nonlocal started
+            if not started:
+                # Off a terminal rich draws the bar once, at the end: this line tells a
+                # log (or a supervising process) that start-up is over and the loop runs.
+                print(STARTED.format(name=scenario.scenario.name), file=sys.stderr, flush=True)
+                started = True
             bar.update(task, completed=sim_t, rtf=sim_t / wall if wall > 0 else 0.0)
 
         with bar:

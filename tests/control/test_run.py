@@ -10,7 +10,7 @@ import os
 import signal
 import subprocess
 import sys
-import time
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +18,7 @@ import pytest
 
 from lqpscen import spec
 from lqpscen.cli import main
+from lqpscen.commands.run import STARTED
 from lqpscen.control.loop import FAILURE_EXIT_CODES
 from lqpscen.control.run import run_scenario
 from lqpscen.model import Robot
@@ -175,27 +176,77 @@ def test_a_kept_contact_that_carries_nothing_is_lost(write_scenario, tmp_path: P
     assert summary["failure"]["time"] == pytest.approx(lost_after, abs=0.005)
 
 
+def test_progress_off_a_terminal_says_once_that_the_simulation_started(
+    write_scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """The readiness line of ``lqpscen run`` (README, "run"): once, when stderr is not
+    a terminal; never with a live bar (a terminal) or with ``--quiet``."""
+    path = write_scenario(stand_text(name="ready", duration=0.2))
+    line = STARTED.format(name="ready")
+    cmd = ["run", str(path), "--no-recording", "--no-plots"]
+    monkeypatch.setenv("TTY_COMPATIBLE", "0")  # rich's switch: not a terminal
+    assert main([*cmd, "--out", str(tmp_path / "a")]) == 0
+    assert capsys.readouterr().err.splitlines().count(line) == 1
+    assert main([*cmd, "--out", str(tmp_path / "b"), "--quiet"]) == 0
+    assert line not in capsys.readouterr().err
+    monkeypatch.setenv("TTY_COMPATIBLE", "1")  # a terminal: the live bar says it
+    assert main([*cmd, "--out", str(tmp_path / "c")]) == 0
+    assert line not in capsys.readouterr().err
+
+
+#: Upper bounds that only stop a hung child; a slow host stays far inside them.
+STARTUP_BOUND = 600.0  # s, until the loop runs (compile, DART, first step)
+SHUTDOWN_BOUND = 300.0  # s, from SIGINT to exit (trace and summary written)
+
+
 def test_ctrl_c_ends_the_run_interrupted_with_its_trace(write_scenario, tmp_path: Path) -> None:
-    path = write_scenario(stand_text(duration=120.0))  # far longer than the test waits
+    path = write_scenario(stand_text(name="ctrl_c", duration=120.0))  # never reached
     out = tmp_path / "run"
-    env = {**os.environ, "FORCE_COLOR": ""}
-    cmd = ["run", str(path), "--out", str(out), "--quiet", "--no-recording", "--no-plots"]
+    # stderr is a pipe: the readiness line is written whatever the environment forces
+    env = {**os.environ, "TTY_COMPATIBLE": "0"}
+    cmd = ["run", str(path), "--out", str(out), "--no-recording", "--no-plots"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "lqpscen", *cmd],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
+        text=True,
     )
-    # wait until the loop runs (the simulator is built), then interrupt
-    time.sleep(12.0)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err.decode()
+    assert proc.stderr is not None and proc.stdout is not None
+    ready_line = STARTED.format(name="ctrl_c")
+    err: list[str] = []
+    seen = threading.Event()  # the readiness line, or the end of stderr
+
+    def read_stderr() -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            err.append(line)
+            if line.rstrip("\n") == ready_line:
+                seen.set()
+        seen.set()
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
+    try:
+        seen.wait(timeout=STARTUP_BOUND)
+        ready = f"{ready_line}\n" in err
+        assert ready and proc.poll() is None, f"no '{ready_line}' from a running child: {err}"
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=SHUTDOWN_BOUND)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    reader.join()
+    stdout = proc.stdout.read()
+    assert proc.returncode == 130, "".join(err)
+    assert "ctrl_c: interrupted" in stdout
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert summary["failure"]["kind"] == "interrupted"
+    assert "interrupted by SIGINT" in summary["failure"]["message"]
     trace = Trace.load(out)
-    assert len(trace.time) == summary["steps"]
+    assert len(trace.time) == summary["steps"] > 0
 
 
 def test_a_non_finite_state_ends_the_run_with_its_trace(tmp_path: Path) -> None:
