@@ -1,4 +1,4 @@
-"""Benchmark of one control step of the LQP controller (issue 3, item 8).
+"""Benchmark of one control step of the LQP controller: where a step's time goes.
 
 iCub stands on its two soles (8 contact points, 4-facet cones) with a CoM task
 (swaying 2 cm sideways), a posture task, a chest orientation task and a left-hand

@@ -1,4 +1,4 @@
-"""Acceptance figures of the box experiment (issue 6 item 3) from two run directories.
+"""Acceptance figures of the box experiment (paper §5.2) from two run directories.
 
     uv run python tools/box_acceptance.py RUN_A RUN_SWITCH [--window 0.1] [--json-only]
 
@@ -126,7 +126,7 @@ def _summary(run: Path) -> dict[str, Any]:
 
 
 def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> dict[str, Any]:
-    """Every acceptance figure of issue 6 item 3 (see the module docstring)."""
+    """Every acceptance figure of the box experiment (see the module docstring)."""
     ta, ts = Trace.load(run_a), Trace.load(run_s)
     scenario = spec.validate_text(
         ta.metadata["scenario_text"], ta.metadata.get("scenario_path", "")

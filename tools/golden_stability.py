@@ -1,4 +1,5 @@
-"""Are the golden traces stable against last-bit differences? (issue 5 item 3)
+"""Are the golden traces stable against last-bit differences? (README, "What a golden
+failure means")
 
 Across machines, PIQP's AVX2 and AVX-512 builds and BLAS differ in the last bits
 and a simulation can amplify that. This tool mimics it: it perturbs the initial

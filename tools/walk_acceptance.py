@@ -1,4 +1,5 @@
-"""Acceptance figures of the walk (issue 7, item 5) from a run directory, as JSON.
+"""Acceptance figures of the walk (paper §5.3, ``scenarios/walk.toml``) from a run
+directory, as JSON.
 
     uv run python tools/walk_acceptance.py RUN_DIR [--from T] [--margin M]
 
@@ -21,7 +22,9 @@ Everything is measured on the simulator's state as the trace records it:
   limits, rad, with the joint;
 - ``real_time_factor`` from ``summary.json``.
 
-``pass`` holds each criterion of the issue; ``ok`` is their conjunction.
+``pass`` holds each criterion (forward 0.5 ± 0.05 m, stops below 1 cm/s, no fall, ZMP
+inside ≥ 99 % of steps, slip < 1 cm, swings clear the ground, joint limits within
+1e-3 rad, real-time factor ≥ 0.5); ``ok`` is their conjunction.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""The box experiment against DART, shortened: through the grasp and the first part of
-the lift (issue 6). The closures must hold the box (their forces carry its weight), the
+"""The box experiment against DART (paper §5.2, ``scenarios/box.toml``), shortened:
+through the grasp and the first part of the lift. The closures (eq. 8) must hold the box (their forces carry its weight), the
 box must move with the hands, and the robot must not fall or slip."""
 
 from __future__ import annotations

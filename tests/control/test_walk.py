@@ -1,5 +1,6 @@
 """A short walk against DART: the first two steps of ``walk_flat.toml``, with the
-acceptance checks of issue 7 measured on the simulator's state (tools/walk_acceptance.py)."""
+acceptance checks of the walk (paper §5.3; the criteria of ``tools/walk_acceptance.py``)
+measured on the simulator's state."""
 
 from __future__ import annotations
 

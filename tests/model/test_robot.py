@@ -109,7 +109,9 @@ def test_contact_points_of_the_foot_are_its_sole_box(icub: Robot) -> None:
     sole = icub.frame_pose("l_sole").translation
     below = sole[2] - world[:, 2]
     assert np.ptp(below) < 1e-9  # the four corners are level at the neutral posture
-    assert 0.008 < below[0] < 0.012  # about 1 cm below l_sole (NOTES.md)
+    # the URDF puts the sole's collision box about 1 cm below the l_sole frame: contact
+    # points come from that geometry, where the simulator touches, not from l_sole
+    assert 0.008 < below[0] < 0.012
     extent = np.sort(np.ptp(world[:, :2], axis=0))
     np.testing.assert_allclose(extent, [0.072, 0.16], atol=1e-9)
     # the bottom face of the 1 mm box: half a millimetre below the box centre (URDF z = 0.014)

@@ -1,5 +1,5 @@
 """``lqpscen diff`` on real runs: identical runs, a 1 % gain change, an event moved by 0.1 s,
-different joint sets, and the golden round trip (issue 5 item 5).
+different joint sets, and the golden round trip (README, "Comparing runs and golden traces").
 
 Every run is a short stand of the iCub in DART (0.5 s simulated); the elbow's target
 stepped by an event at ``T_EVENT`` is what makes gains and event times matter.

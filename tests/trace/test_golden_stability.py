@@ -1,4 +1,5 @@
-"""The project's golden traces survive last-bit differences (issue 5 item 3).
+"""The project's golden traces survive last-bit differences (README, "What a golden
+failure means"; ``tools/golden_stability.py``).
 
 Initial joint angles perturbed by 1e-12 rad — the size of the differences between
 PIQP's AVX2 and AVX-512 builds — must still pass the stored golden trace. Before the
