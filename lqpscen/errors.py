@@ -70,6 +70,12 @@ class SimulationError(LqpscenError):
     """The simulator failed or was given something it cannot simulate."""
 
 
+class GeometryError(LqpscenError, ValueError):
+    """A geometric value cannot be used: an array of the wrong shape, a quaternion that
+    cannot be normalised (:mod:`lqpscen.maths`). Stages that know what the value is
+    (an object's pose, the robot's base) re-raise it as their own error naming it."""
+
+
 class TraceError(LqpscenError):
     """A trace file is missing, corrupt, truncated or not a lqpscen trace."""
 

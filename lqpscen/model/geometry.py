@@ -18,6 +18,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.errors import ModelError
+from lqpscen.maths.rotations import rpy_to_matrix
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ def read_collision_shapes(urdf: Path) -> dict[str, list[CollisionShape]]:
             origin = col.find("origin")
             xyz = _floats(origin.get("xyz") if origin is not None else None, 3)
             rpy = _floats(origin.get("rpy") if origin is not None else None, 3)
-            placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz))
+            placement = pin.SE3(rpy_to_matrix(*rpy), np.array(xyz))
             geometry = col.find("geometry")
             if geometry is None or len(geometry) == 0:
                 continue

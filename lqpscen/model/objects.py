@@ -31,6 +31,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.errors import ModelError
+from lqpscen.maths.rotations import matrix_to_quat
 
 FloatArray = NDArray[np.float64]
 
@@ -67,9 +68,7 @@ class ObjectBody:
 
     def configuration(self) -> FloatArray:
         """(7,) the initial free-flyer configuration ``(p, quat x y z w)``."""
-        quat = pin.Quaternion(self.rotation)
-        quat.normalize()
-        return np.concatenate((self.position, quat.coeffs()))
+        return np.concatenate((self.position, matrix_to_quat(self.rotation)))
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from lqpscen.errors import ModelError, unknown_name
+from lqpscen.errors import GeometryError, ModelError, unknown_name
+from lqpscen.maths.rotations import matrix_to_quat, normalize_quat, rotvec_to_quat
 from lqpscen.model.geometry import (
     CollisionShape,
     ContactPointSet,
@@ -322,11 +323,11 @@ class Robot:
                 raise ModelError(
                     f"base position must have 3 and quaternion 4 components, got {p.shape}, {quat.shape}"
                 )
-            norm = float(np.linalg.norm(quat))
-            if not np.isfinite(norm) or norm < 1e-9:
-                raise ModelError(f"base quaternion {quat.tolist()} cannot be normalised")
+            try:
+                state.q[3:7] = normalize_quat(quat)
+            except GeometryError as exc:
+                raise ModelError(f"base {exc}") from exc
             state.q[:3] = p
-            state.q[3:7] = quat / norm
         return state
 
     def standing_state(
@@ -363,8 +364,7 @@ class Robot:
             axis = _cross(n_mean, target)
             s, c = np.linalg.norm(axis), float(n_mean @ target)
             if s > 1e-12:
-                R = pin.exp3(axis / s * np.arctan2(s, c))
-                state.q[3:7] = pin.Quaternion(R).coeffs()
+                state.q[3:7] = rotvec_to_quat(axis / s * np.arctan2(s, c))
         lowest = min(float(w[:, 2].min()) for w in self._world_points(state, sets))
         state.q[2] += ground_height - lowest
         return state
@@ -415,12 +415,10 @@ class Robot:
         if obj is None:
             raise ModelError(unknown_name("object of the model", name, self.objects))
         R = np.asarray(rotation, dtype=float)
-        quat = pin.Quaternion(R)
-        quat.normalize()
         oq = obj.q.start - self.nq_robot
         ov = obj.v.start - self.nv_robot
         self._object_q[oq : oq + 3] = position
-        self._object_q[oq + 3 : oq + 7] = quat.coeffs()
+        self._object_q[oq + 3 : oq + 7] = matrix_to_quat(R)
         self._object_v[ov : ov + 3] = R.T @ np.asarray(linear_velocity, dtype=float)
         self._object_v[ov + 3 : ov + 6] = R.T @ np.asarray(angular_velocity, dtype=float)
 

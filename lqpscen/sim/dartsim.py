@@ -59,14 +59,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lqpscen.errors import ModelError, SimulationError, unknown_name
+from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix, quat_to_rotvec
 from lqpscen.model.state import State
-from lqpscen.sim.mapping import (
-    dart_to_pin,
-    pin_to_dart,
-    quat_to_rotation,
-    quat_to_rotvec,
-    rotation_to_quat,
-)
+from lqpscen.sim.mapping import dart_to_pin, pin_to_dart
 from lqpscen.sim.world import (
     GROUND_NAME,
     Box,
@@ -276,7 +271,7 @@ class DartSimulator:
             joint, body = skel.createWeldJointAndBodyNodePair()
             pose = dart.math.Isometry3()
             pose.set_translation(obj.position)
-            pose.set_rotation(quat_to_rotation(obj.quaternion))
+            pose.set_rotation(quat_to_matrix(obj.quaternion))
             joint.setTransformFromParentBodyNode(pose)
             self._fixed_bodies.append(body)
         else:
@@ -527,7 +522,7 @@ class DartSimulator:
     def object_pose(self, name: str) -> tuple[Vector, Vector]:
         self._check_open()
         transform = self._object(name).getBodyNode(0).getWorldTransform()
-        return np.array(transform.translation()), rotation_to_quat(transform.rotation())
+        return np.array(transform.translation()), matrix_to_quat(transform.rotation())
 
     def object_velocity(self, name: str) -> Vector:
         self._check_open()

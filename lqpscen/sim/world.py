@@ -1,7 +1,8 @@
 """Plain values describing the simulated world: shapes, objects, settings, contacts.
 
 No pydantic here: the compiler converts the scenario's validated models into these.
-Units are SI throughout (m, kg, s, N). Quaternions are ``x y z w`` like Pinocchio's.
+Units are SI throughout (m, kg, s, N). Quaternions are ``x y z w`` like Pinocchio's
+(:mod:`lqpscen.maths.rotations`).
 """
 
 from __future__ import annotations
@@ -11,7 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from lqpscen.errors import SimulationError
+from lqpscen.errors import GeometryError, SimulationError
+from lqpscen.maths.rotations import normalize_quat
 
 Vector = NDArray[np.float64]
 
@@ -118,10 +120,10 @@ class WorldObject:
             self, "position", _vec(self.position, 3, f"object '{self.name}' position")
         )
         quat = _vec(self.quaternion, 4, f"object '{self.name}' quaternion")
-        norm = float(np.linalg.norm(quat))
-        if norm < 1e-9:
-            raise SimulationError(f"object '{self.name}': quaternion has zero norm")
-        object.__setattr__(self, "quaternion", quat / norm)
+        try:
+            object.__setattr__(self, "quaternion", normalize_quat(quat))
+        except GeometryError as exc:
+            raise SimulationError(f"object '{self.name}': quaternion has zero norm") from exc
         if not (np.isfinite(self.friction) and self.friction >= 0.0):
             raise SimulationError(
                 f"object '{self.name}': friction must be >= 0, got {self.friction!r}"

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import CompileError, unknown_name
+from lqpscen.maths.rotations import rotation_z
 
 Foot = Literal["left", "right"]
 FEET: tuple[Foot, Foot] = ("left", "right")
@@ -38,12 +39,6 @@ def wrap_angle(angle: float) -> float:
     """``angle`` wrapped to (-pi, pi] (rad), so yaw blends take the short way round."""
     wrapped = math.remainder(angle, 2.0 * math.pi)
     return math.pi if wrapped == -math.pi else wrapped
-
-
-def rotation_z(yaw: float) -> FloatArray:
-    """3x3 rotation matrix of ``yaw`` rad about the world z axis."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def as_vector(value: ArrayLike, sizes: tuple[int, ...], what: str) -> FloatArray:

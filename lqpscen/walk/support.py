@@ -13,7 +13,7 @@ origin (:func:`zmp_from_wrench`): ``p_x = (z0 f_x - n_y) / f_z``,
 (close to) zero: the robot is not supported.
 
 Support polygon: the convex hull of the contact points of the feet in contact,
-projected on the ground (Andrew's monotone chain; counter-clockwise, no
+projected on the ground (:mod:`lqpscen.maths.hull`: counter-clockwise, no
 repeated or collinear vertices). :func:`signed_distance` is the distance of a
 point to the polygon's boundary, positive inside: the check "ZMP inside the
 support polygon with a 5 mm margin" is ``signed_distance(p, hull) >= 0.005``.
@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lqpscen.errors import CompileError
+from lqpscen.maths import hull
 from lqpscen.walk.pose import FloatArray, FootPose
 
 
@@ -88,27 +89,10 @@ def convex_hull(points: ArrayLike) -> FloatArray:
     Degenerate inputs give degenerate hulls: one point (1, 2), or the two ends
     of a segment (2, 2). Collinear and duplicate points are dropped.
     """
-    xy = _points(points, "support points", (2, 3))[:, :2]
+    xy = _points(points, "support points", (2, 3))
     if xy.shape[0] == 0:
         raise CompileError("support polygon: needs at least one contact point, got none")
-    pts: list[tuple[float, float]] = sorted({(x, y) for x, y in xy.tolist()})
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, float]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0.0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, float]] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0.0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
+    return hull.convex_hull(xy)
 
 
 def _segment_distance(p: FloatArray, a: FloatArray, b: FloatArray) -> float:

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from lqpscen.errors import CompileError
-from lqpscen.walk.pose import FloatArray, FootPose, rotation_z, wrap_angle
+from lqpscen.maths.rotations import rotation_z
+from lqpscen.walk.pose import FloatArray, FootPose, wrap_angle
 from lqpscen.walk.profiles import bump_scalar, min_jerk_scalar
 
 

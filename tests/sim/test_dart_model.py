@@ -15,7 +15,8 @@ import pytest
 from lqpscen.errors import ModelError, SimulationError
 from lqpscen.model import Robot, State
 from lqpscen.sim import DartSimulator, SimSettings
-from lqpscen.sim.mapping import quat_to_rotation, velocity_basis
+from lqpscen.maths.rotations import quat_to_matrix
+from lqpscen.sim.mapping import velocity_basis
 
 NO_GROUND = SimSettings(ground=False)
 RandomState = Callable[[Robot, int], State]
@@ -75,7 +76,7 @@ def test_mass_matrix_equals_pinocchio_after_mapping(
     state = random_state(icub, seed)
     sim.reset(state)
     m_dart = sim.robot_skeleton.getMassMatrix()
-    basis = velocity_basis(quat_to_rotation(state.q[3:7]), icub.nv)
+    basis = velocity_basis(quat_to_matrix(state.q[3:7]), icub.nv)
     # kinetic energy ½ vᵀMv is coordinate free and v_dart = T v_pin, so M_pin = Tᵀ M_dart T
     np.testing.assert_allclose(
         basis.T @ m_dart @ basis, _pin_mass_matrix(icub, state.q), atol=1e-10

@@ -1,4 +1,6 @@
-"""The Pinocchio ↔ DART state mapping on its own: round trips, basis change, quaternions."""
+"""The Pinocchio ↔ DART state mapping on its own: round trips, basis change, bad input.
+
+The quaternion and rotation-vector conversions it uses are tested in tests/maths."""
 
 from __future__ import annotations
 
@@ -7,15 +9,8 @@ import pinocchio as pin
 import pytest
 
 from lqpscen.errors import SimulationError
-from lqpscen.sim.mapping import (
-    dart_to_pin,
-    pin_to_dart,
-    quat_to_rotation,
-    quat_to_rotvec,
-    rotation_to_quat,
-    rotvec_to_quat,
-    velocity_basis,
-)
+from lqpscen.maths.rotations import quat_to_matrix
+from lqpscen.sim.mapping import dart_to_pin, pin_to_dart, velocity_basis
 
 
 def _random_pin_state(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +49,7 @@ def test_velocity_map_is_the_documented_basis_change(seed: int) -> None:
     rng = np.random.default_rng(200 + seed)
     q, v = _random_pin_state(rng, 3)
     _, vel = pin_to_dart(q, v)
-    basis = velocity_basis(quat_to_rotation(q[3:7]), v.size)
+    basis = velocity_basis(quat_to_matrix(q[3:7]), v.size)
     np.testing.assert_allclose(vel, basis @ v, rtol=0, atol=1e-14)
     # ω_W = R ω_B and ṗ = R v_B: the world-frame velocities Pinocchio itself reports
     model = pin.Model()
@@ -66,36 +61,6 @@ def test_velocity_map_is_the_documented_basis_change(seed: int) -> None:
     np.testing.assert_allclose(vel[3:6], world.linear, atol=1e-14)
     # and the DART rotation vector is the rotation's logarithm
     np.testing.assert_allclose(pin.exp3(pin_to_dart(q, v)[0][:3]), data.oMi[1].rotation, atol=1e-14)
-
-
-def test_quaternion_conversions_agree_with_pinocchio_on_every_branch() -> None:
-    rng = np.random.default_rng(7)
-    # near-π rotations about each axis exercise the non-trace branches of Shepperd's method
-    rotations = [pin.exp3(np.array(a) * (np.pi - 1e-3)) for a in np.eye(3)]
-    rotations += [pin.exp3(rng.normal(size=3)) for _ in range(50)]
-    for rotation in rotations:
-        quat = rotation_to_quat(rotation)
-        assert quat[3] >= 0.0
-        np.testing.assert_allclose(np.linalg.norm(quat), 1.0, atol=1e-15)
-        np.testing.assert_allclose(quat_to_rotation(quat), rotation, atol=1e-14)
-        expected = pin.Quaternion(rotation).coeffs()
-        expected = expected if expected[3] >= 0 else -expected
-        np.testing.assert_allclose(quat, expected, atol=1e-14)
-
-
-@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-9, 1e-7, 1e-3, 1.0, 3.0, np.pi - 1e-9])
-def test_rotation_vector_conversions_match_log3_and_exp3(angle: float) -> None:
-    rng = np.random.default_rng(int(angle * 1e3))
-    axis = rng.normal(size=3)
-    rotvec = axis / np.linalg.norm(axis) * angle
-    quat = rotvec_to_quat(rotvec)
-    np.testing.assert_allclose(quat_to_rotation(quat), pin.exp3(rotvec), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(quat_to_rotvec(quat), rotvec, rtol=1e-14, atol=1e-20)
-    # and against the matrix logarithm, away from π where log3 itself is accurate
-    if angle < 3.0:
-        np.testing.assert_allclose(quat_to_rotvec(quat), pin.log3(pin.exp3(rotvec)), atol=1e-14)
-    # -q is the same rotation: the rotation vector must not change
-    np.testing.assert_allclose(quat_to_rotvec(-quat), rotvec, rtol=1e-14, atol=1e-20)
 
 
 def test_fixed_base_is_identity() -> None:

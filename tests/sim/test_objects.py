@@ -11,7 +11,7 @@ import pytest
 from lqpscen.errors import SimulationError
 from lqpscen.model import Robot, State
 from lqpscen.sim import Box, Cylinder, DartSimulator, SimSettings, Sphere, WorldObject
-from lqpscen.sim.mapping import quat_to_rotation
+from lqpscen.maths.rotations import quat_to_matrix
 
 GROUND_Z = 0.1  # m, not 0, so that a wrong ground placement shows
 MASSES = {"crate": 3.0, "ball": 0.5, "can": 1.2}
@@ -66,7 +66,7 @@ def test_free_objects_come_to_rest_on_the_ground(
     np.testing.assert_allclose(
         position[:2], [2.0, {"crate": 0.0, "ball": 1.0, "can": -1.0}[name]], atol=1e-6
     )
-    np.testing.assert_allclose(quat_to_rotation(quat), np.eye(3), atol=1e-6)
+    np.testing.assert_allclose(quat_to_matrix(quat), np.eye(3), atol=1e-6)
     np.testing.assert_allclose(settled.object_velocity(name), 0.0, atol=1e-4)
     # the ground carries exactly the weight (at rest, Σf = −m g), acting on the object
     samples = [c for c in settled.contacts() if c.body == name]
@@ -85,7 +85,7 @@ def test_cylinder_stands_on_the_ground_and_carries_its_weight(settled: DartSimul
     limitation, documented in DartSimulator): check it stands and its weight is carried."""
     position, quat = settled.object_pose("can")
     assert position[2] == pytest.approx(GROUND_Z + 0.1, abs=2.5e-3)
-    assert quat_to_rotation(quat)[2, 2] > np.cos(np.radians(3.0))  # still upright
+    assert quat_to_matrix(quat)[2, 2] > np.cos(np.radians(3.0))  # still upright
     # averaged over 0.2 s the ground carries the weight (the rocking averages out)
     fz = []
     for _ in range(200):
@@ -98,7 +98,7 @@ def test_fixed_object_does_not_move_and_carries_what_rests_on_it(settled: DartSi
     position, quat = settled.object_pose("table")
     np.testing.assert_array_equal(position, [-2.0, 0.0, GROUND_Z + 0.25])
     tilt = pin.exp3(np.array([0.3, -0.2, 0.1]))
-    np.testing.assert_allclose(quat_to_rotation(quat), tilt, atol=1e-15)
+    np.testing.assert_allclose(quat_to_matrix(quat), tilt, atol=1e-15)
     np.testing.assert_array_equal(settled.object_velocity("table"), np.zeros(6))
     # the parcel dropped on the (tilted) table stays above the ground, on the table
     parcel = [c for c in settled.contacts() if c.body == "parcel"]
@@ -111,7 +111,7 @@ def _relative_pose(sim: DartSimulator, link: str, obj: str) -> pin.SE3:
     transform = sim.robot_skeleton.getBodyNode(link).getWorldTransform()
     hand = pin.SE3(transform.rotation(), transform.translation())
     position, quat = sim.object_pose(obj)
-    return hand.actInv(pin.SE3(quat_to_rotation(quat), position))
+    return hand.actInv(pin.SE3(quat_to_matrix(quat), position))
 
 
 def _hand_point(sim: DartSimulator, link: str) -> np.ndarray:
@@ -167,7 +167,7 @@ def test_weld_grasp_makes_the_object_follow_the_link_and_release_frees_it(
     sim.release("box")
     assert sim.grasped() == {}
     z0 = sim.object_pose("box")[0][2]
-    vz0 = (quat_to_rotation(sim.object_pose("box")[1]) @ sim.object_velocity("box")[:3])[2]
+    vz0 = (quat_to_matrix(sim.object_pose("box")[1]) @ sim.object_velocity("box")[:3])[2]
     sim.step(100)
     # free flight: z(t) = z0 + vz0 t − g t²/2 (no ground, nothing else to touch)
     t = 0.1
@@ -185,13 +185,13 @@ def test_ball_joint_grasp_keeps_the_points_together(handheld: Callable[[], DartS
     hand_tf = sim.robot_skeleton.getBodyNode("l_hand").getWorldTransform()
     in_hand = hand_tf.rotation().T @ (point - hand_tf.translation())
     position, quat = sim.object_pose("box")
-    in_box = quat_to_rotation(quat).T @ (point - position)
+    in_box = quat_to_matrix(quat).T @ (point - position)
     sim.grasp("l_hand", "box", points=[point])
     sim.step(300)
     hand_tf = sim.robot_skeleton.getBodyNode("l_hand").getWorldTransform()
     position, quat = sim.object_pose("box")
     on_hand = hand_tf.rotation() @ in_hand + hand_tf.translation()
-    on_box = quat_to_rotation(quat) @ in_box + position
+    on_box = quat_to_matrix(quat) @ in_box + position
     assert np.linalg.norm(on_hand - point) > 0.05  # it moved
     np.testing.assert_allclose(on_box, on_hand, atol=1e-3)
 
