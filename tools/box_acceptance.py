@@ -34,11 +34,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen import spec
 from lqpscen.compile.program import load_robot
+from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.trace.reader import Trace
 
 FloatArray = NDArray[np.float64]
@@ -87,8 +87,8 @@ def _target_place(scenario: Any, obj: str, release_time: float) -> FloatArray:
 
 
 def _tilt_deg(quat_xyzw: FloatArray) -> float:
-    x, y, z, w = (float(c) for c in quat_xyzw)
-    R = pin.Quaternion(w, x, y, z).toRotationMatrix()
+    """Angle (deg) between the box's z axis and the world's."""
+    R = quat_to_matrix(quat_xyzw)
     return math.degrees(math.acos(max(-1.0, min(1.0, float(R[2, 2])))))
 
 

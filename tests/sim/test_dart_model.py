@@ -13,9 +13,9 @@ import pinocchio as pin
 import pytest
 
 from lqpscen.errors import ModelError, SimulationError
+from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.sim import DartSimulator, SimSettings
-from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.sim.mapping import velocity_basis
 
 NO_GROUND = SimSettings(ground=False)

@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 from lqpscen.errors import SimulationError
+from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.sim import Box, Cylinder, DartSimulator, SimSettings, Sphere, WorldObject
-from lqpscen.maths.rotations import quat_to_matrix
 
 GROUND_Z = 0.1  # m, not 0, so that a wrong ground placement shows
 MASSES = {"crate": 3.0, "ball": 0.5, "can": 1.2}

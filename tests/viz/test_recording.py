@@ -1,11 +1,11 @@
 """The rerun recording: the file verifies, its link poses are the robot's forward
-kinematics, its entity tree is the documented one; helpers against brute force."""
+kinematics, its entity tree is the documented one, meshes resolve. The quaternions and
+the convex hull it uses are tested in tests/maths."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
-from itertools import combinations
 from pathlib import Path
 
 import numpy as np
@@ -14,15 +14,8 @@ import pytest
 from lqpscen.errors import ModelError, TraceError
 from lqpscen.trace import Trace, compare
 from lqpscen.trace.synthetic import synthetic_trace
-from lqpscen.viz.recording import (
-    FORCE_SCALE,
-    convex_hull_2d,
-    parse_visuals,
-    quaternions_xyzw,
-    resolve_uri,
-    write_diff_recording,
-    write_recording,
-)
+from lqpscen.viz.recording import FORCE_SCALE, write_diff_recording, write_recording
+from lqpscen.viz.recording.urdf import parse_visuals, resolve_uri
 
 pin = pytest.importorskip("pinocchio")
 icub_models = pytest.importorskip("icub_models")
@@ -161,60 +154,6 @@ def test_trace_of_another_robot_is_refused(tmp_path: Path, urdf: Path) -> None:
     with pytest.raises(TraceError, match=r"joints \['l_knee_typo'\] are not in"):
         write_recording(synthetic_trace(steps=5, joints=("l_knee_typo",)), tmp_path / "x.rrd", urdf)
     assert not list(tmp_path.iterdir())  # nothing half-written left behind
-
-
-# --- helpers ------------------------------------------------------------------------------
-
-
-def test_quaternions_match_pinocchio() -> None:
-    rng = np.random.default_rng(0)
-    mats = [pin.Quaternion(*rng.normal(size=4)).normalized().matrix() for _ in range(200)]
-    # Rotations by π about each axis exercise every branch of Shepperd's method.
-    mats += [
-        np.diag([1.0, -1.0, -1.0]),
-        np.diag([-1.0, 1.0, -1.0]),
-        np.diag([-1.0, -1.0, 1.0]),
-        np.eye(3),
-    ]
-    got = quaternions_xyzw(np.array(mats))
-    for q, m in zip(got, mats, strict=True):
-        # A 4-vector builds an Eigen quaternion from its coefficients (x, y, z, w).
-        np.testing.assert_allclose(pin.Quaternion(q).matrix(), m, atol=1e-12)
-
-
-def test_convex_hull_against_brute_force() -> None:
-    rng = np.random.default_rng(1)
-    for _ in range(30):
-        pts = rng.normal(size=(int(rng.integers(3, 16)), 2))
-        hull = convex_hull_2d(pts)
-        n = len(hull)
-        # Counter-clockwise: every point lies left of (or on) every hull edge ...
-        for i in range(n):
-            a, b = hull[i], hull[(i + 1) % n]
-            cross = (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0])
-            assert np.all(cross >= -1e-12)
-        # ... and every vertex is an input point that is extreme in some direction.
-        for v in hull:
-            assert np.any(np.all(pts == v, axis=1))
-
-        # Brute force: a point is a vertex iff it is not inside a triangle of others.
-        def inside(p: np.ndarray, t: tuple[np.ndarray, ...]) -> bool:
-            d = [
-                (t[(k + 1) % 3][0] - t[k][0]) * (p[1] - t[k][1])
-                - (t[(k + 1) % 3][1] - t[k][1]) * (p[0] - t[k][0])
-                for k in range(3)
-            ]
-            return all(x > 0 for x in d) or all(x < 0 for x in d)
-
-        extreme = [
-            i
-            for i, p in enumerate(pts)
-            if not any(
-                inside(p, tuple(pts[list(c)]))
-                for c in combinations([j for j in range(len(pts)) if j != i], 3)
-            )
-        ]
-        assert n == len(extreme)
 
 
 def test_package_uris_resolve_like_icub_models(urdf: Path, tmp_path: Path) -> None:

@@ -1,0 +1,35 @@
+"""A rerun recording (``.rrd``) of a run, derived from its trace only, written headless.
+
+Entity tree (``sim_time`` timeline, seconds)::
+
+    world/robot/<link>                Transform3D per step (world pose of the link's body
+                                      frame, from forward kinematics of q/* and base/*)
+    world/robot/<link>/visual_<i>     static: visual origin and mesh scale, Asset3D (mesh)
+                                      or a primitive (box, cylinder, sphere)
+    world/objects/<name>              Transform3D per step; static shape from metadata
+    world/frames/<frame>              Points3D per step (frames the tasks control)
+    world/com, world/zmp              Points3D per step (ZMP drawn on the ground)
+    world/support_polygon             LineStrips3D per step: convex hull of active contact points
+    world/contacts/<name>/points      Points3D per step (active contacts only)
+    world/contacts/<name>/sim_force   Arrows3D per step at the points' centroid
+    world/contacts/<name>/qp_force    (:data:`FORCE_SCALE` m per N)
+    world/closures/<name>             Arrows3D per step: closure force at the frame named
+                                      by the ``closures`` metadata (JSON ``{closure: frame}``)
+    plots/tau/<joint>                 Scalars (N·m)
+    plots/task/<name>/error|weight    Scalars
+    plots/com/x|y|z, plots/zmp/x|y    Scalars (m)
+    plots/contact/<name>/fz           Scalars (N)
+    plots/solver/<name>               Scalars (status, iterations, solve_ms, step_ms)
+    events                            TextLog at each fired event
+
+One module per idea: :mod:`~lqpscen.viz.recording.urdf` (visuals and meshes of the
+URDF), :mod:`~lqpscen.viz.recording.kinematics` (link poses from the trace),
+:mod:`~lqpscen.viz.recording.robot`, :mod:`~lqpscen.viz.recording.world`,
+:mod:`~lqpscen.viz.recording.contacts` and :mod:`~lqpscen.viz.recording.series`
+(the entities above), :mod:`~lqpscen.viz.recording.write` (the file).
+"""
+
+from lqpscen.viz.recording._rerun import FORCE_SCALE, TIMELINE
+from lqpscen.viz.recording.write import log_trace, write_diff_recording, write_recording
+
+__all__ = ["FORCE_SCALE", "TIMELINE", "log_trace", "write_diff_recording", "write_recording"]
