@@ -85,26 +85,26 @@ def test_cli_mixed_and_json(
     assert report[2]["errors"][0]["message"] == "file not found"
 
 
-def test_cli_usage_and_unreadable(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_usage_and_unreadable(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     assert main(["validate"]) == 2  # no files: a usage error
     assert main(["validate", str(tmp_path)]) == 1  # a directory
     assert capsys.readouterr().out.strip() == f"{tmp_path}: is a directory, not a scenario file"
     locked = tmp_path / "locked.toml"
     locked.write_text("[scenario]\n")
-    locked.chmod(0)
-    try:
-        if not locked.is_file() or locked.stat().st_mode & 0o400 or _is_root():
-            pytest.skip("cannot make an unreadable file here (running as root)")
-        assert main(["validate", str(locked)]) == 1
-        assert capsys.readouterr().out.strip() == f"{locked}: permission denied"
-    finally:
-        locked.chmod(0o600)
+    # Whether chmod 0 makes a file unreadable depends on the user (root reads it anyway):
+    # the operating system's refusal is stood in for, so every user checks the message.
+    real_read_bytes = Path.read_bytes
 
+    def read_bytes(self: Path) -> bytes:
+        if self == locked:
+            raise PermissionError(13, "Permission denied", str(self))
+        return real_read_bytes(self)
 
-def _is_root() -> bool:
-    import os
-
-    return hasattr(os, "geteuid") and os.geteuid() == 0
+    monkeypatch.setattr(Path, "read_bytes", read_bytes)
+    assert main(["validate", str(locked)]) == 1
+    assert capsys.readouterr().out.strip() == f"{locked}: permission denied"
 
 
 def test_validate_imports_neither_dart_nor_rerun() -> None:
