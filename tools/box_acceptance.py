@@ -1,4 +1,4 @@
-"""Acceptance figures of the box experiment (issue 6 item 3) from two run directories.
+"""Acceptance figures of the box experiment (paper §5.2) from two run directories.
 
     uv run python tools/box_acceptance.py RUN_A RUN_SWITCH [--window 0.1] [--json-only]
 
@@ -34,11 +34,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen import api
 from lqpscen.compile.setup import load_robot
+from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.trace.reader import Trace
 
 FloatArray = NDArray[np.float64]
@@ -87,8 +87,8 @@ def _target_place(scenario: Any, obj: str, release_time: float) -> FloatArray:
 
 
 def _tilt_deg(quat_xyzw: FloatArray) -> float:
-    x, y, z, w = (float(c) for c in quat_xyzw)
-    R = pin.Quaternion(w, x, y, z).toRotationMatrix()
+    """Angle (deg) between the box's z axis and the world's."""
+    R = quat_to_matrix(quat_xyzw)
     return math.degrees(math.acos(max(-1.0, min(1.0, float(R[2, 2])))))
 
 
@@ -126,7 +126,7 @@ def _summary(run: Path) -> dict[str, Any]:
 
 
 def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> dict[str, Any]:
-    """Every acceptance figure of issue 6 item 3 (see the module docstring)."""
+    """Every acceptance figure of the box experiment (see the module docstring)."""
     ta, ts = Trace.load(run_a), Trace.load(run_s)
     scenario = api.validate_text(ta.metadata["scenario_text"], ta.metadata.get("scenario_path", ""))
     robot = load_robot(scenario)

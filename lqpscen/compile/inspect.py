@@ -16,10 +16,10 @@ import numpy as np
 
 from lqpscen.compile.command import FiredEvent
 from lqpscen.compile.program import Program
+from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.qp.controller import Controller, Solution
 from lqpscen.solve import QP
 from lqpscen.tasks import Observation
-from lqpscen.tasks.targets import rpy_matrix
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ def snapshot(program: Program, t: float) -> Snapshot:
     program.observe(
         Observation(
             objects={
-                o.name: (np.asarray(o.pose.position, float), rpy_matrix(o.pose.rpy), zero, zero)
+                o.name: (np.asarray(o.pose.position, float), rpy_to_matrix(*o.pose.rpy), zero, zero)
                 for o in program.scenario.world.objects
             },
             contact_fz={},

@@ -13,10 +13,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lqpscen.errors import CompileError, unknown_name
+from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.model import Robot
 from lqpscen.spec import models as sm
 from lqpscen.tasks import Observation
-from lqpscen.tasks.targets import rpy_matrix
 
 FloatArray = NDArray[np.float64]
 ObjectState = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
@@ -65,4 +65,9 @@ class WorldPoints:
                 unknown_name("object", name, [o.name for o in self.scenario.world.objects])
             )
         zero = np.zeros(3)
-        return np.asarray(spec.pose.position, dtype=float), rpy_matrix(spec.pose.rpy), zero, zero
+        return (
+            np.asarray(spec.pose.position, dtype=float),
+            rpy_to_matrix(*spec.pose.rpy),
+            zero,
+            zero,
+        )

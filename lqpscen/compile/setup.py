@@ -13,14 +13,19 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.errors import CompileError
+from lqpscen.maths.rotations import (
+    matrix_to_quat,
+    normalize_quat,
+    quat_to_matrix,
+    rotation_z,
+    rpy_to_matrix,
+)
 from lqpscen.model import LimitOverride, Robot, State
 from lqpscen.model.objects import ObjectBody
 from lqpscen.spec import models as sm
-from lqpscen.tasks.targets import rpy_matrix
 
 if TYPE_CHECKING:
     from lqpscen.sim.world import Box, Cylinder, Sphere
@@ -67,7 +72,7 @@ def held_objects(scenario: sm.Scenario) -> list[ObjectBody]:
                 shape.inertia(float(o.mass)),
                 points={k: np.asarray(v, dtype=float) for k, v in o.points.items()},
                 position=np.asarray(o.pose.position, dtype=float),
-                rotation=rpy_matrix(o.pose.rpy),
+                rotation=rpy_to_matrix(*o.pose.rpy),
             )
         )
     return out
@@ -100,9 +105,7 @@ def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
 
 def quat_xyzw(R: FloatArray) -> FloatArray:
     """The unit quaternion (x, y, z, w) of a rotation matrix."""
-    q = pin.Quaternion(R)
-    q.normalize()
-    return np.array([q.x, q.y, q.z, q.w])
+    return normalize_quat(matrix_to_quat(R))
 
 
 def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
@@ -119,7 +122,7 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     posture = dict(spec.initial_posture)
     if not robot.floating_base:
         return robot.state_from_posture(posture)
-    R_cmd = rpy_matrix(base.rpy)
+    R_cmd = rpy_to_matrix(*base.rpy)
     if not base.on_ground:
         return robot.state_from_posture(posture, base.position, quat_xyzw(R_cmd))
     ground = scenario.simulation.ground.height
@@ -137,9 +140,9 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     else:
         state = robot.state_from_posture(posture)
     yaw = float(base.rpy[2])
-    Rz = rpy_matrix([0.0, 0.0, yaw])
+    Rz = rotation_z(yaw)
     q = state.q.copy()
-    R0 = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+    R0 = quat_to_matrix(q[3:7])
     q[3:7] = quat_xyzw(Rz @ R0)
     q[:3] = Rz @ q[:3]
     q[0] += base.position[0]

@@ -37,6 +37,7 @@ from lqpscen.compile.program import Program
 from lqpscen.control.failures import FailureChecks
 from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.errors import SolverError
+from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.qp.controller import Controller, Solution
 from lqpscen.sim.protocol import Simulator
@@ -89,13 +90,6 @@ def trace_schema(program: Program) -> TraceSchema:
         contacts={n: c.spec.n_points for n, c in program.contacts.items()},
         closures=tuple(program.closures),
     )
-
-
-def _rotation_of(quat_xyzw: FloatArray) -> FloatArray:
-    import pinocchio as pin
-
-    x, y, z, w = (float(a) for a in quat_xyzw)
-    return np.asarray(pin.Quaternion(w, x, y, z).toRotationMatrix())
 
 
 class ControlLoop:
@@ -256,7 +250,7 @@ class ControlLoop:
         objects = {}
         for name in self.recorder.schema.objects:
             p, quat = self.sim.object_pose(name)
-            R = _rotation_of(quat)
+            R = quat_to_matrix(quat)
             vel = self.sim.object_velocity(name)  # local linear, local angular
             objects[name] = (p, R, R @ vel[:3], R @ vel[3:])
         fz = dict.fromkeys(self._body_of_contact, 0.0)

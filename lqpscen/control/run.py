@@ -18,8 +18,8 @@ from lqpscen.compile.program import Program
 from lqpscen.compile.setup import load_robot, object_shape, quat_xyzw
 from lqpscen.control.loop import ControlLoop
 from lqpscen.control.result import RunOptions, RunResult, write_summary
+from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.spec import models as sm
-from lqpscen.tasks.targets import rpy_matrix
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ def sim_objects(scenario: sm.Scenario) -> list[object]:
                 shape=object_shape(o),
                 mass=None if o.fixed else o.mass,
                 position=o.pose.position,  # type: ignore[arg-type]
-                quaternion=quat_xyzw(rpy_matrix(o.pose.rpy)),
+                quaternion=quat_xyzw(rpy_to_matrix(*o.pose.rpy)),
                 friction=o.friction,
             )
         )

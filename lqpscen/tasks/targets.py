@@ -23,10 +23,10 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.errors import CompileError, unknown_name
+from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.tasks.references import (
     Attached,
     Fixed,
@@ -46,12 +46,6 @@ INITIAL = "initial"
 PointResolver = Callable[[str], tuple[FloatArray, FloatArray]]
 #: Resolves a frame/object name to (rotation (3, 3), angular velocity (3,)) now.
 RotationResolver = Callable[[str], tuple[FloatArray, FloatArray]]
-
-
-def rpy_matrix(rpy: Any) -> FloatArray:
-    """Rotation matrix of roll-pitch-yaw angles (rad): ``Rz(y)·Ry(p)·Rx(r)``."""
-    r, p, y = (float(a) for a in rpy)
-    return np.asarray(pin.rpy.rpyToMatrix(r, p, y), dtype=float)
 
 
 def _kind(ref: Any) -> str:
@@ -126,7 +120,7 @@ def rotation_reference(
     """An orientation reference (rotation matrices) starting at ``t0`` from ``current``."""
     kind = _kind(ref)
     if kind == "fixed":
-        return FixedRotation(rpy_matrix(ref.target))
+        return FixedRotation(rpy_to_matrix(*ref.target))
     if kind == "trajectory":
         if ref.target == INITIAL:
             goal = current
@@ -135,11 +129,11 @@ def rotation_reference(
                 raise CompileError(f"orientation target '{ref.target}' cannot be resolved here")
             goal = resolve(ref.target)[0]
         else:
-            goal = rpy_matrix(ref.target)
+            goal = rpy_to_matrix(*ref.target)
         return RotationTrajectory(current, goal, t0, ref.duration, ref.profile)
     if kind == "waypoints":
         times = [t0] + [t0 + w.time for w in ref.waypoints]
-        rots = [current] + [rpy_matrix(w.value) for w in ref.waypoints]
+        rots = [current] + [rpy_to_matrix(*w.value) for w in ref.waypoints]
         if ref.waypoints[0].time == 0.0:
             times, rots = times[1:], rots[1:]
         if len(times) == 1:

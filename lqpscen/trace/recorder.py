@@ -25,7 +25,6 @@ recorder chooses for continuity (:meth:`TraceRecorder.continuous`).
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -34,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import TraceError
+from lqpscen.maths.rotations import matrix_to_quat
 from lqpscen.trace import columns as C
 from lqpscen.trace.writer import TraceWriter
 
@@ -99,41 +99,6 @@ class TraceSchema:
             cols += C.closure_columns(n)
         cols += C.solver_columns()
         object.__setattr__(self, "columns", tuple(cols))
-
-
-def quaternion_of_rotation(R: ArrayLike) -> FloatArray:
-    """The unit quaternion ``(x, y, z, w)`` of the rotation matrix ``R`` (3×3).
-
-    Eigen's ``Quaternion(Matrix3)`` algorithm (Shepperd's: from the trace when it is
-    positive, else from the largest diagonal entry), operation for operation, so
-    the numbers equal ``pin.Quaternion(R)``'s to the last bit; Eigen sums the
-    trace as ``m00 + (m11 + m22)``. The sign is the algorithm's; recorded
-    quaternions go through :meth:`TraceRecorder.continuous`.
-    """
-    m = np.asarray(R, dtype=np.float64).tolist()  # Python floats: IEEE doubles, faster here
-    t = m[0][0] + (m[1][1] + m[2][2])
-    if t > 0.0:
-        t = math.sqrt(t + 1.0)
-        w = 0.5 * t
-        t = 0.5 / t
-        return np.array(
-            ((m[2][1] - m[1][2]) * t, (m[0][2] - m[2][0]) * t, (m[1][0] - m[0][1]) * t, w)
-        )
-    i = 0
-    if m[1][1] > m[0][0]:
-        i = 1
-    if m[2][2] > m[i][i]:
-        i = 2
-    j = (i + 1) % 3
-    k = (j + 1) % 3
-    t = math.sqrt(m[i][i] - m[j][j] - m[k][k] + 1.0)
-    out = np.empty(4)
-    out[i] = 0.5 * t
-    t = 0.5 / t
-    out[3] = (m[k][j] - m[j][k]) * t
-    out[j] = (m[j][i] + m[i][j]) * t
-    out[k] = (m[k][i] + m[i][k]) * t
-    return out
 
 
 class TraceRecorder:
@@ -277,7 +242,7 @@ class TraceRecorder:
                 out = self._objects[i]
                 out[:3] = p
                 r = np.asarray(rot, dtype=np.float64)
-                quat = quaternion_of_rotation(r) if r.shape == (3, 3) else r
+                quat = matrix_to_quat(r) if r.shape == (3, 3) else r
                 out[3:] = self._continuous_object(i, quat)
         row[self._active_at] = np.nan if contact_active is None else contact_active
         row[self._fz_at] = np.nan if contact_fz is None else contact_fz

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from lqpscen.errors import CompileError, LqpscenError
+from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.spec import models as sm
 from lqpscen.spec.kinds import TaskKind, task_kind, task_kinds
 from lqpscen.tasks import BuildContext, Task
-from lqpscen.tasks.targets import rpy_matrix
 
 RS = Callable[[Robot, int], State]
 
@@ -72,7 +72,7 @@ CASES: list[tuple[str, dict, dict, Callable[[Robot], np.ndarray]]] = [
         "frame",
         {"frame": "chest", "orientation": {"target": [0.0, 0.0, 0.0]}},
         {"orientation": {"target": [0.1, -0.2, 0.3], "duration": 1.0}},
-        lambda r: rpy_matrix([0.1, -0.2, 0.3]),
+        lambda r: rpy_to_matrix(*[0.1, -0.2, 0.3]),
     ),
     (
         "frame",

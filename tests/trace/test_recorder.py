@@ -19,7 +19,6 @@ from lqpscen.trace.recorder import (
     FIXED_BASE_POSE,
     TraceRecorder,
     TraceSchema,
-    quaternion_of_rotation,
 )
 from lqpscen.trace.synthetic import synthetic_writer
 
@@ -353,23 +352,3 @@ def test_object_quaternions_are_continuous_per_object() -> None:
         i = schema.columns.index(f"object/{name}/qx")
         quats = np.array(rows)[:, i : i + 4]
         assert np.all(np.sum(quats[1:] * quats[:-1], axis=1) > 0), name
-
-
-def test_quaternion_of_rotation_is_pinocchio_s_to_the_last_bit() -> None:
-    """Both branches (positive trace, and each largest diagonal entry), on rotations and
-    on slightly non-orthonormal matrices."""
-    rng = np.random.default_rng(6)
-    mats = []
-    for _ in range(3000):
-        quat = rng.normal(size=4)
-        quat /= np.linalg.norm(quat)
-        R = np.asarray(pin.Quaternion(quat[3], *quat[:3]).toRotationMatrix())
-        mats += [R, R + rng.normal(size=(3, 3)) * 1e-9]
-    mats += [pin.rpy.rpyToMatrix(0.0, 0.0, np.pi), pin.rpy.rpyToMatrix(np.pi, 0, 0), np.eye(3)]
-    branches = set()
-    for R in mats:
-        q = pin.Quaternion(R)
-        want = np.array([q.x, q.y, q.z, q.w])
-        assert quaternion_of_rotation(R).tobytes() == want.tobytes(), R
-        branches.add(-1 if np.trace(R) > 0 else int(np.argmax(np.diag(R))))
-    assert branches == {-1, 0, 1, 2}
