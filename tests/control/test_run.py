@@ -283,3 +283,35 @@ def test_a_non_finite_state_ends_the_run_with_its_trace(tmp_path: Path) -> None:
     out = write_run_directory(loop, result, tmp_path / "run", recording=False, plots=False)
     assert len(Trace.load(out.trace).time) == 20
     assert np.all(np.isfinite(Trace.load(out.trace).array("tau/l_knee")))
+
+
+def test_an_exception_inside_a_run_keeps_its_trace_summary_and_traceback(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A defect mid-run (here the program raising at its 30th step) ends the run as
+    'internal': the trace holds every completed step, summary.json says why, the
+    traceback is in the run directory and the command exits with its own code."""
+    from lqpscen.compile.program import Program
+
+    real = Program.step
+    calls = {"n": 0}
+
+    def failing(self: Program, *args: object, **kwargs: object):  # type: ignore[no-untyped-def]
+        calls["n"] += 1
+        if calls["n"] == 30:
+            raise ZeroDivisionError("injected at the 30th step")
+        return real(self, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Program, "step", failing)
+    out = tmp_path / "run"
+    code = _run(SCENARIOS / "stand.toml", out, "--duration", "0.2", "--no-plots")
+    assert code == FAILURE_EXIT_CODES["internal"] == 6
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["steps"] == 29
+    failure = summary["failure"]
+    assert failure["kind"] == "internal"
+    assert "ZeroDivisionError: injected at the 30th step" in failure["message"]
+    trace = Trace.load(out)
+    assert len(trace.time) == 29 and trace.time[-1] == pytest.approx(28 * 0.002)
+    tb = (out / "traceback.txt").read_text()
+    assert "ZeroDivisionError" in tb and "failing" in tb
