@@ -1,7 +1,9 @@
-"""``lqpscen schema [--out DIR] [--check]``: write or check the scenario JSON Schema."""
+"""``lqpscen schema [--out DIR] [--docs DIR] [--check]``: write or check the generated
+parts of the language — the scenario JSON Schema and the reference of the task kinds."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -15,30 +17,38 @@ def schema_command(
     out: Annotated[Path, typer.Option("--out", help="directory of the schema files")] = Path(
         "schemas"
     ),
+    docs: Annotated[
+        Path, typer.Option("--docs", help="directory of the generated language docs")
+    ] = Path("docs"),
     check: Annotated[
         bool,
-        typer.Option("--check", help="exit 1 if the file on disk differs from the models"),
+        typer.Option("--check", help="exit 1 if a file on disk differs from the models"),
     ] = False,
 ) -> int:
-    """Write schemas/scenario.schema.json from the language's models (or --check it)."""
+    """Write schemas/scenario.schema.json and docs/kinds.md from the language (or --check)."""
+    from lqpscen.spec.reference import KINDS_FILE, kinds_markdown
     from lqpscen.spec.schema import SCHEMA_FILE, schema_text
 
-    target = out / SCHEMA_FILE
-    text = schema_text()
+    files = [(out / SCHEMA_FILE, schema_text()), (docs / KINDS_FILE, kinds_markdown())]
     if check:
-        try:
-            current = target.read_text(encoding="utf-8")
-        except OSError:
-            typer.echo(f"{target}: missing; run 'lqpscen schema' to write it", err=True)
-            return EXIT_FAILURE
-        if current != text:
-            typer.echo(f"{target}: stale; run 'lqpscen schema' and commit the result", err=True)
-            return EXIT_FAILURE
-        typer.echo(f"{target}: up to date")
-        return EXIT_OK
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_suffix(".json.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(target)  # atomic: an editor never reads half a schema
-    typer.echo(f"wrote {target}")
+        code = EXIT_OK
+        for target, text in files:
+            try:
+                current = target.read_text(encoding="utf-8")
+            except OSError:
+                typer.echo(f"{target}: missing; run 'lqpscen schema' to write it", err=True)
+                code = EXIT_FAILURE
+                continue
+            if current != text:
+                typer.echo(f"{target}: stale; run 'lqpscen schema' and commit the result", err=True)
+                code = EXIT_FAILURE
+            else:
+                typer.echo(f"{target}: up to date")
+        return code
+    for target, text in files:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(target)  # atomic: an editor never reads half a file
+        typer.echo(f"wrote {target}")
     return EXIT_OK
