@@ -52,7 +52,7 @@ BUILTIN_KIND_PACKAGES: tuple[str, ...] = ("lqpscen.tasks", "lqpscen.walk")
 ENTRY_POINT_GROUP = "lqpscen.kinds"
 #: Value kinds a retargetable field may have: the reference forms of the language
 #: (:data:`lqpscen.spec.models.REFERENCE_UNIONS`).
-VALUE_KINDS: tuple[str, ...] = ("position", "orientation", "joint", "posture")
+VALUE_KINDS: tuple[str, ...] = ("position", "orientation", "joint", "posture", "scalar")
 
 
 class Checks(Protocol):

@@ -447,10 +447,12 @@ PositionRef, _POS = _make_refs(Vec3, "m", "Position", attached=True)
 OrientationRef, _ORI = _make_refs(Vec3, "roll-pitch-yaw, rad", "Orientation", attached=True)
 JointRef, _JOINT = _make_refs(float, "rad", "Joint", attached=False)
 PostureRef, _POSTURE = _make_refs(dict[str, float], "rad by joint name", "Posture", attached=False)
+ScalarRef, _SCALAR = _make_refs(float, "the task's unit", "Scalar", attached=False)
 (FixedPosition, TrajectoryPosition, WaypointsPosition, AttachedPosition) = _POS
 (FixedOrientation, TrajectoryOrientation, WaypointsOrientation, AttachedOrientation) = _ORI
 (FixedJoint, TrajectoryJoint, WaypointsJoint) = _JOINT
 (FixedPosture, TrajectoryPosture, WaypointsPosture) = _POSTURE
+(FixedScalar, TrajectoryScalar, WaypointsScalar) = _SCALAR
 
 # --------------------------------------------------------------------------- tasks
 
@@ -461,6 +463,7 @@ REFERENCE_UNIONS: dict[str, Any] = {
     "orientation": OrientationRef,
     "joint": JointRef,
     "posture": PostureRef,
+    "scalar": ScalarRef,
 }
 
 

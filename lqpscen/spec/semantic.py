@@ -250,7 +250,10 @@ class _Checker:
                 self.err((*key, "target"), "an orientation can follow a frame, not an object point")
             else:
                 self.point((*key, "target"), target)
-        if isinstance(ref, m.TrajectoryPosition | m.TrajectoryOrientation | m.TrajectoryJoint):
+        if isinstance(
+            ref,
+            m.TrajectoryPosition | m.TrajectoryOrientation | m.TrajectoryJoint | m.TrajectoryScalar,
+        ):
             self.time((*key, "duration"), ref.duration, "the trajectory ends")
         if isinstance(ref, m.TrajectoryPosture):
             self.time((*key, "duration"), ref.duration, "the trajectory ends")
@@ -287,6 +290,7 @@ class _Checker:
                     "position": "[x, y, z] (m)",
                     "orientation": "[roll, pitch, yaw] (rad)",
                     "joint": "a number (rad)",
+                    "scalar": "a number",
                     "posture": "a table of joint positions (rad)",
                 }[kind]
                 self.err(vkey, f"expected {what}")

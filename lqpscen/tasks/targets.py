@@ -71,7 +71,7 @@ def vector_reference(
     posture dict into joint angles); ``resolve`` gives a named point's
     position and velocity now.
     """
-    conv = convert if convert is not None else (lambda v: np.asarray(v, dtype=float))
+    conv = convert if convert is not None else (lambda v: np.atleast_1d(np.asarray(v, dtype=float)))
     kind = _kind(ref)
     if kind == "fixed":
         return Fixed(conv(ref.target))
