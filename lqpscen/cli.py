@@ -10,7 +10,10 @@ from __future__ import annotations
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+from types import FrameType
+from typing import Any
 
 # Runs must be bit-identical on one machine: one BLAS/OpenMP thread, set before
 # numpy (or anything linking BLAS) is imported by a command.
@@ -18,7 +21,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 from lqpscen.commands.app import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, app  # noqa: E402
-from lqpscen.errors import LqpscenError  # noqa: E402
+from lqpscen.errors import LqpscenError, OutputError  # noqa: E402
 
 __all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "app", "main"]
 
@@ -33,8 +36,12 @@ def _register_commands() -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit code (also used by tests)."""
     _register_commands()
+    previous = _sigterm_as_interrupt()
     try:
         result = app(args=argv, standalone_mode=False)
+    except OutputError as exc:  # where to write: like a bad command line, nothing was done
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except LqpscenError as exc:  # the library's errors carry their own message
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
@@ -53,4 +60,20 @@ def main(argv: list[str] | None = None) -> int:
             exc.show(file=sys.stderr)
             return EXIT_USAGE
         raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return int(result or 0)
+
+
+def _sigterm_as_interrupt() -> Any:
+    """SIGTERM ends a command as Ctrl-C does (exit 130, outputs kept), not by the default
+    kill (143); returns the previous handler, or None off the main thread."""
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: the caller's signals are its own
+        return None

@@ -76,6 +76,12 @@ class GeometryError(LqpscenError, ValueError):
     (an object's pose, the robot's base) re-raise it as their own error naming it."""
 
 
+class OutputError(LqpscenError):
+    """A run's outputs cannot be written where asked: the directory is not writable, not
+    empty, in use by another run, its name too long, or the disk too full. Raised before
+    any work is done; the CLI exits 2."""
+
+
 class TraceError(LqpscenError):
     """A trace file is missing, corrupt, truncated or not a lqpscen trace."""
 

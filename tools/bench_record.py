@@ -30,7 +30,8 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lqpscen import spec  # noqa: E402
-from lqpscen.control.loop import ControlLoop, RunOptions  # noqa: E402
+from lqpscen.control.loop import ControlLoop  # noqa: E402
+from lqpscen.control.result import RunOptions  # noqa: E402
 from lqpscen.control.run import run_scenario  # noqa: E402
 from lqpscen.trace.writer import TraceWriter  # noqa: E402
 

@@ -12,6 +12,9 @@ import typer
 
 from lqpscen.commands.app import app
 
+#: Exit code of a run that completed but whose plots or recording could not be written.
+EXIT_OUTPUT = 7
+
 #: The line written to stderr, when it is not a terminal and progress is on, once the
 #: control loop runs (from then on, Ctrl-C ends the run with its trace: README, "run").
 STARTED = "{name}: simulation started"
@@ -21,8 +24,12 @@ STARTED = "{name}: simulation started"
 def run_command(
     file: Annotated[Path, typer.Argument(help="scenario file (.toml, .yaml)")],
     out: Annotated[
-        Path | None, typer.Option("--out", help="run directory (default runs/<name>-<time>)")
+        Path | None,
+        typer.Option("--out", help="run directory (default a fresh runs/<name>-<time>-<random>)"),
     ] = None,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="clear a non-empty --out directory and reuse it")
+    ] = False,
     duration: Annotated[
         float | None, typer.Option("--duration", help="stop after this simulated time (s)")
     ] = None,
@@ -33,18 +40,18 @@ def run_command(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="print summary.json to stdout")] = False,
 ) -> int:
-    """Simulate a scenario. Exit codes: 0 ok, 1 invalid scenario, 2 bad command line,
-    3 the robot fell or lost a contact, 4 a QP was not solved, 5 non-finite numbers,
-    130 interrupted."""
+    """Simulate a scenario. Exit codes: 0 ok, 1 invalid scenario, 2 bad command line or
+    unusable --out, 3 the robot fell or lost a contact, 4 a QP was not solved, 5
+    non-finite numbers, 6 internal error, 7 an output (plots, recording) could not be
+    written, 130 interrupted."""
     from lqpscen import api
     from lqpscen.control.result import RunOptions
-    from lqpscen.control.run import default_run_dir, run_scenario
+    from lqpscen.control.run import run_scenario
 
     if duration is not None and duration <= 0:
         print(f"error: --duration must be > 0 s, got {duration}", file=sys.stderr)
         return 2
     scenario = api.validate(file)
-    out_dir = out if out is not None else default_run_dir(scenario)
     total = (
         scenario.scenario.duration
         if duration is None
@@ -55,7 +62,8 @@ def run_command(
     simulate = partial(
         run_scenario,
         scenario,
-        out_dir,
+        out,
+        overwrite=overwrite,
         options=RunOptions(duration=duration),
         recording=not no_recording,
         plots=not no_plots,
@@ -107,4 +115,9 @@ def run_command(
             f"{result.failure.message}",
             file=sys.stderr,
         )
+    failed = {k: v for k, v in output.outputs.items() if v.startswith("failed")}
+    for name, what in failed.items():
+        print(f"{file}: {name} {what}; the trace and summary.json are kept", file=sys.stderr)
+    if failed and result.exit_code == 0:
+        return EXIT_OUTPUT
     return result.exit_code

@@ -73,6 +73,9 @@ class RunResult:
     events: list[FiredEvent] = field(default_factory=list)
     #: the formatted traceback of an ``internal`` failure (written to traceback.txt)
     traceback: str | None = None
+    #: what became of the optional outputs (plots, recording): "written", "skipped: …",
+    #: "failed: …" — set once they are written
+    outputs: dict[str, str] = field(default_factory=dict)
 
     @property
     def real_time_factor(self) -> float:
@@ -103,11 +106,12 @@ class RunResult:
             "events": [
                 {"time": e.time, "event": e.name, "actions": list(e.actions)} for e in self.events
             ],
+            "outputs": dict(self.outputs),
         }
 
 
 def write_summary(result: RunResult, path: Path) -> None:
-    """``summary.json``, written atomically."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
-    tmp.replace(path)
+    """``summary.json``, written atomically (unique temporary name, fsync, rename)."""
+    from lqpscen.control.rundir import write_text_atomically
+
+    write_text_atomically(path, json.dumps(result.summary(), indent=2) + "\n")

@@ -1,23 +1,37 @@
-"""Run a scenario end to end: validate, compile, simulate, write the run directory.
+"""Run a scenario end to end: compile, simulate, write the run directory.
 
 A run directory holds ``trace.parquet`` (everything else derives from it),
-``summary.json``, ``recording.rrd`` and ``plots/*.png``. Each file is written
-under a temporary name and renamed, so a reader never sees half a file; a run
-that stops early (failure, Ctrl-C) still writes all of them, up to that time.
+``summary.json``, ``recording.rrd`` and ``plots/*.png`` (:mod:`lqpscen.control.rundir`
+creates, locks and probes it before any work). Each file is written under a
+temporary name, fsync'd and renamed, so a reader never sees half a file; a run that
+stops early (failure, Ctrl-C, SIGTERM) still writes all of them, up to that time.
+
+Order of the outputs: the trace, then ``summary.json``, then the plots and the
+recording, then ``summary.json`` again with what became of those. A signal while the
+outputs are written does not cut them short: the trace and the summary are finished,
+the plots and the recording skipped, and the run reports ``interrupted``. The
+recording is written by a process of its own, stopped if it takes longer than
+:data:`RECORDING_TIMEOUT` (a full disk makes the recording stream wait forever); its
+failure is reported in the summary's ``outputs`` and leaves the trace untouched.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
-from dataclasses import dataclass
-from datetime import datetime
+import signal
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import FrameType
 
 from lqpscen.compile.program import Program
 from lqpscen.compile.setup import load_robot, object_shape, quat_xyzw
 from lqpscen.control.loop import ControlLoop
-from lqpscen.control.result import RunOptions, RunResult, write_summary
+from lqpscen.control.result import Failure, RunOptions, RunResult, write_summary
+from lqpscen.control.rundir import RunDirectory, write_text_atomically
 from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.spec import models as sm
 
@@ -32,6 +46,8 @@ class RunOutput:
     summary: Path
     recording: Path | None
     plots: list[Path]
+    #: what became of each optional output: "written", "skipped: …" or "failed: …"
+    outputs: dict[str, str] = field(default_factory=dict)
 
 
 def compile_scenario(scenario: sm.Scenario) -> Program:
@@ -78,103 +94,197 @@ def object_shapes(scenario: sm.Scenario) -> dict[str, dict[str, object]]:
     return out
 
 
+#: Longest time (s) the recording's own process may take before it is stopped.
+RECORDING_TIMEOUT = 120.0
+
+
 def default_run_dir(scenario: sm.Scenario, root: Path = Path("runs")) -> Path:
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    return root / f"{scenario.scenario.name}-{stamp}"
+    """A fresh default run directory for ``scenario`` (created, so never shared)."""
+    with RunDirectory.create(None, scenario.scenario.name, root=root) as run:
+        return run.path
+
+
+def estimate_output_bytes(n_steps: int, n_columns: int) -> int:
+    """The room a run's trace needs while it is written (journal and Parquet, 8 bytes a
+    value) plus its recording (about as large again)."""
+    return 3 * 8 * n_steps * n_columns
 
 
 def run_scenario(
     scenario: sm.Scenario,
-    out_dir: Path,
+    out_dir: Path | None,
     *,
     options: RunOptions | None = None,
     recording: bool = True,
     plots: bool = True,
+    overwrite: bool = False,
     progress: Callable[[float, float], None] | None = None,
 ) -> RunOutput:
-    """Compile and simulate ``scenario``; write its run directory ``out_dir``."""
+    """Compile and simulate ``scenario``; write its run directory ``out_dir`` (``None``: a
+    fresh ``runs/<name>-<time>-<random>``). The directory is created, locked and probed
+    first (:class:`~lqpscen.errors.OutputError` if it cannot be used: nothing is
+    simulated then); ``overwrite`` lets a non-empty ``out_dir`` be cleared and reused."""
     from lqpscen.sim.dartsim import DartSimulator
     from lqpscen.sim.world import SimSettings
     from lqpscen.trace.provenance import collect_provenance
     from lqpscen.trace.writer import TraceWriter
 
-    program = compile_scenario(scenario)
-    robot = program.robot
-    sim_spec = scenario.simulation
-    simulator = DartSimulator(
-        robot.urdf_path,
-        floating_base=robot.floating_base,
-        objects=sim_objects(scenario),  # type: ignore[arg-type]
-        settings=SimSettings(
-            time_step=sim_spec.dt,
-            gravity=sim_spec.gravity,  # type: ignore[arg-type]
-            ground_height=sim_spec.ground.height,
-            ground_friction=sim_spec.ground.friction,
-            ground=sim_spec.ground.enabled,
-        ),
-        joint_names=robot.joint_names,
-    )
-    source = scenario.source
-    provenance = collect_provenance(
-        source.text if source else "",
-        source.path if source else "<memory>",
-        {
-            "scenario": scenario.scenario.name,
-            "robot": scenario.robot.builtin or str(scenario.robot.urdf),
-            "urdf": str(robot.urdf_path),
-            "joints": json.dumps(list(robot.joint_names)),
-            "dt": repr(program.settings.dt),
-            "mode": program.mode,
-            "objects": json.dumps(object_shapes(scenario)),
-            # where the recording draws each closure's force: at its hand
-            "closures": json.dumps({n: c.hand for n, c in program.closures.items()}),
-        },
-    )
-    loop = ControlLoop(program, simulator, lambda cols: TraceWriter(cols, provenance), options)
+    with RunDirectory.create(out_dir, scenario.scenario.name, overwrite=overwrite) as rundir:
+        program = compile_scenario(scenario)
+        robot = program.robot
+        opts = options if options is not None else RunOptions()
+        duration = (
+            program.duration if opts.duration is None else min(opts.duration, program.duration)
+        )
+        n_steps = int(round(duration / program.settings.dt))
+        sim_spec = scenario.simulation
+        simulator = DartSimulator(
+            robot.urdf_path,
+            floating_base=robot.floating_base,
+            objects=sim_objects(scenario),  # type: ignore[arg-type]
+            settings=SimSettings(
+                time_step=sim_spec.dt,
+                gravity=sim_spec.gravity,  # type: ignore[arg-type]
+                ground_height=sim_spec.ground.height,
+                ground_friction=sim_spec.ground.friction,
+                ground=sim_spec.ground.enabled,
+            ),
+            joint_names=robot.joint_names,
+        )
+        try:
+            source = scenario.source
+            provenance = collect_provenance(
+                source.text if source else "",
+                source.path if source else "<memory>",
+                {
+                    "scenario": scenario.scenario.name,
+                    "robot": scenario.robot.builtin or str(scenario.robot.urdf),
+                    "urdf": str(robot.urdf_path),
+                    "joints": json.dumps(list(robot.joint_names)),
+                    "dt": repr(program.settings.dt),
+                    "mode": program.mode,
+                    "objects": json.dumps(object_shapes(scenario)),
+                    # where the recording draws each closure's force: at its hand
+                    "closures": json.dumps({n: c.hand for n, c in program.closures.items()}),
+                },
+            )
+            loop = ControlLoop(program, simulator, lambda cols: TraceWriter(cols, provenance), opts)
+            rundir.check_space(estimate_output_bytes(n_steps, len(loop.writer.columns)))
+            result = loop.run(progress)
+        finally:
+            simulator.close()
+        return write_run_directory(loop, result, rundir.path, recording=recording, plots=plots)
+
+
+class _Deferred:
+    """A signal that arrived while the outputs were written (its name), if any."""
+
+    signal: str | None = None
+
+
+@contextmanager
+def _deferred_signals() -> Iterator[_Deferred]:
+    """SIGINT/SIGTERM only noted while the outputs are written (main thread only)."""
+    state = _Deferred()
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        state.signal = signal.Signals(signum).name
+
     try:
-        result = loop.run(progress)
+        old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not in the main thread: the caller's signals are its own
+        yield state
+        return
+    try:
+        yield state
     finally:
-        simulator.close()
-    return write_run_directory(loop, result, out_dir, recording=recording, plots=plots)
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def write_run_directory(
     loop: ControlLoop, result: RunResult, out_dir: Path, *, recording: bool, plots: bool
 ) -> RunOutput:
-    """Write trace, summary, plots and recording; each file atomically."""
+    """Write trace, summary, plots and recording (see the module docstring for the order
+    and what a signal or a failing recording does)."""
     from lqpscen.trace.reader import Trace
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    trace_path = loop.writer.write(out_dir / "trace.parquet")
+    outputs: dict[str, str] = {}
     summary_path = out_dir / "summary.json"
-    trace = Trace.load(trace_path)
     plot_files: list[Path] = []
-    if plots and len(trace.time) > 0:
-        from lqpscen.viz.plots import write_plots
-
-        involved = task_joints(loop.program)
-        plot_files = write_plots(trace, out_dir / "plots", joints=involved or None)
     rec_path: Path | None = None
-    if recording and len(trace.time) > 0:
-        from lqpscen.sim.dartsim import default_package_dirs
-        from lqpscen.viz.recording import write_recording
+    with _deferred_signals() as deferred:
+        trace_path = loop.writer.write(out_dir / "trace.parquet")
+        if result.traceback is not None:
+            write_text_atomically(out_dir / "traceback.txt", result.traceback)
+        write_summary(result, summary_path)
+        trace = Trace.load(trace_path)
+        empty = len(trace.time) == 0
+        for name, wanted in (("plots", plots), ("recording", recording)):
+            if not wanted:
+                outputs[name] = "skipped: not asked for"
+            elif empty:
+                outputs[name] = "skipped: the trace is empty"
+            elif deferred.signal is not None:
+                outputs[name] = f"skipped: {deferred.signal} while the outputs were written"
+            elif name == "plots":
+                from lqpscen.viz.plots import write_plots
 
-        rec_path = write_recording(
-            trace,
-            out_dir / "recording.rrd",
-            loop.program.robot.urdf_path,
-            list(default_package_dirs().values()),
+                involved = task_joints(loop.program)
+                plot_files = write_plots(trace, out_dir / "plots", joints=involved or None)
+                outputs[name] = "written"
+            else:
+                rec_path, outputs[name] = write_recording_bounded(
+                    trace_path, out_dir / "recording.rrd", loop.program.robot.urdf_path
+                )
+        if deferred.signal is not None and result.failure is None:
+            result.failure = Failure(
+                "interrupted",
+                result.sim_time,
+                f"interrupted by {deferred.signal} while the outputs were written "
+                f"(the trace is complete, t={result.sim_time:.3f} s)",
+            )
+            result.status = "interrupted"
+        result.outputs = outputs
+        write_summary(result, summary_path)
+    return RunOutput(result, out_dir, trace_path, summary_path, rec_path, plot_files, outputs)
+
+
+def write_recording_bounded(
+    trace_path: Path, out: Path, urdf: Path, timeout: float = RECORDING_TIMEOUT
+) -> tuple[Path | None, str]:
+    """Write the recording in a process of its own; stop it after ``timeout`` seconds.
+    Returns the file (or None) and what became of it."""
+    from lqpscen.sim.dartsim import default_package_dirs
+
+    cmd = [sys.executable, "-m", "lqpscen.viz.recording", str(trace_path), str(out)]
+    cmd += ["--urdf", str(urdf)]
+    for d in default_package_dirs().values():
+        cmd += ["--package-dir", str(d)]
+    try:
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
         )
-    if result.traceback is not None:
-        _write_atomic(out_dir / "traceback.txt", result.traceback)
-    write_summary(result, summary_path)
-    return RunOutput(result, out_dir, trace_path, summary_path, rec_path, plot_files)
+    except subprocess.TimeoutExpired:
+        _remove_temporaries(out)
+        return None, f"failed: not written within {timeout:g} s (stopped; is the disk full?)"
+    if proc.returncode != 0:
+        _remove_temporaries(out)
+        from lqpscen.viz.recording.__main__ import ERROR_PREFIX
+
+        ours = [ln for ln in proc.stderr.splitlines() if ln.startswith(ERROR_PREFIX)]
+        why = ours[-1][len(ERROR_PREFIX) :] if ours else f"exit status {proc.returncode}"
+        return None, f"failed: {why}"
+    return out, "written"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+def _remove_temporaries(out: Path) -> None:
+    """The recording's temporary files, and a partial file under its final name (the
+    run directory was empty when the run started, so no earlier recording is lost)."""
+    for tmp in out.parent.glob(f".{out.name}.*"):
+        tmp.unlink(missing_ok=True)
+    out.unlink(missing_ok=True)
 
 
 def task_joints(program: Program) -> list[str]:

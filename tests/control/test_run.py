@@ -199,7 +199,11 @@ STARTUP_BOUND = 600.0  # s, until the loop runs (compile, DART, first step)
 SHUTDOWN_BOUND = 300.0  # s, from SIGINT to exit (trace and summary written)
 
 
-def test_ctrl_c_ends_the_run_interrupted_with_its_trace(write_scenario, tmp_path: Path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_ends_the_run_interrupted_with_its_trace(
+    write_scenario, tmp_path: Path, sig: signal.Signals
+) -> None:
+    """Ctrl-C or SIGTERM: exit 130 (not SIGTERM's default 143), the trace and summary."""
     path = write_scenario(stand_text(name="ctrl_c", duration=120.0))  # never reached
     out = tmp_path / "run"
     # stderr is a pipe: the readiness line is written whatever the environment forces
@@ -231,7 +235,7 @@ def test_ctrl_c_ends_the_run_interrupted_with_its_trace(write_scenario, tmp_path
         seen.wait(timeout=STARTUP_BOUND)
         ready = f"{ready_line}\n" in err
         assert ready and proc.poll() is None, f"no '{ready_line}' from a running child: {err}"
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         proc.wait(timeout=SHUTDOWN_BOUND)
     finally:
         if proc.poll() is None:
@@ -244,7 +248,7 @@ def test_ctrl_c_ends_the_run_interrupted_with_its_trace(write_scenario, tmp_path
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert summary["failure"]["kind"] == "interrupted"
-    assert "interrupted by SIGINT" in summary["failure"]["message"]
+    assert f"interrupted by {sig.name}" in summary["failure"]["message"]
     trace = Trace.load(out)
     assert len(trace.time) == summary["steps"] > 0
 
@@ -315,3 +319,63 @@ def test_an_exception_inside_a_run_keeps_its_trace_summary_and_traceback(
     assert len(trace.time) == 29 and trace.time[-1] == pytest.approx(28 * 0.002)
     tb = (out / "traceback.txt").read_text()
     assert "ZeroDivisionError" in tb and "failing" in tb
+
+
+def test_an_out_directory_that_cannot_be_used_is_refused_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "trace.parquet").write_bytes(b"an earlier run")
+    assert _run(SCENARIOS / "stand.toml", out) == 2
+    err = capsys.readouterr().err
+    assert f"--out {out}: the directory is not empty (trace.parquet)" in err
+    assert "--overwrite" in err
+    assert (out / "trace.parquet").read_bytes() == b"an earlier run"  # nothing lost
+    assert sorted(p.name for p in out.iterdir()) == ["trace.parquet"]
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert _run(SCENARIOS / "stand.toml", f) == 2
+    assert "exists and is not a directory" in capsys.readouterr().err
+
+
+def test_overwrite_replaces_an_earlier_run_entirely(write_scenario, tmp_path: Path) -> None:
+    path = write_scenario(stand_text(name="again", duration=0.1))
+    out = tmp_path / "run"
+    assert _run(path, out, "--no-plots") == 0
+    (out / "plots").mkdir()
+    (out / "plots" / "stale.png").write_bytes(b"stale")
+    assert _run(path, out, "--no-plots", "--overwrite") == 0
+    assert not (out / "plots").exists()  # nothing of the earlier run is left behind
+    assert json.loads((out / "summary.json").read_text())["status"] == "ok"
+
+
+def test_a_recording_that_cannot_be_written_ends_cleanly_keeping_trace_and_summary(
+    write_scenario, tmp_path: Path
+) -> None:
+    """A file-size limit stands in for a full disk: the recording stream cannot write,
+    the recording's process gives up after its flush timeout, the run exits 7."""
+    import resource
+
+    path = write_scenario(stand_text(name="full", duration=0.1))
+    out = tmp_path / "run"
+    limit = 2 * 1024 * 1024  # above the trace (~50 kB), below the recording (meshes)
+
+    def small_files() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    env = {**os.environ, "LQPSCEN_RECORDING_FLUSH_TIMEOUT": "1"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "lqpscen", "run", str(path), "--out", str(out), "-q", "--no-plots"],
+        env=env,
+        preexec_fn=small_files,
+        capture_output=True,
+        text=True,
+        timeout=SHUTDOWN_BOUND,
+    )
+    assert proc.returncode == 7, proc.stderr
+    assert "recording failed" in proc.stderr and "trace and summary.json are kept" in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["outputs"]["recording"].startswith("failed")
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trace.parquet"]
+    assert len(Trace.load(out).time) == summary["steps"] == 50

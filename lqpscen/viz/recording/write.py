@@ -37,6 +37,11 @@ def log_trace(
     log_events(rec, trace, prefix)
 
 
+#: Longest wait (s) for the recording's last bytes to reach the file (the environment
+#: variable ``LQPSCEN_RECORDING_FLUSH_TIMEOUT`` overrides it, e.g. for tests).
+FLUSH_TIMEOUT = float(os.environ.get("LQPSCEN_RECORDING_FLUSH_TIMEOUT", "10"))
+
+
 class _AtomicRecording:
     """A recording stream saving into a temporary file, renamed to ``path`` on success.
 
@@ -55,13 +60,16 @@ class _AtomicRecording:
         return self.rec
 
     def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        flushed = False
         try:
-            self.rec.flush()
+            # bounded: a stream that cannot write (a full disk) would otherwise wait forever
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT)
             self.rec.disconnect()
+            flushed = True
         finally:
-            if exc_type is None:
+            if exc_type is None and flushed:
                 os.replace(self.tmp, self.path)
-            else:
+            else:  # never rename a recording that did not reach its file whole
                 self.tmp.unlink(missing_ok=True)
 
 
