@@ -99,9 +99,12 @@ def test_a_full_disk_is_refused_before_simulating(
 ) -> None:
     usage = shutil.disk_usage(tmp_path)
     monkeypatch.setattr(shutil, "disk_usage", lambda p: usage._replace(free=10 * 1024 * 1024))
-    with RunDirectory.create(tmp_path / "run", "stand") as run:
-        with pytest.raises(OutputError, match=r"10 MB free, the run's outputs need about"):
-            run.check_space(1_000_000)
+    full = r"10 MB free, the run's outputs need about"
+    with (
+        RunDirectory.create(tmp_path / "run", "stand") as run,
+        pytest.raises(OutputError, match=full),
+    ):
+        run.check_space(1_000_000)
 
 
 def test_text_is_written_atomically_under_a_unique_name(tmp_path: Path) -> None:
