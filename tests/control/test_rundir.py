@@ -67,12 +67,10 @@ def test_a_file_in_the_way_is_refused(tmp_path: Path) -> None:
 
 def test_a_directory_written_by_another_run_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    with RunDirectory.create(out, "stand"):
-        # another process (here another open file description) cannot take the lock
-        with pytest.raises(
-            OutputError, match=rf"being written by another lqpscen run \(pid {os.getpid()}\)"
-        ):
-            RunDirectory.create(out, "stand", overwrite=True)
+    busy = rf"being written by another lqpscen run \(pid {os.getpid()}\)"
+    # another process (here another open file description) cannot take the lock
+    with RunDirectory.create(out, "stand"), pytest.raises(OutputError, match=busy):
+        RunDirectory.create(out, "stand", overwrite=True)
     # released: it can be used again
     with RunDirectory.create(out, "stand"):
         pass
