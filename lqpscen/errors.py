@@ -70,6 +70,11 @@ class SimulationError(LqpscenError):
     """The simulator failed or was given something it cannot simulate."""
 
 
+class DivergenceError(SimulationError):
+    """The simulation diverged: its state is no longer finite. A run ends with the
+    failure kind ``non_finite`` (exit 5) and keeps its trace."""
+
+
 class GeometryError(LqpscenError, ValueError):
     """A geometric value cannot be used: an array of the wrong shape, a quaternion that
     cannot be normalised (:mod:`lqpscen.maths`). Stages that know what the value is

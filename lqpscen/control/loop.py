@@ -36,7 +36,7 @@ from lqpscen.compile.command import SimAction, StepCommand
 from lqpscen.compile.program import Program
 from lqpscen.control.failures import FailureChecks
 from lqpscen.control.result import Failure, RunOptions, RunResult
-from lqpscen.errors import SolverError
+from lqpscen.errors import DivergenceError, SolverError
 from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.qp.controller import Controller, Solution
@@ -144,7 +144,11 @@ class ControlLoop:
                 for step in range(n_steps):
                     t = step * dt
                     t_step = time.perf_counter()
-                    state = self.sim.state()
+                    try:
+                        state = self.sim.state()
+                    except DivergenceError as exc:  # detected by the simulator itself
+                        result.failure = Failure("non_finite", t, f"{exc}")
+                        break
                     if not (np.all(np.isfinite(state.q)) and np.all(np.isfinite(state.v))):
                         result.failure = Failure(
                             "non_finite", t, f"the simulator's state is not finite at t={t:.3f} s"

@@ -58,7 +58,7 @@ import dartpy as dart
 import numpy as np
 from numpy.typing import NDArray
 
-from lqpscen.errors import ModelError, SimulationError, unknown_name
+from lqpscen.errors import DivergenceError, ModelError, SimulationError, unknown_name
 from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix, quat_to_rotvec
 from lqpscen.model.state import State
 from lqpscen.sim.mapping import dart_to_pin, pin_to_dart
@@ -425,7 +425,7 @@ class DartSimulator:
         velocities = self._robot.getVelocities()
         # One dot product is NaN or inf iff an entry is: cheaper than isfinite twice.
         if not math.isfinite(float(positions @ positions + velocities @ velocities)):
-            raise SimulationError(
+            raise DivergenceError(
                 f"the simulation diverged (non-finite state) at t={self.time:g} s"
             )
         if not self._identity_order:

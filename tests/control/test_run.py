@@ -379,3 +379,30 @@ def test_a_recording_that_cannot_be_written_ends_cleanly_keeping_trace_and_summa
     assert summary["status"] == "ok" and summary["outputs"]["recording"].startswith("failed")
     assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trace.parquet"]
     assert len(Trace.load(out).time) == summary["steps"] == 50
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # the divergence
+def test_a_diverging_simulation_ends_non_finite_with_its_trace(tmp_path: Path) -> None:
+    """Gravity of 1e300 m/s² makes DART's state overflow within a few steps: the
+    simulator's own check reports it and the run ends as non_finite (exit 5)."""
+    from lqpscen.control.loop import ControlLoop
+    from lqpscen.control.run import compile_scenario, write_run_directory
+    from lqpscen.sim.dartsim import DartSimulator
+    from lqpscen.sim.world import SimSettings
+    from lqpscen.trace.writer import TraceWriter
+
+    sc = spec.load(SCENARIOS / "stand.toml")
+    program = compile_scenario(sc)
+    sim = DartSimulator(
+        program.robot.urdf_path,
+        floating_base=True,
+        joint_names=program.robot.joint_names,
+        settings=SimSettings(gravity=(0.0, 0.0, -1e300)),
+    )
+    loop = ControlLoop(program, sim, lambda cols: TraceWriter(cols, {}))
+    result = loop.run()
+    sim.close()
+    assert result.failure is not None and result.failure.kind == "non_finite", result.failure
+    assert result.exit_code == 5 and "diverged" in result.failure.message
+    out = write_run_directory(loop, result, tmp_path / "run", recording=False, plots=False)
+    assert len(Trace.load(out.trace).time) == result.steps
