@@ -6,15 +6,31 @@
   at its nominal force weight) on whose body the simulator measures less than
   :attr:`RunOptions.contact_lost_force` for :attr:`RunOptions.contact_lost_time` —
   the robot tipped over an edge of its support or fell.
+
+And one explanation: a contact that **slides** while it carries load — its points,
+which eq. 5 holds still, moved more than :data:`SLIP_DISTANCE` over the last
+:data:`SLIP_WINDOW` — is named when the run then fails (a QP that cannot be solved
+is the usual consequence), with the friction the controller assumed and the
+ground's: a controller that believes in more friction than the surface offers asks
+for forces the surface cannot give.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import NDArray
 
 from lqpscen.control.result import Failure, RunOptions
 from lqpscen.model import State
 from lqpscen.tasks import ContactCommand
+
+#: A contact whose points move more than this (m, horizontally) ...
+SLIP_DISTANCE = 0.005
+#: ... within this time (s) while it carries load is sliding.
+SLIP_WINDOW = 0.5
 
 
 class FailureChecks:
@@ -27,13 +43,20 @@ class FailureChecks:
         floating_base: bool,
         ground_height: float,
         bodies: Mapping[str, str],
+        frictions: Mapping[str, float] | None = None,
+        ground_friction: float | None = None,
     ) -> None:
         self.options = options
         self.floating_base = floating_base
         self.ground = ground_height
         #: contact name → the URDF body it is on
         self.bodies = dict(bodies)
+        #: contact name → the friction coefficient μ the controller assumes (eq. 6)
+        self.frictions = dict(frictions or {})
+        self.ground_friction = ground_friction
         self._lost_since: dict[str, float] = {}
+        #: contact name → (time, centre of its points (2,)) while it carries load
+        self._track: dict[str, deque[tuple[float, NDArray[np.float64]]]] = {}
 
     def check(
         self,
@@ -66,3 +89,46 @@ class FailureChecks:
                     f"t={since:.3f} s although the scenario keeps it: the robot tipped or fell",
                 )
         return None
+
+    def watch(
+        self,
+        t: float,
+        contacts: Mapping[str, ContactCommand],
+        centres: Mapping[str, NDArray[np.float64]],
+    ) -> None:
+        """Follow the centre of each loaded contact's points (world, m) at ``t``."""
+        for name, cmd in contacts.items():
+            if not cmd.carries_load:
+                self._track.pop(name, None)
+                continue
+            track = self._track.setdefault(name, deque())
+            track.append((t, centres[name][:2].copy()))
+            while track and track[0][0] < t - SLIP_WINDOW:
+                track.popleft()
+
+    def slipping(self) -> list[str]:
+        """How each loaded contact that slid over the last :data:`SLIP_WINDOW` moved."""
+        out = []
+        for name, track in self._track.items():
+            if len(track) < 2:
+                continue
+            (t0, p0), (t1, p1) = track[0], track[-1]
+            d = float(np.linalg.norm(p1 - p0))
+            if d <= SLIP_DISTANCE:
+                continue
+            mu = self.frictions.get(name)
+            friction = "" if mu is None else f"; the controller assumes μ = {mu:g}"
+            if mu is not None and self.ground_friction is not None and self.ground_friction < mu:
+                friction += f", the ground's is {self.ground_friction:g}"
+            out.append(
+                f"contact '{name}' slid {d * 1e3:.1f} mm in the {t1 - t0:.2f} s before while "
+                f"carrying load{friction}"
+            )
+        return out
+
+    def explain(self, failure: Failure) -> Failure:
+        """``failure`` with the sliding contacts named, when some slid before it."""
+        slips = self.slipping()
+        if not slips:
+            return failure
+        return Failure(failure.kind, failure.time, f"{failure.message}; {'; '.join(slips)}")

@@ -119,6 +119,12 @@ class ControlLoop:
             floating_base=self.robot.floating_base,
             ground_height=self._ground,
             bodies=self._body_of_contact,
+            frictions={n: c.spec.friction for n, c in program.contacts.items()},
+            ground_friction=(
+                program.scenario.simulation.ground.friction
+                if program.scenario.simulation.ground.enabled
+                else None
+            ),
         )
 
     # ------------------------------------------------------------------ run
@@ -215,6 +221,8 @@ class ControlLoop:
             )
             result.traceback = traceback.format_exc()
         result.wall_time = time.perf_counter() - wall0
+        if result.failure is not None and result.failure.kind in ("solver", "contact_lost"):
+            result.failure = self.checks.explain(result.failure)
         if result.failure is not None:
             result.status = "interrupted" if result.failure.kind == "interrupted" else "failed"
         return result
@@ -306,6 +314,12 @@ class ControlLoop:
             if f is not None:
                 f += c.force
         cslots = program.contacts.values()
+        points = [self._points(c.spec.frame, c.spec.points) for c in cslots]
+        self.checks.watch(
+            t,
+            command.contacts,
+            {n: p.mean(axis=0) for n, p in zip(program.contacts, points, strict=True)},
+        )
         contact_forces = solution.contact_forces if solution is not None else {}
         no_force = np.full(3, np.nan)
         self.recorder.record(
@@ -323,7 +337,7 @@ class ControlLoop:
             objects=[observation.objects[o][:2] for o in schema.objects],
             contact_active=[1.0 if cmd.active else 0.0 for cmd in command.contacts.values()],
             contact_fz=[observation.contact_fz.get(n, 0.0) for n in program.contacts],
-            contact_points=[self._points(c.spec.frame, c.spec.points) for c in cslots],
+            contact_points=points,
             qp_force=[
                 contact_forces[n].sum(axis=0) if n in contact_forces else no_force
                 for n in program.contacts

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -406,3 +407,20 @@ def test_a_diverging_simulation_ends_non_finite_with_its_trace(tmp_path: Path) -
     assert result.exit_code == 5 and "diverged" in result.failure.message
     out = write_run_directory(loop, result, tmp_path / "run", recording=False, plots=False)
     assert len(Trace.load(out.trace).time) == result.steps
+
+
+def test_slipping_feet_are_named_when_the_qp_then_fails(tmp_path: Path) -> None:
+    """walk_flat on a ground of friction 0.05 while the controller assumes 0.8: a foot
+    slides and the QP becomes infeasible; the failure says which foot slid, how far,
+    and both frictions."""
+    text = (SCENARIOS / "walk_flat.toml").read_text()
+    assert "[simulation]\n" in text
+    text = text.replace("[simulation]\n", "[simulation]\nground = { friction = 0.05 }\n", 1)
+    path = tmp_path / "slippery.toml"
+    path.write_text(text)
+    out = tmp_path / "run"
+    assert _run(path, out, "--no-plots") == FAILURE_EXIT_CODES["solver"]
+    failure = json.loads((out / "summary.json").read_text())["failure"]
+    assert failure["kind"] == "solver"
+    assert re.search(r"contact '(left|right)_foot' slid \d+\.\d mm", failure["message"])
+    assert "the controller assumes μ = 0.8, the ground's is 0.05" in failure["message"]
