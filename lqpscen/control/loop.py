@@ -22,12 +22,9 @@ case the trace holds every step completed until then.
 from __future__ import annotations
 
 import math
-import signal
 import time
 import traceback
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from types import FrameType
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +33,7 @@ from lqpscen.compile.command import SimAction, StepCommand
 from lqpscen.compile.program import Program
 from lqpscen.control.failures import FailureChecks
 from lqpscen.control.result import Failure, RunOptions, RunResult
+from lqpscen.control.signals import StopRequest, stop_on_signals
 from lqpscen.errors import DivergenceError, SolverError
 from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.model import Robot, State
@@ -49,29 +47,6 @@ from lqpscen.trace.writer import TraceWriter
 from lqpscen.walk.support import zmp_from_point_forces
 
 FloatArray = NDArray[np.float64]
-
-
-class _Interrupted(Exception):
-    pass
-
-
-@contextmanager
-def _interruptible() -> Iterator[None]:
-    """Turn SIGINT/SIGTERM into :class:`_Interrupted` inside the loop (main thread only)."""
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        raise _Interrupted(signal.Signals(signum).name)
-
-    try:
-        old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # not in the main thread: no handlers, Ctrl-C is the caller's
-        yield
-        return
-    try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 def trace_schema(program: Program) -> TraceSchema:
@@ -128,11 +103,17 @@ class ControlLoop:
         )
 
     # ------------------------------------------------------------------ run
-    def run(self, progress: Callable[[float, float], None] | None = None) -> RunResult:
+    def run(
+        self,
+        progress: Callable[[float, float], None] | None = None,
+        stop: StopRequest | None = None,
+    ) -> RunResult:
         """Simulate until the duration or a failure; the trace is in ``self.writer``.
 
         Every step completed is in the trace whatever stops the run; an exception that
-        is not one of the run's failures ends it as ``internal`` with its traceback."""
+        is not one of the run's failures ends it as ``internal`` with its traceback.
+        ``stop``: the run's stop request (:mod:`lqpscen.control.signals`), checked
+        between steps; by default the loop routes Ctrl-C and SIGTERM to its own."""
         program, opts = self.program, self.options
         duration = (
             program.duration if opts.duration is None else min(opts.duration, program.duration)
@@ -146,9 +127,16 @@ class ControlLoop:
         wall0 = time.perf_counter()
         t = 0.0
         try:
-            with _interruptible():
+            with stop_on_signals(stop) as request:
                 for step in range(n_steps):
                     t = step * dt
+                    if request.reason is not None:
+                        result.failure = Failure(
+                            "interrupted",
+                            result.sim_time,
+                            f"interrupted by {request.reason} at t={result.sim_time:.3f} s",
+                        )
+                        break
                     t_step = time.perf_counter()
                     try:
                         state = self.sim.state()
@@ -208,10 +196,6 @@ class ControlLoop:
                         break
                     if progress is not None and step % 50 == 0:
                         progress(result.sim_time, time.perf_counter() - wall0)
-        except _Interrupted as exc:
-            result.failure = Failure(
-                "interrupted", result.sim_time, f"interrupted by {exc} at t={result.sim_time:.3f} s"
-            )
         except Exception as exc:  # a defect: end the run as 'internal', keeping its trace
             result.failure = Failure(
                 "internal",

@@ -7,9 +7,10 @@ temporary name, fsync'd and renamed, so a reader never sees half a file; a run t
 stops early (failure, Ctrl-C, SIGTERM) still writes all of them, up to that time.
 
 Order of the outputs: the trace, then ``summary.json``, then the plots and the
-recording, then ``summary.json`` again with what became of those. A signal while the
-outputs are written does not cut them short: the trace and the summary are finished,
-the plots and the recording skipped, and the run reports ``interrupted``. The
+recording, then ``summary.json`` again with what became of those. Ctrl-C and SIGTERM
+never cut a step or a file short (:mod:`lqpscen.control.signals`): during the loop the
+run ends as ``interrupted`` after the step in progress; while the outputs are written
+the trace and the summary are finished, the plots and the recording skipped. The
 recording is written by a process of its own, stopped if it takes longer than
 :data:`RECORDING_TIMEOUT` (a full disk makes the recording stream wait forever); its
 failure is reported in the summary's ``outputs`` and leaves the trace untouched.
@@ -18,20 +19,18 @@ failure is reported in the summary's ``outputs`` and leaves the trace untouched.
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import FrameType
 
 from lqpscen.compile.program import Program
 from lqpscen.compile.setup import load_robot, object_shape, quat_xyzw
 from lqpscen.control.loop import ControlLoop
 from lqpscen.control.result import Failure, RunOptions, RunResult, write_summary
 from lqpscen.control.rundir import RunDirectory, write_text_atomically
+from lqpscen.control.signals import StopRequest, stop_on_signals
 from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.spec import models as sm
 
@@ -129,7 +128,11 @@ def run_scenario(
     from lqpscen.trace.provenance import collect_provenance
     from lqpscen.trace.writer import TraceWriter
 
-    with RunDirectory.create(out_dir, scenario.scenario.name, overwrite=overwrite) as rundir:
+    # Ctrl-C / SIGTERM from here on: noted, acted on between two steps (module docstring)
+    with (
+        RunDirectory.create(out_dir, scenario.scenario.name, overwrite=overwrite) as rundir,
+        stop_on_signals() as stop,
+    ):
         program = compile_scenario(scenario)
         robot = program.robot
         opts = options if options is not None else RunOptions()
@@ -170,43 +173,25 @@ def run_scenario(
             )
             loop = ControlLoop(program, simulator, lambda cols: TraceWriter(cols, provenance), opts)
             rundir.check_space(estimate_output_bytes(n_steps, len(loop.writer.columns)))
-            result = loop.run(progress)
+            result = loop.run(progress, stop)
         finally:
             simulator.close()
-        return write_run_directory(loop, result, rundir.path, recording=recording, plots=plots)
-
-
-class _Deferred:
-    """A signal that arrived while the outputs were written (its name), if any."""
-
-    signal: str | None = None
-
-
-@contextmanager
-def _deferred_signals() -> Iterator[_Deferred]:
-    """SIGINT/SIGTERM only noted while the outputs are written (main thread only)."""
-    state = _Deferred()
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        state.signal = signal.Signals(signum).name
-
-    try:
-        old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # not in the main thread: the caller's signals are its own
-        yield state
-        return
-    try:
-        yield state
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+        return write_run_directory(
+            loop, result, rundir.path, recording=recording, plots=plots, stop=stop
+        )
 
 
 def write_run_directory(
-    loop: ControlLoop, result: RunResult, out_dir: Path, *, recording: bool, plots: bool
+    loop: ControlLoop,
+    result: RunResult,
+    out_dir: Path,
+    *,
+    recording: bool,
+    plots: bool,
+    stop: StopRequest | None = None,
 ) -> RunOutput:
     """Write trace, summary, plots and recording (see the module docstring for the order
-    and what a signal or a failing recording does)."""
+    and what a signal or a failing recording does); ``stop`` the run's stop request."""
     from lqpscen.trace.reader import Trace
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -214,7 +199,7 @@ def write_run_directory(
     summary_path = out_dir / "summary.json"
     plot_files: list[Path] = []
     rec_path: Path | None = None
-    with _deferred_signals() as deferred:
+    with stop_on_signals(stop) as deferred:
         trace_path = loop.writer.write(out_dir / "trace.parquet")
         if result.traceback is not None:
             write_text_atomically(out_dir / "traceback.txt", result.traceback)
@@ -226,8 +211,8 @@ def write_run_directory(
                 outputs[name] = "skipped: not asked for"
             elif empty:
                 outputs[name] = "skipped: the trace is empty"
-            elif deferred.signal is not None:
-                outputs[name] = f"skipped: {deferred.signal} while the outputs were written"
+            elif deferred.reason is not None:
+                outputs[name] = f"skipped: {deferred.reason} before the outputs were written"
             elif name == "plots":
                 from lqpscen.viz.plots import write_plots
 
@@ -238,11 +223,11 @@ def write_run_directory(
                 rec_path, outputs[name] = write_recording_bounded(
                     trace_path, out_dir / "recording.rrd", loop.program.robot.urdf_path
                 )
-        if deferred.signal is not None and result.failure is None:
+        if deferred.reason is not None and result.failure is None:
             result.failure = Failure(
                 "interrupted",
                 result.sim_time,
-                f"interrupted by {deferred.signal} while the outputs were written "
+                f"interrupted by {deferred.reason} while the outputs were written "
                 f"(the trace is complete, t={result.sim_time:.3f} s)",
             )
             result.status = "interrupted"

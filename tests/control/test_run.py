@@ -20,7 +20,7 @@ import pytest
 from lqpscen import spec
 from lqpscen.cli import main
 from lqpscen.commands.run import STARTED
-from lqpscen.control.result import FAILURE_EXIT_CODES
+from lqpscen.control.result import FAILURE_EXIT_CODES, RunOptions
 from lqpscen.control.run import run_scenario
 from lqpscen.model import Robot
 from lqpscen.trace import columns as C
@@ -424,3 +424,31 @@ def test_slipping_feet_are_named_when_the_qp_then_fails(tmp_path: Path) -> None:
     assert failure["kind"] == "solver"
     assert re.search(r"contact '(left|right)_foot' slid \d+\.\d mm", failure["message"])
     assert "the controller assumes μ = 0.8, the ground's is 0.05" in failure["message"]
+
+
+def test_signals_while_the_outputs_are_written_finish_trace_and_summary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Ctrl-C and SIGTERM arriving while the plots are drawn (the first after the run
+    ended, a second on top) skip the recording, cut nothing short, and the run says so."""
+    import lqpscen.viz.plots as plots
+
+    real = plots.write_plots
+
+    def interrupted_plots(*args: object, **kwargs: object) -> list[Path]:
+        os.kill(os.getpid(), signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(plots, "write_plots", interrupted_plots)
+    sc = spec.load(SCENARIOS / "stand.toml")
+    out = run_scenario(sc, tmp_path / "run", options=RunOptions(duration=0.1))
+    summary = json.loads(out.summary.read_text())
+    assert summary["status"] == "interrupted" and summary["steps"] == 50
+    assert "interrupted by SIGINT while the outputs were written" in summary["failure"]["message"]
+    assert summary["outputs"] == {
+        "plots": "written",
+        "recording": "skipped: SIGINT before the outputs were written",
+    }
+    assert len(Trace.load(out.trace).time) == 50
+    assert not (out.directory / "recording.rrd").exists()
