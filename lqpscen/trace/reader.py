@@ -3,7 +3,9 @@
 A run directory holds ``trace.parquet``, ``summary.json``, ``recording.rrd``
 and ``plots/``; :meth:`Trace.load` accepts either the directory or the file.
 Anything that is not a complete lqpscen trace raises :class:`TraceError` naming
-the path and what is wrong, never a pyarrow exception.
+the path and what is wrong, never a pyarrow exception. Page checksums are
+verified where the file has them (every trace lqpscen writes; older files without
+them still load): a trace damaged on disk is an error naming the file.
 """
 
 from __future__ import annotations
@@ -87,8 +89,13 @@ class Trace:
         """Load a trace file or a run directory's ``trace.parquet``."""
         file = resolve_trace_path(path)
         try:
-            table = pq.read_table(file)
+            table = pq.read_table(file, page_checksum_verification=True)
         except (pa.ArrowException, OSError, ValueError) as exc:
+            if "checksum" in str(exc).lower():
+                raise TraceError(
+                    f"{file}: corrupt: a page checksum does not match, the file was damaged "
+                    f"after it was written: {exc}"
+                ) from exc
             raise TraceError(
                 f"{file}: not a readable Parquet file (corrupt or truncated?): {exc}"
             ) from exc

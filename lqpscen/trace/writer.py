@@ -7,8 +7,12 @@ and never reallocates what was written before. Pass rows as float64 arrays in
 column order from the loop: a dict row costs a lookup per value (about 55 µs for
 178 values). :meth:`TraceWriter.write` concatenates the filled part of the
 chunks into a Parquet file under a temporary name in the destination directory
-and renames it, so a reader never sees a half-written file. It may be
+fsync'd, and renames it, so a reader never sees a half-written file and a power
+cut leaves the old file or the new one (:mod:`lqpscen.trace.durable`). It may be
 called at any time (a run that stops early writes what it has) and more than once.
+
+Parquet pages carry CRC checksums (``write_page_checksum``), which the reader
+verifies: a trace damaged on disk is an error, not different numbers.
 """
 
 from __future__ import annotations
@@ -27,23 +31,25 @@ from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import TraceError, unknown_name
 from lqpscen.trace.columns import FORMAT_VERSION, META_EVENTS, META_FORMAT, META_METADATA, TIME
+from lqpscen.trace.durable import unique_temp_path, write_atomically
 
 
 def atomic_replace_path(path: Path) -> Path:
-    """A temporary sibling of ``path`` (same directory, so :func:`os.replace` is atomic)."""
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    """A fresh temporary sibling of ``path`` (same directory, so :func:`os.replace` is
+    atomic), unique per process and call (:func:`lqpscen.trace.durable.unique_temp_path`)."""
+    return unique_temp_path(path)
 
 
-def write_table_atomically(table: pa.Table, path: Path, compression: str = "zstd") -> None:
-    """Write ``table`` to ``path`` through a temporary name and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = atomic_replace_path(path)
-    try:
-        pq.write_table(table, tmp, compression=compression)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+def write_table_atomically(
+    table: pa.Table, path: Path, compression: str = "zstd", *, overwrite: bool = True
+) -> None:
+    """Write ``table`` to ``path`` as Parquet with page checksums, through a unique
+    temporary name, fsync'd, and a rename (:func:`lqpscen.trace.durable.write_atomically`)."""
+    write_atomically(
+        path,
+        lambda f: pq.write_table(table, f, compression=compression, write_page_checksum=True),
+        overwrite=overwrite,
+    )
 
 
 def _check_event(event: Mapping[str, Any]) -> dict[str, Any]:
