@@ -95,6 +95,7 @@ def run_scenario(
     """Compile and simulate ``scenario``; write its run directory ``out_dir``."""
     from lqpscen.sim.dartsim import DartSimulator
     from lqpscen.sim.world import SimSettings
+    from lqpscen.trace.journal import JOURNAL_FILE
     from lqpscen.trace.provenance import collect_provenance
     from lqpscen.trace.writer import TraceWriter
 
@@ -130,7 +131,11 @@ def run_scenario(
             "closures": json.dumps({n: c.hand for n, c in program.closures.items()}),
         },
     )
-    loop = ControlLoop(program, simulator, lambda cols: TraceWriter(cols, provenance), options)
+    out_dir.mkdir(parents=True, exist_ok=True)  # the trace streams into it (trace.journal)
+    journal = out_dir / JOURNAL_FILE
+    loop = ControlLoop(
+        program, simulator, lambda cols: TraceWriter(cols, provenance, journal=journal), options
+    )
     try:
         result = loop.run(progress)
     finally:

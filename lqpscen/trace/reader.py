@@ -6,6 +6,12 @@ Anything that is not a complete lqpscen trace raises :class:`TraceError` naming
 the path and what is wrong, never a pyarrow exception. Page checksums are
 verified where the file has them (every trace lqpscen writes; older files without
 them still load): a trace damaged on disk is an error naming the file.
+
+A run directory with a journal but no ``trace.parquet`` is a run that was killed
+(or is still running): loading it is an error that names the command that writes
+its trace, ``lqpscen recover RUN`` (nothing is written into a run directory by
+reading it). A journal file named explicitly is read as far as it is intact
+(:func:`lqpscen.trace.journal.read_journal`), e.g. to look at a live run.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from lqpscen.trace.columns import (
     TIME,
     joints_of,
 )
+from lqpscen.trace.journal import JOURNAL_FILE, is_journal, read_journal
 from lqpscen.trace.writer import build_table, write_table_atomically
 
 TRACE_FILE = "trace.parquet"
@@ -41,6 +48,12 @@ def resolve_trace_path(path: str | os.PathLike[str]) -> Path:
     if p.is_dir():
         p = p / TRACE_FILE
         if not p.is_file():
+            if (p.parent / JOURNAL_FILE).is_file():
+                raise TraceError(
+                    f"{path}: run directory has no {TRACE_FILE}, only the journal "
+                    f"{JOURNAL_FILE} of a run that was killed (or is still running); "
+                    f"write its trace with `lqpscen recover {path}`"
+                )
             raise TraceError(f"{path}: run directory has no {TRACE_FILE}")
         return p
     if not p.exists():
@@ -86,8 +99,12 @@ class Trace:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trace:
-        """Load a trace file or a run directory's ``trace.parquet``."""
+        """Load a trace file or a run directory's ``trace.parquet`` (see the module
+        docstring for journals)."""
         file = resolve_trace_path(path)
+        if is_journal(file):
+            journal = read_journal(file)
+            return cls(journal.columns_data(), journal.metadata, journal.events, file)
         try:
             table = pq.read_table(file, page_checksum_verification=True)
         except (pa.ArrowException, OSError, ValueError) as exc:
