@@ -96,3 +96,12 @@ def test_golden_exits_2_naming_the_damaged_golden_trace(
     out = capsys.readouterr().out
     assert code == 2
     assert f"stand: UNREADABLE golden trace: {stored}: corrupt: a page checksum" in out
+
+
+def test_export_exits_2_naming_the_damaged_trace(
+    damaged: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["export", str(damaged)]) == 2
+    err = capsys.readouterr().err
+    assert f"{damaged / 'trace.parquet'}: corrupt: a page checksum does not match" in err
+    assert not (damaged / "trace.csv").exists()

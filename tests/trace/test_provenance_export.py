@@ -132,7 +132,7 @@ def test_export_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert main(["export", str(run)]) == 0  # CSV is the default format
     assert (run / "trace.csv").is_file()
     capsys.readouterr()
-    assert main(["export", str(tmp_path / "none"), "--csv"]) == 1
+    assert main(["export", str(tmp_path / "none"), "--csv"]) == 2  # unreadable input
     assert "no such trace file or run directory" in capsys.readouterr().err
 
 
