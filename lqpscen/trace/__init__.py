@@ -1,7 +1,9 @@
 """The columnar trace of a run: its format, writer, reader, diff and golden checks.
 
 Column names and metadata keys: :mod:`lqpscen.trace.columns`; every row is built by
-:class:`TraceRecorder` (:mod:`lqpscen.trace.recorder`).
+:class:`TraceRecorder` (:mod:`lqpscen.trace.recorder`); while a run goes its trace
+streams to a journal (:mod:`lqpscen.trace.journal`), from which :func:`recover_run`
+writes a killed run's trace.
 """
 
 from lqpscen.trace.diff import (
@@ -14,16 +16,20 @@ from lqpscen.trace.diff import (
 )
 from lqpscen.trace.export import export_csv
 from lqpscen.trace.golden import GoldenResult, check_golden, run_golden, update_golden
+from lqpscen.trace.journal import JOURNAL_FILE, read_journal
 from lqpscen.trace.provenance import collect_provenance
 from lqpscen.trace.reader import TRACE_FILE, Trace
 from lqpscen.trace.recorder import TraceRecorder, TraceSchema
+from lqpscen.trace.recover import Recovery, recover_run
 from lqpscen.trace.writer import TraceWriter
 
 __all__ = [
     "DEFAULT_TOLERANCES",
+    "JOURNAL_FILE",
     "TRACE_FILE",
     "DiffReport",
     "GoldenResult",
+    "Recovery",
     "Tolerance",
     "Tolerances",
     "Trace",
@@ -35,6 +41,8 @@ __all__ = [
     "compare",
     "export_csv",
     "load_tolerances",
+    "read_journal",
+    "recover_run",
     "run_golden",
     "update_golden",
 ]

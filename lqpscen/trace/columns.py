@@ -3,7 +3,10 @@
 A trace is one Parquet file with one row per control step and only float64
 columns. Names are stable; a column absent from a run (no objects, no walk) is
 simply not there. Angles in rad, lengths in m, times in s, torques in N·m,
-forces in N, durations of computations in ms.
+forces in N, durations of computations in ms. Its pages carry CRC checksums,
+verified on read (files written before them load too). While a run goes, the
+same columns and metadata stream to the run's journal, ``trace.journal``
+(:mod:`lqpscen.trace.journal`), from which a killed run's trace is recovered.
 
 Columns
 =======
