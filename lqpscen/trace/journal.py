@@ -19,6 +19,16 @@ loses in addition what was written since the last fsync of the journal, which th
 writer does at most every :data:`FSYNC_WALL_SECONDS` (1 s) of wall time (an fsync
 costs a few ms), so at most about 2 s of wall time in all.
 
+What it costs
+=============
+
+Measured here on a walk_flat trace (177 columns, 2 ms steps): an append costs about
+5 µs instead of 2 µs, amortised — a flush of 125 rows (0.25 s) takes about 0.2 ms,
+mostly the CRC and the copy into the operating system's cache — and an fsync
+about 4 ms, at most once a second: under 0.3 % of a 2 ms control step. The journal
+is about as large as the Parquet file (1.42 MB for 1000 rows; zstd gains little on
+these columns), and exists only while the run goes.
+
 Format (version 1)
 ==================
 
