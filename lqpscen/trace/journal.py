@@ -25,7 +25,8 @@ What it costs
 Measured here on a walk_flat trace (177 columns, 2 ms steps): an append costs about
 5 µs instead of 2 µs, amortised — a flush of 125 rows (0.25 s) takes about 0.2 ms,
 mostly the CRC and the copy into the operating system's cache — and an fsync
-about 4 ms, at most once a second: under 0.3 % of a 2 ms control step. The journal
+about 4 ms, at most once a second: about 0.15 % of a 2 ms control step for the
+flushes and 0.4 % of the wall time for the fsyncs. The journal
 is about as large as the Parquet file (1.42 MB for 1000 rows; zstd gains little on
 these columns), and exists only while the run goes.
 
