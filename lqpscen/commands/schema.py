@@ -3,7 +3,6 @@ parts of the language — the scenario JSON Schema and the reference of the task
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Annotated
 
@@ -45,10 +44,9 @@ def schema_command(
             else:
                 typer.echo(f"{target}: up to date")
         return code
+    from lqpscen.trace.durable import write_bytes_atomically
+
     for target, text in files:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(target)  # atomic: an editor never reads half a file
+        write_bytes_atomically(target, text.encode("utf-8"))  # an editor never reads half
         typer.echo(f"wrote {target}")
     return EXIT_OK

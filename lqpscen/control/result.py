@@ -26,6 +26,8 @@ FAILURE_EXIT_CODES: dict[str, int] = {
     "non_finite": 5,
     "internal": 6,
     "interrupted": 130,
+    # written by `lqpscen recover` for a run killed outright (SIGKILL: 128 + 9)
+    "killed": 137,
 }
 
 

@@ -125,6 +125,7 @@ def run_scenario(
     simulated then); ``overwrite`` lets a non-empty ``out_dir`` be cleared and reused."""
     from lqpscen.sim.dartsim import DartSimulator
     from lqpscen.sim.world import SimSettings
+    from lqpscen.trace.journal import JOURNAL_FILE
     from lqpscen.trace.provenance import collect_provenance
     from lqpscen.trace.writer import TraceWriter
 
@@ -171,7 +172,13 @@ def run_scenario(
                     "closures": json.dumps({n: c.hand for n, c in program.closures.items()}),
                 },
             )
-            loop = ControlLoop(program, simulator, lambda cols: TraceWriter(cols, provenance), opts)
+            journal = rundir.path / JOURNAL_FILE  # the trace streams into it while the run goes
+            loop = ControlLoop(
+                program,
+                simulator,
+                lambda cols: TraceWriter(cols, provenance, journal=journal),
+                opts,
+            )
             rundir.check_space(estimate_output_bytes(n_steps, len(loop.writer.columns)))
             result = loop.run(progress, stop)
         finally:

@@ -27,6 +27,7 @@ from pathlib import Path
 from types import TracebackType
 
 from lqpscen.errors import OutputError
+from lqpscen.trace.durable import unique_temp_path, write_bytes_atomically
 
 #: The lock file of a run directory (held with flock while a run writes it).
 LOCK_FILE = ".lock"
@@ -36,35 +37,10 @@ FREE_SPACE_MARGIN = 64 * 1024 * 1024
 MAX_NAME = 120
 
 
-def unique_temp(path: Path) -> Path:
-    """A temporary sibling of ``path``, unique to this process and call."""
-    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-
-
-def fsync_directory(directory: Path) -> None:
-    """Make a rename in ``directory`` durable (where the platform allows)."""
-    with contextlib.suppress(OSError):
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
 def write_text_atomically(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path``: unique temporary name, fsync, rename, directory fsync."""
-    tmp = unique_temp(path)
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    fsync_directory(path.parent)
-    return path
+    """Write ``text`` to ``path`` durably (:mod:`lqpscen.trace.durable`: unique temporary
+    name, fsync, rename, directory fsync)."""
+    return write_bytes_atomically(path, text.encode("utf-8"))
 
 
 def _name_max(directory: Path) -> int:
@@ -160,7 +136,7 @@ class RunDirectory:
         return run
 
     def _probe(self) -> None:
-        probe = unique_temp(self.path / "probe")
+        probe = unique_temp_path(self.path / "probe")
         try:
             with open(probe, "wb") as f:
                 f.write(b"lqpscen")

@@ -13,10 +13,10 @@ from lqpscen.control.rundir import (
     LOCK_FILE,
     MAX_NAME,
     RunDirectory,
-    unique_temp,
     write_text_atomically,
 )
 from lqpscen.errors import OutputError
+from lqpscen.trace.durable import unique_temp_path
 
 
 def test_default_directories_are_unique_even_within_one_microsecond(tmp_path: Path) -> None:
@@ -108,7 +108,7 @@ def test_a_full_disk_is_refused_before_simulating(
 def test_text_is_written_atomically_under_a_unique_name(tmp_path: Path) -> None:
     target = tmp_path / "summary.json"
     target.write_text("old")
-    a, b = unique_temp(target), unique_temp(target)
+    a, b = unique_temp_path(target), unique_temp_path(target)
     assert a != b and a.parent == tmp_path and str(os.getpid()) in a.name
     write_text_atomically(target, "new")
     assert target.read_text() == "new"
