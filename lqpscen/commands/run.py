@@ -12,9 +12,6 @@ import typer
 
 from lqpscen.commands.app import app
 
-#: Exit code of a run that completed but whose plots or recording could not be written.
-EXIT_OUTPUT = 7
-
 #: The line written to stderr, when it is not a terminal and progress is on, once the
 #: control loop runs (from then on, Ctrl-C ends the run with its trace: README, "run").
 STARTED = "{name}: simulation started"
@@ -119,5 +116,7 @@ def run_command(
     for name, what in failed.items():
         print(f"{file}: {name} {what}; the trace and summary.json are kept", file=sys.stderr)
     if failed and result.exit_code == 0:
-        return EXIT_OUTPUT
+        from lqpscen.control.result import FAILURE_EXIT_CODES
+
+        return FAILURE_EXIT_CODES["output"]
     return result.exit_code

@@ -25,6 +25,8 @@ FAILURE_EXIT_CODES: dict[str, int] = {
     "solver": 4,
     "non_finite": 5,
     "internal": 6,
+    # the trace could not be written (the journal is kept for `lqpscen recover`)
+    "output": 7,
     "interrupted": 130,
     # written by `lqpscen recover` for a run killed outright (SIGKILL: 128 + 9)
     "killed": 137,

@@ -18,6 +18,7 @@ failure is reported in the summary's ``outputs`` and leaves the trace untouched.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import subprocess
 import sys
@@ -31,6 +32,7 @@ from lqpscen.control.loop import ControlLoop
 from lqpscen.control.result import Failure, RunOptions, RunResult, write_summary
 from lqpscen.control.rundir import RunDirectory, write_text_atomically
 from lqpscen.control.signals import StopRequest, stop_on_signals
+from lqpscen.errors import LqpscenError
 from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.spec import models as sm
 
@@ -207,7 +209,21 @@ def write_run_directory(
     plot_files: list[Path] = []
     rec_path: Path | None = None
     with stop_on_signals(stop) as deferred:
-        trace_path = loop.writer.write(out_dir / "trace.parquet")
+        trace_path = out_dir / "trace.parquet"
+        try:
+            loop.writer.write(trace_path)
+        except (OSError, LqpscenError) as exc:  # a full disk: say so, keep the journal
+            result.failure = Failure(
+                "output",
+                result.sim_time,
+                f"the trace could not be written ({exc}); its journal is kept: "
+                f"lqpscen recover {out_dir}",
+            )
+            result.status = "failed"
+            result.outputs = {"trace": f"failed: {exc}"}
+            with contextlib.suppress(OSError):  # the disk may refuse the summary too
+                write_summary(result, summary_path)
+            return RunOutput(result, out_dir, trace_path, summary_path, None, [], result.outputs)
         if result.traceback is not None:
             write_text_atomically(out_dir / "traceback.txt", result.traceback)
         write_summary(result, summary_path)

@@ -452,3 +452,25 @@ def test_signals_while_the_outputs_are_written_finish_trace_and_summary(
     }
     assert len(Trace.load(out.trace).time) == 50
     assert not (out.directory / "recording.rrd").exists()
+
+
+def test_a_trace_that_cannot_be_written_keeps_its_journal_and_a_summary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import errno
+
+    from lqpscen.trace.journal import JOURNAL_FILE
+    from lqpscen.trace.writer import TraceWriter
+
+    def full(self: TraceWriter, path: object) -> Path:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(TraceWriter, "write", full)
+    out = tmp_path / "run"
+    assert _run(SCENARIOS / "stand.toml", out, "--duration", "0.1") == 7
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["failure"]["kind"] == "output"
+    assert "No space left on device" in summary["failure"]["message"]
+    assert f"lqpscen recover {out}" in summary["failure"]["message"]
+    assert (out / JOURNAL_FILE).exists() and not (out / "trace.parquet").exists()
+    assert "output at t=0.100 s" in capsys.readouterr().err
