@@ -18,7 +18,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 from lqpscen.commands.app import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, app  # noqa: E402
-from lqpscen.errors import LqpscenError  # noqa: E402
+from lqpscen.errors import LqpscenError, UsageError  # noqa: E402
 
 __all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "app", "main"]
 
@@ -35,6 +35,9 @@ def main(argv: list[str] | None = None) -> int:
     _register_commands()
     try:
         result = app(args=argv, standalone_mode=False)
+    except UsageError as exc:  # an option or environment variable out of its range
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except LqpscenError as exc:  # the library's errors carry their own message
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE

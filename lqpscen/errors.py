@@ -48,6 +48,11 @@ class SpecError(LqpscenError):
         super().__init__("\n".join(str(d) for d in self.diagnostics))
 
 
+class UsageError(LqpscenError):
+    """A command-line option or an environment variable has a value outside its valid
+    range (the CLI exits 2). The message names the option or variable and the range."""
+
+
 class ModelError(LqpscenError):
     """The robot model cannot be loaded or a name is not in it."""
 
