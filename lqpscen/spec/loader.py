@@ -21,6 +21,7 @@ from pydantic import BaseModel, ValidationError
 from lqpscen.errors import Diagnostic, SpecError, did_you_mean
 from lqpscen.spec import kinds as kinds_registry
 from lqpscen.spec import models
+from lqpscen.spec.limits import Limits
 from lqpscen.spec.source import Document, Format, Key, detect_format, parse, read_text
 
 _TAG_PREFIXES = ("kind=", "ref=", "cond=", "switch=")
@@ -339,8 +340,11 @@ def loads(text: str, path_name: str = "<string>", fmt: Format = "toml") -> model
     return from_document(parse(text, path_name, fmt))
 
 
-def load(path: str | Path, fmt: Format | None = None) -> models.Scenario:
-    """Load a scenario file (TOML, or YAML for .yaml/.yml); raises SpecError."""
+def load(
+    path: str | Path, fmt: Format | None = None, limits: Limits | None = None
+) -> models.Scenario:
+    """Load a scenario file (TOML, or YAML for .yaml/.yml); raises SpecError.
+    ``limits`` bound the file's size (default: from the environment)."""
     name = str(path)
-    text = read_text(path)
+    text = read_text(path, limits)
     return from_document(parse(text, name, fmt or detect_format(name)))

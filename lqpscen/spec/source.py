@@ -9,17 +9,24 @@ later — by pydantic or by the semantic checks — points at the right place.
   tables defined by a ``[header]`` carry none, so their position is found by
   looking for the header in the text.
 - YAML: ruamel.yaml's round-trip loader keeps ``.lc`` positions (0-based).
+
+Before a parser sees a file, its size and its kind are checked (:func:`read_text`:
+regular files only, at most :attr:`~lqpscen.spec.limits.Limits.max_file_size` bytes),
+a :class:`SpecError`, never a hang.
 """
 
 from __future__ import annotations
 
 import datetime
+import os
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from lqpscen.errors import Diagnostic, SpecError
+from lqpscen.spec.limits import MAX_FILE_SIZE_ENV, Limits
 
 Key = tuple[str | int, ...]
 Format = Literal["toml", "yaml"]
@@ -75,20 +82,87 @@ def detect_format(path: str) -> Format:
     return "yaml" if Path(path).suffix.lower() in (".yaml", ".yml") else "toml"
 
 
-def read_text(path: str | Path) -> str:
-    """The file's text as UTF-8, or a :class:`SpecError` saying why it cannot be read."""
-    p = Path(path)
-    name = str(path)
+#: What a path that is not a regular file is, by its ``stat`` type.
+_NOT_REGULAR = (
+    (stat.S_ISDIR, "is a directory, not a scenario file"),
+    (stat.S_ISFIFO, "is a FIFO (named pipe), not a scenario file"),
+    (stat.S_ISCHR, "is a character device, not a scenario file"),
+    (stat.S_ISBLK, "is a block device, not a scenario file"),
+    (stat.S_ISSOCK, "is a socket, not a scenario file"),
+)
+
+
+def _not_regular(mode: int) -> str | None:
+    for test, message in _NOT_REGULAR:
+        if test(mode):
+            return message
+    return None if stat.S_ISREG(mode) else "is not a regular file, not a scenario file"
+
+
+def _too_large(size: int, limit: int) -> str:
+    return (
+        f"file too large: {size} bytes, more than the limit of {limit} bytes "
+        f"(set {MAX_FILE_SIZE_ENV} to raise it)"
+    )
+
+
+def _read_bounded(name: str, limit: int) -> bytes:
+    """At most ``limit`` bytes of a regular file. Its kind and size are checked with
+    ``stat`` before it is opened (a FIFO or a device would block or never end), then
+    again on the open file, which is opened non-blocking in case it was swapped; the
+    read stops after ``limit + 1`` bytes whatever the size claimed (``/proc`` files
+    claim 0)."""
+
+    def fail(message: str) -> SpecError:
+        return SpecError([Diagnostic(name, 0, 0, message)])
+
     try:
-        raw = p.read_bytes()
+        st = os.stat(name)
+        problem = _not_regular(st.st_mode)
+        if problem is not None:
+            raise fail(problem)
+        if st.st_size > limit:
+            raise fail(_too_large(st.st_size, limit))
+        fd = os.open(name, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise SpecError([Diagnostic(name, 0, 0, "file not found")]) from None
+        raise fail("file not found") from None
     except IsADirectoryError:
-        raise SpecError([Diagnostic(name, 0, 0, "is a directory, not a scenario file")]) from None
+        raise fail("is a directory, not a scenario file") from None
     except PermissionError:
-        raise SpecError([Diagnostic(name, 0, 0, "permission denied")]) from None
+        raise fail("permission denied") from None
     except OSError as exc:
-        raise SpecError([Diagnostic(name, 0, 0, f"cannot read: {exc.strerror or exc}")]) from None
+        raise fail(f"cannot read: {exc.strerror or exc}") from None
+    try:
+        problem = _not_regular(os.fstat(fd).st_mode)
+        if problem is not None:
+            raise fail(problem)
+        chunks: list[bytes] = []
+        got = 0
+        while got <= limit:
+            chunk = os.read(fd, min(1 << 16, limit + 1 - got))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            got += len(chunk)
+    except OSError as exc:
+        raise fail(f"cannot read: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if got > limit:
+        raise fail(
+            f"file too large: more than the limit of {limit} bytes "
+            f"(set {MAX_FILE_SIZE_ENV} to raise it)"
+        )
+    return b"".join(chunks)
+
+
+def read_text(path: str | Path, limits: Limits | None = None) -> str:
+    """The file's text as UTF-8, or a :class:`SpecError` saying why it cannot be read:
+    not a regular file, larger than ``limits.max_file_size`` (default: from the
+    environment, :meth:`Limits.from_environment`), unreadable, binary or not UTF-8."""
+    name = str(path)
+    lim = limits if limits is not None else Limits.from_environment()
+    raw = _read_bounded(name, lim.max_file_size)
     if b"\x00" in raw:
         raise SpecError(
             [Diagnostic(name, 0, 0, "binary file, not a scenario (contains NUL bytes)")]

@@ -4,6 +4,7 @@ checked through the API and through the CLI."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -94,15 +95,18 @@ def test_cli_usage_and_unreadable(
     locked = tmp_path / "locked.toml"
     locked.write_text("[scenario]\n")
     # Whether chmod 0 makes a file unreadable depends on the user (root reads it anyway):
-    # the operating system's refusal is stood in for, so every user checks the message.
-    real_read_bytes = Path.read_bytes
+    # the operating system's refusal to open it is stood in for, so every user checks
+    # the message.
+    import os
 
-    def read_bytes(self: Path) -> bytes:
-        if self == locked:
-            raise PermissionError(13, "Permission denied", str(self))
-        return real_read_bytes(self)
+    real_open = os.open
 
-    monkeypatch.setattr(Path, "read_bytes", read_bytes)
+    def refusing_open(path: Any, flags: int, *args: Any, **kwargs: Any) -> int:
+        if os.fspath(path) == str(locked):
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_open(path, flags, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", refusing_open)
     assert main(["validate", str(locked)]) == 1
     assert capsys.readouterr().out.strip() == f"{locked}: permission denied"
 
