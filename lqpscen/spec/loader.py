@@ -22,20 +22,17 @@ from lqpscen.errors import Diagnostic, SpecError, did_you_mean
 from lqpscen.spec import kinds as kinds_registry
 from lqpscen.spec import models
 from lqpscen.spec.limits import Limits
-from lqpscen.spec.source import Document, Format, Key, detect_format, parse, read_text
+from lqpscen.spec.source import (
+    Document,
+    Format,
+    Key,
+    detect_format,
+    dotted,
+    parse,
+    read_text,
+)
 
 _TAG_PREFIXES = ("kind=", "ref=", "cond=", "switch=")
-
-
-def dotted(path: Key) -> str:
-    """``("events", 2, "at")`` → ``events[2].at``."""
-    out = ""
-    for p in path:
-        if isinstance(p, int):
-            out += f"[{p}]"
-        else:
-            out += f".{p}" if out else str(p)
-    return out or "top level"
 
 
 def describe(value: Any) -> str:

@@ -11,8 +11,9 @@ later — by pydantic or by the semantic checks — points at the right place.
 - YAML: ruamel.yaml's round-trip loader keeps ``.lc`` positions (0-based).
 
 Before a parser sees a file, its size and its kind are checked (:func:`read_text`:
-regular files only, at most :attr:`~lqpscen.spec.limits.Limits.max_file_size` bytes),
-a :class:`SpecError`, never a hang.
+regular files only, at most :attr:`~lqpscen.spec.limits.Limits.max_file_size` bytes)
+and its text's nesting depth (:mod:`lqpscen.spec.nesting`); after YAML is parsed, what
+its aliases expand to. Each is a located :class:`SpecError`, never a crash or a hang.
 """
 
 from __future__ import annotations
@@ -26,10 +27,22 @@ from pathlib import Path
 from typing import Any, Literal
 
 from lqpscen.errors import Diagnostic, SpecError
-from lqpscen.spec.limits import MAX_FILE_SIZE_ENV, Limits
+from lqpscen.spec.limits import MAX_DEPTH, MAX_FILE_SIZE_ENV, Limits
+from lqpscen.spec.nesting import toml_depth_problem, yaml_alias_problem, yaml_depth_problem
 
 Key = tuple[str | int, ...]
 Format = Literal["toml", "yaml"]
+
+
+def dotted(path: Key) -> str:
+    """``("events", 2, "at")`` → ``events[2].at``."""
+    out = ""
+    for p in path:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        else:
+            out += f".{p}" if out else str(p)
+    return out or "top level"
 
 
 @dataclass
@@ -177,6 +190,13 @@ def read_text(path: str | Path, limits: Limits | None = None) -> str:
         ) from None
 
 
+def _too_deep(path: str, line: int, col: int, key: Key) -> SpecError:
+    where = dotted(key)
+    return SpecError(
+        [Diagnostic(path, line, col, f"{where}: nested more than {MAX_DEPTH} levels deep", where)]
+    )
+
+
 def parse(text: str, path: str, fmt: Format) -> Document:
     """Parse ``text`` into data and positions; syntax errors become a located SpecError."""
     if not text.strip() or all(
@@ -184,8 +204,14 @@ def parse(text: str, path: str, fmt: Format) -> Document:
     ):
         raise SpecError([Diagnostic(path, 0, 0, "empty scenario file")])
     if fmt == "toml":
+        found = toml_depth_problem(text)
+        if found is not None:
+            raise _too_deep(path, *found)
         return _parse_toml(text, path)
     if fmt == "yaml":
+        found = yaml_depth_problem(text)
+        if found is not None:
+            raise _too_deep(path, *found)
         return _parse_yaml(text, path)
     raise SpecError([Diagnostic(path, 0, 0, f"unknown format '{fmt}' (valid: toml, yaml)")])
 
@@ -312,6 +338,13 @@ def _parse_yaml(text: str, path: str) -> Document:
         raise SpecError([Diagnostic(path, line, col, f"YAML syntax error: {what}")]) from None
     except (YAMLError, ValueError, TypeError, RecursionError) as exc:
         raise SpecError([Diagnostic(path, 1, 1, f"YAML syntax error: {exc}")]) from None
+    # Aliases share nodes; the walk below copies each use: measure that first.
+    problem = yaml_alias_problem(raw)
+    if problem is not None:
+        where = dotted(problem.key)
+        raise SpecError(
+            [Diagnostic(path, problem.line, problem.col, f"{where}: {problem.message}", where)]
+        )
     positions = PositionMap()
 
     def walk(node: Any, key: Key) -> Any:
