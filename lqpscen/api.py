@@ -15,31 +15,46 @@ from pathlib import Path
 
 from lqpscen.errors import ModelError
 from lqpscen.spec import Scenario, dumps, load, loads, to_data
+from lqpscen.spec.limits import Limits
 from lqpscen.spec.semantic import resolve_urdf, validate_scenario
 from lqpscen.spec.source import Format
 
 
-def check(scenario: Scenario) -> Scenario:
+def check(scenario: Scenario, limits: Limits | None = None) -> Scenario:
     """Check a loaded scenario against its robot (names, limits, geometry) and itself;
-    raises SpecError with every diagnostic, or returns the scenario."""
+    raises SpecError with every diagnostic, or returns the scenario. ``limits``: the
+    resource bounds (README; default: from the environment)."""
     from lqpscen.model.names import builtin_urdf, robot_names
 
     try:
         urdf = resolve_urdf(scenario, builtin_urdf(scenario.robot.builtin or "icub"))
         names = robot_names(urdf, scenario.robot.base == "floating", scenario.robot.builtin)
     except ModelError as exc:
-        return validate_scenario(scenario, str(exc))
-    return validate_scenario(scenario, names)
+        return validate_scenario(scenario, str(exc), limits)
+    return validate_scenario(scenario, names, limits)
 
 
-def validate(path: str | Path, fmt: Format | None = None) -> Scenario:
+def validate(path: str | Path, fmt: Format | None = None, limits: Limits | None = None) -> Scenario:
     """Load ``path`` and check it against its robot; raises SpecError with every diagnostic."""
-    return check(load(path, fmt))
+    lim = limits if limits is not None else Limits.from_environment()
+    return check(load(path, fmt, lim), lim)
 
 
-def validate_text(text: str, path_name: str = "<string>", fmt: Format = "toml") -> Scenario:
+def validate_text(
+    text: str, path_name: str = "<string>", fmt: Format = "toml", limits: Limits | None = None
+) -> Scenario:
     """:func:`validate` for text."""
-    return check(loads(text, path_name, fmt))
+    return check(loads(text, path_name, fmt), limits)
 
 
-__all__ = ["Scenario", "check", "dumps", "load", "loads", "to_data", "validate", "validate_text"]
+__all__ = [
+    "Limits",
+    "Scenario",
+    "check",
+    "dumps",
+    "load",
+    "loads",
+    "to_data",
+    "validate",
+    "validate_text",
+]

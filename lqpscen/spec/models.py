@@ -32,6 +32,17 @@ from pydantic import (
     model_validator,
 )
 
+from lqpscen.spec.limits import (
+    MAX_CONTACT_POINTS,
+    MAX_CONTROL_DT,
+    MAX_FACETS,
+    MAX_LEVEL,
+    MAX_SIMULATION_DT,
+    MAX_SOLVER_ITERATIONS,
+    MAX_WAYPOINTS,
+    MIN_CONTROL_DT,
+)
+
 # --------------------------------------------------------------------------- basics
 
 NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_\-]*$"
@@ -192,7 +203,9 @@ class SolverSettings(SpecModel):
     backend: Literal["dense", "sparse"] = Field(default="dense", description="PIQP dense or sparse")
     eps_abs: float = Field(default=1e-8, gt=0, description="absolute tolerance (-)")
     eps_rel: float = Field(default=1e-9, gt=0, description="relative tolerance (-)")
-    max_iter: int = Field(default=250, ge=1, description="iteration limit (-)")
+    max_iter: int = Field(
+        default=250, ge=1, le=MAX_SOLVER_ITERATIONS, description="iteration limit (-)"
+    )
     warm_start: bool = Field(
         default=True,
         description="start from the previous step's active set (an exact check; PIQP "
@@ -207,7 +220,12 @@ class ControllerSpec(SpecModel):
         default="hierarchical",
         description="'weighted': one QP, Σ αᵢδᵢ² (§4.1); 'hierarchical': one QP per level (§4.2)",
     )
-    dt: float = Field(default=0.002, gt=0, description="control period (s)")
+    dt: float = Field(
+        default=0.002,
+        ge=MIN_CONTROL_DT,
+        le=MAX_CONTROL_DT,
+        description="control period (s), a whole multiple of simulation.dt",
+    )
     joint_limits: JointLimitSettings = Field(
         default_factory=JointLimitSettings, description="joint position limits (eq. 3)"
     )
@@ -236,7 +254,12 @@ class SimulationSpec(SpecModel):
 
     engine: Literal["dart"] = Field(default="dart", description="simulator")
     dt: float = Field(
-        default=0.001, gt=0, description="simulation step (s); controller.dt is a multiple"
+        default=0.001,
+        gt=0,
+        le=MAX_SIMULATION_DT,
+        description="simulation step (s); controller.dt is a multiple. At least 1e-5 s "
+        "unless LQPSCEN_MIN_SIM_DT lowers it, and scenario.duration / dt at most 10⁶ steps "
+        "unless LQPSCEN_MAX_STEPS raises it (README)",
     )
     gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="gravity (m/s²)")
     ground: Ground = Field(default_factory=Ground, description="ground plane")
@@ -324,10 +347,13 @@ class Contact(SpecModel):
     points: list[Vec3] | None = Field(
         default=None,
         min_length=1,
+        max_length=MAX_CONTACT_POINTS,
         description="contact points in the body frame (m); omitted: the body's collision geometry",
     )
     friction: float = Field(default=0.8, gt=0, description="Coulomb friction coefficient μ (-)")
-    facets: int = Field(default=4, ge=3, description="facets of the linearised friction cone (-)")
+    facets: int = Field(
+        default=4, ge=3, le=MAX_FACETS, description="facets of the linearised friction cone (-)"
+    )
     normal: Vec3 = Field(
         default_factory=lambda: [0.0, 0.0, 1.0],
         description="contact normal in the world frame (-), pointing into the robot",
@@ -419,7 +445,12 @@ def _make_refs(
         __base__=SpecModel,
         __module__=__name__,
         __doc__=f"Interpolated through timed waypoints ({unit}); times count from activation.",
-        waypoints=(list[Waypoint], Field(min_length=1, description="waypoints, times increasing")),
+        waypoints=(
+            list[Waypoint],
+            Field(
+                min_length=1, max_length=MAX_WAYPOINTS, description="waypoints, times increasing"
+            ),
+        ),
         profile=(Profile, Field(default="min_jerk", description="interpolation between waypoints")),
     )
     members: list[Any] = [
@@ -473,7 +504,10 @@ class TaskSpec(SpecModel):
 
     kind: str = Field(description="task kind")
     level: int = Field(
-        default=0, ge=0, description="priority level, 0 = highest (hierarchical mode)"
+        default=0,
+        ge=0,
+        le=MAX_LEVEL,
+        description="priority level, 0 = highest (hierarchical mode)",
     )
     weight: float = Field(default=1.0, ge=0, description="weight αᵢ within its level (-)")
     stiffness: float = Field(default=10.0, ge=0, description="Kp (1/s²)")
@@ -637,7 +671,7 @@ class Event(SpecModel):
     activate: list[SwitchItem] | None = Field(
         default=None, description="tasks or contacts to activate"
     )  # type: ignore[valid-type]
-    set_level: dict[str, Annotated[int, Field(ge=0)]] | None = Field(
+    set_level: dict[str, Annotated[int, Field(ge=0, le=MAX_LEVEL)]] | None = Field(
         default=None, description="new priority level by task"
     )
     set_weight: dict[str, Ramp] | None = Field(default=None, description="weight ramps by task")

@@ -2,8 +2,9 @@
 
 Checked: the robot loads; joints, frames and bodies exist; contact bodies have
 collision geometry when their points are taken from it; initial postures lie
-within the position limits; the control period is a whole multiple of the
-simulation step; levels are contiguous from 0 (and all 0 in weighted mode);
+within the position limits; the simulation step is not below the smallest one and
+the run fits the step budget (:class:`~lqpscen.spec.limits.Limits`); the control
+period is a whole multiple of the simulation step; levels are contiguous from 0 (and all 0 in weighted mode);
 references name existing frames, objects and object points, and their values
 fit the task; events refer to existing tasks, contacts, objects and points;
 times lie within the duration; 'log' easings have positive ends; two timed
@@ -25,6 +26,7 @@ from pydantic import TypeAdapter, ValidationError
 from lqpscen.errors import Diagnostic, SpecError, did_you_mean, unknown_name
 from lqpscen.spec import models as m
 from lqpscen.spec.kinds import task_kind
+from lqpscen.spec.limits import MAX_STEPS_ENV, MIN_SIMULATION_DT_ENV, Limits
 from lqpscen.spec.loader import _message, _raw_path, dotted
 from lqpscen.spec.robot_names import RobotNames
 from lqpscen.spec.source import Document, Key
@@ -55,9 +57,12 @@ def resolve_urdf(scenario: m.Scenario, builtin_urdf: str) -> str:
 
 
 class _Checker:
-    def __init__(self, scenario: m.Scenario, robot: RobotNames | None) -> None:
+    def __init__(
+        self, scenario: m.Scenario, robot: RobotNames | None, limits: Limits | None = None
+    ) -> None:
         self.s = scenario
         self.robot = robot
+        self.limits = limits if limits is not None else Limits.from_environment()
         doc = scenario._document
         self.doc: Document | None = doc if isinstance(doc, Document) else None
         self.path = scenario.source.path if scenario.source is not None else "<scenario>"
@@ -166,8 +171,27 @@ class _Checker:
 
     def check_timing(self) -> None:
         c, sim = self.s.controller.dt, self.s.simulation.dt
+        lim = self.limits
+        if sim < lim.min_simulation_dt:
+            self.err(
+                ("simulation", "dt"),
+                f"simulation step {sim!r} s is below the smallest allowed, "
+                f"{lim.min_simulation_dt:g} s (set {MIN_SIMULATION_DT_ENV} to lower it)",
+            )
+        # Every number here is finite (the models), but a ratio of two may not be.
+        steps = self.duration / sim
+        if not math.isfinite(steps) or steps > lim.max_steps:
+            shown = f"{steps:.3g}" if math.isfinite(steps) else "too many"
+            self.err(
+                ("scenario", "duration"),
+                f"{self.duration!r} s at simulation.dt = {sim!r} s is {shown} simulation "
+                f"steps, more than the budget of {lim.max_steps} (set {MAX_STEPS_ENV} "
+                "to raise it)",
+            )
         ratio = c / sim
-        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        if not math.isfinite(ratio):
+            pass  # the simulation step is out of range, reported above
+        elif ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             self.err(
                 ("controller", "dt"),
                 f"control period {c:g} s must be a whole multiple of the simulation step {sim:g} s",
@@ -220,7 +244,7 @@ class _Checker:
                         key, f"level {lv} needs controller.mode = 'hierarchical' (weighted: 0)"
                     )
         else:
-            used = sorted({lv for _, lv in levels})
+            used = sorted({lv for _, lv in levels})  # each at most MAX_LEVEL (the models)
             missing = [k for k in range(max(used, default=-1) + 1) if k not in used]
             if missing:
                 first = next(k for k, lv in levels if lv > missing[0])
@@ -471,10 +495,13 @@ class _Checker:
                     )
 
 
-def check(scenario: m.Scenario, robot: RobotNames | str) -> list[Diagnostic]:
+def check(
+    scenario: m.Scenario, robot: RobotNames | str, limits: Limits | None = None
+) -> list[Diagnostic]:
     """Every semantic diagnostic of a structurally valid scenario against ``robot`` — the
     names on its robot, or why the robot could not be loaded (then that is the only
-    diagnostic, located at ``robot.urdf`` or ``robot``)."""
+    diagnostic, located at ``robot.urdf`` or ``robot``). ``limits``: the resource
+    bounds (default: from the environment)."""
     if isinstance(robot, str):
         path = scenario.source.path if scenario.source is not None else "<scenario>"
         doc = scenario._document
@@ -483,14 +510,16 @@ def check(scenario: m.Scenario, robot: RobotNames | str) -> list[Diagnostic]:
         if isinstance(doc, Document):
             line, col = doc.positions.value(key)
         return [Diagnostic(path, line, col, f"{dotted(key)}: {robot}", dotted(key))]
-    found = _Checker(scenario, robot).run()
+    found = _Checker(scenario, robot, limits).run()
     found.sort(key=lambda d: (d.line, d.col))
     return found
 
 
-def validate_scenario(scenario: m.Scenario, robot: RobotNames | str) -> m.Scenario:
+def validate_scenario(
+    scenario: m.Scenario, robot: RobotNames | str, limits: Limits | None = None
+) -> m.Scenario:
     """Raise SpecError with every semantic diagnostic, or return the scenario."""
-    found = check(scenario, robot)
+    found = check(scenario, robot, limits)
     if found:
         raise SpecError(found)
     return scenario

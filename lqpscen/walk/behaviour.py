@@ -80,6 +80,7 @@ from pydantic import Field, model_validator
 
 from lqpscen.errors import CompileError, unknown_name
 from lqpscen.spec.kinds import Checks, TaskKind, register_task_kind
+from lqpscen.spec.limits import MAX_FOOTSTEPS, MAX_LEVEL, MAX_PREVIEW_HORIZON
 from lqpscen.spec.models import SpecModel, TaskSpec, Vec2
 from lqpscen.tasks.behaviour import (
     RELEASE_FORCE_WEIGHT,
@@ -125,7 +126,9 @@ class StepGenerator(SpecModel):
     """Straight-line footsteps: ``steps`` footsteps alternating from ``first``, each
     ``stride`` ahead of the previous one; the last brings the feet side by side."""
 
-    steps: int = Field(ge=1, description="number of footsteps, the closing one included (-)")
+    steps: int = Field(
+        ge=1, le=MAX_FOOTSTEPS, description="number of footsteps, the closing one included (-)"
+    )
     stride: float = Field(description="forward distance between consecutive footsteps (m)")
     step_width: float | None = Field(
         default=None,
@@ -139,7 +142,9 @@ class PreviewSettings(SpecModel):
     """ZMP preview control (Kajita et al. 2003, cart-table model): minimises
     ``Σ qe·(p_ref − p)² + r·u²`` over the horizon, u the CoM jerk."""
 
-    horizon: float = Field(default=1.6, gt=0, description="preview horizon (s)")
+    horizon: float = Field(
+        default=1.6, gt=0, le=MAX_PREVIEW_HORIZON, description="preview horizon (s)"
+    )
     qe: float = Field(default=1.0, gt=0, description="ZMP tracking weight Qe (1/m²)")
     r: float = Field(default=1e-6, gt=0, description="jerk weight R (s⁶/m²)")
 
@@ -168,7 +173,9 @@ class SwingSettings(SpecModel):
     """Swing-foot frame tasks the walk creates (smooth lift, travel, touch-down)."""
 
     height: float = Field(default=0.03, gt=0, description="swing apex height above the ground (m)")
-    level: int = Field(default=0, ge=0, description="priority level of the swing-foot tasks")
+    level: int = Field(
+        default=0, ge=0, le=MAX_LEVEL, description="priority level of the swing-foot tasks"
+    )
     weight: float = Field(default=1.0, ge=0, description="weight of the swing-foot tasks (-)")
     stiffness: float = Field(default=200.0, ge=0, description="Kp of the swing-foot tasks (1/s²)")
     contact_ramp: float = Field(
@@ -190,7 +197,7 @@ class WalkSpec(TaskSpec):
 
     kind: Literal["walk"] = Field(default="walk", description="task kind")
     footsteps: list[FootstepSpec] | None = Field(
-        default=None, min_length=1, description="explicit plan"
+        default=None, min_length=1, max_length=MAX_FOOTSTEPS, description="explicit plan"
     )
     generator: StepGenerator | None = Field(default=None, description="generated plan")
     start: float = Field(
