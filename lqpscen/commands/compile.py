@@ -8,13 +8,17 @@ from typing import Annotated
 
 import typer
 
+from lqpscen.commands import options
 from lqpscen.commands.app import app
 
 
 @app.command("compile")
 def compile_command(
     file: Annotated[Path, typer.Argument(help="scenario file (.toml, .yaml)")],
-    at: Annotated[float, typer.Option("--at", help="time (s) at which to evaluate")] = 0.0,
+    at: Annotated[
+        float,
+        typer.Option("--at", help="time (s) at which to evaluate, from 0 to the duration"),
+    ] = 0.0,
     save: Annotated[
         Path | None, typer.Option("--save", help="write each level's QP to DIR/level<k>.npz")
     ] = None,
@@ -29,7 +33,9 @@ def compile_command(
     from lqpscen.compile.inspect import save_qps, snapshot
     from lqpscen.control.run import compile_scenario
 
+    options.time_point(at)
     scenario = api.validate(file)
+    options.time_point(at, scenario.scenario.duration)
     program = compile_scenario(scenario)
     snap = snapshot(program, at)
     saved = save_qps(snap, save) if save is not None else []

@@ -2,8 +2,10 @@
 
 Exit codes: 0 within tolerance, 1 beyond, 2 when the inputs cannot be compared:
 incompatible traces (the message on stderr says exactly what differs), a trace
-that is missing, corrupt or truncated, or a bad tolerance file or option. So 1
-always means "the motion changed", which is what CI scripts test for.
+that is missing, corrupt or truncated, or a bad tolerance file or option (a
+tolerance is a finite number >= 0 everywhere: NaN would let any two traces pass).
+So 1 always means "the motion changed", which is what CI scripts test for. Options
+are checked before any trace is read or any file written.
 Definitions: :mod:`lqpscen.trace.diff`.
 """
 
@@ -16,6 +18,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from lqpscen.commands import options
 from lqpscen.commands.app import app
 
 if TYPE_CHECKING:
@@ -47,6 +50,8 @@ def _group_tolerances(specs: list[str]) -> dict[str, Tolerance]:
             raise TraceError(f"--group-tol {spec!r}: ATOL and RTOL must be numbers") from None
         if len(nums) > 2:
             raise TraceError(f"--group-tol {spec!r}: at most ATOL,RTOL")
+        for name, num in zip(("ATOL", "RTOL"), nums, strict=False):
+            options.tolerance(num, f"--group-tol {spec!r}: {name}")
         out[group] = Tolerance(nums[0], nums[1] if len(nums) == 2 else None)
     return out
 
@@ -101,10 +106,14 @@ def diff_command(
     from lqpscen.trace.reader import Trace
     from lqpscen.trace.render import print_report
 
+    options.tolerance(atol, "--atol")
+    options.tolerance(rtol, "--rtol")
+    options.count(top, "--top")
     try:
-        ta, tb = Trace.load(a), Trace.load(b)
+        groups = _group_tolerances(group_tol or [])
         tol = load_tolerances(tolerances) if tolerances is not None else DEFAULT_TOLERANCES
-        tol = tol.overridden(atol=atol, rtol=rtol, groups=_group_tolerances(group_tol or []))
+        tol = tol.overridden(atol=atol, rtol=rtol, groups=groups)
+        ta, tb = Trace.load(a), Trace.load(b)
         report = compare(ta, tb, channels, tol, resample=resample)
     except TraceError as exc:  # IncompatibleTracesError included
         print(f"error: {exc}", file=sys.stderr)

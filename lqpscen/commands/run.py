@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 
+from lqpscen.commands import options
 from lqpscen.commands.app import app
 
 #: The line written to stderr, when it is not a terminal and progress is on, once the
@@ -24,7 +25,12 @@ def run_command(
         Path | None, typer.Option("--out", help="run directory (default runs/<name>-<time>)")
     ] = None,
     duration: Annotated[
-        float | None, typer.Option("--duration", help="stop after this simulated time (s)")
+        float | None,
+        typer.Option(
+            "--duration",
+            help="stop after this simulated time (s): a finite number of at least one "
+            "control period",
+        ),
     ] = None,
     no_recording: Annotated[
         bool, typer.Option("--no-recording", help="do not write recording.rrd")
@@ -40,10 +46,9 @@ def run_command(
     from lqpscen.control.result import RunOptions
     from lqpscen.control.run import default_run_dir, run_scenario
 
-    if duration is not None and duration <= 0:
-        print(f"error: --duration must be > 0 s, got {duration}", file=sys.stderr)
-        return 2
+    options.duration(duration)
     scenario = api.validate(file)
+    options.at_least_one_period(duration, scenario.controller.dt)
     out_dir = out if out is not None else default_run_dir(scenario)
     total = (
         scenario.scenario.duration

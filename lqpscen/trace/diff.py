@@ -69,12 +69,29 @@ ALL = "all"
 # --- tolerances -----------------------------------------------------------------------
 
 
+def check_tolerance(value: Any, where: str) -> float:
+    """``value`` as a tolerance: a finite number >= 0 (NaN would make every comparison
+    pass, infinity every one). Else a :class:`TraceError` naming ``where``; the tolerance
+    file, the command's options and the dataclasses below all use this one rule."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TraceError(f"{where} must be a number, got {value!r}")
+    if not math.isfinite(value) or value < 0:
+        raise TraceError(f"{where} must be finite and >= 0, got {value!r}")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class Tolerance:
     """``atol`` in the channel's unit, ``rtol`` relative (1); ``None`` = inherit."""
 
     atol: float | None = None
     rtol: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("atol", "rtol"):
+            value = getattr(self, name)
+            if value is not None:
+                check_tolerance(value, name)
 
 
 @dataclass(frozen=True)
@@ -85,6 +102,10 @@ class Tolerances:
     rtol: float = 1e-6
     groups: Mapping[str, Tolerance] = field(default_factory=dict)
     channels: Mapping[str, Tolerance] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_tolerance(self.atol, "atol")
+        check_tolerance(self.rtol, "rtol")
 
     def for_channel(self, column: str) -> tuple[float, float]:
         atol, rtol = self.atol, self.rtol
@@ -145,14 +166,6 @@ class Tolerances:
         return "\n".join(lines) + "\n"
 
 
-def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise TraceError(f"{where} must be a number, got {value!r}")
-    if not math.isfinite(value) or value < 0:
-        raise TraceError(f"{where} must be finite and >= 0, got {value!r}")
-    return float(value)
-
-
 def _tolerance(table: Any, where: str) -> Tolerance:
     if not isinstance(table, dict):
         raise TraceError(f"{where} must be a table with atol and/or rtol")
@@ -160,8 +173,8 @@ def _tolerance(table: Any, where: str) -> Tolerance:
     if unknown:
         raise TraceError(f"{where}: unknown key '{unknown[0]}' (valid: atol, rtol)")
     return Tolerance(
-        _number(table["atol"], f"{where}.atol") if "atol" in table else None,
-        _number(table["rtol"], f"{where}.rtol") if "rtol" in table else None,
+        check_tolerance(table["atol"], f"{where}.atol") if "atol" in table else None,
+        check_tolerance(table["rtol"], f"{where}.rtol") if "rtol" in table else None,
     )
 
 
@@ -186,8 +199,8 @@ def parse_tolerances(text: str, source: str = "<tolerances>") -> Tolerances:
 
         raise TraceError(f"{source}: {unknown_name('channel group', bad[0], GROUPS)}")
     return Tolerances(
-        atol=_number(doc.get("atol", Tolerances.atol), f"{source}: atol"),
-        rtol=_number(doc.get("rtol", Tolerances.rtol), f"{source}: rtol"),
+        atol=check_tolerance(doc.get("atol", Tolerances.atol), f"{source}: atol"),
+        rtol=check_tolerance(doc.get("rtol", Tolerances.rtol), f"{source}: rtol"),
         groups={g: _tolerance(t, f"{source}: groups.{g}") for g, t in groups.items()},
         channels={p: _tolerance(t, f"{source}: channels.{p!r}") for p, t in channels.items()},
     )
