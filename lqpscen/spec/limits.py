@@ -12,10 +12,11 @@ Two kinds of bound:
   through the environment (:class:`Limits`): the file size read before parsing, the
   number of simulation steps a run may take, and the smallest simulation step.
 
-Why these values: a bundled scenario is under 10 kB, nests 6 levels deep and runs
-under 10⁴ simulation steps; every fixed bound is at least ten times what the paper's
-experiments use, and every resource bound at least a hundred times what the bundled
-scenarios need.
+Why these values: a bundled scenario is under 5 kB, nests 6 levels deep and runs
+under 10⁴ simulation steps of 1 ms; the fixed bounds lie well above what the bundled
+versions of the paper's experiments use (3 priority levels, 4-facet cones, 8 contact
+points), the depth ten times and every resource bound a hundred times above what the
+bundled scenarios need (``tests/spec/test_hostile.py`` checks the last two).
 """
 
 from __future__ import annotations
