@@ -21,7 +21,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 from lqpscen.commands.app import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, app  # noqa: E402
-from lqpscen.errors import LqpscenError, OutputError  # noqa: E402
+from lqpscen.errors import LqpscenError, OutputError, UsageError  # noqa: E402
 
 __all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "app", "main"]
 
@@ -39,7 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     previous = _sigterm_as_interrupt()
     try:
         result = app(args=argv, standalone_mode=False)
-    except OutputError as exc:  # where to write: like a bad command line, nothing was done
+    # an option or environment variable out of its range, or an unusable place to
+    # write: like a bad command line, nothing was done
+    except (UsageError, OutputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except LqpscenError as exc:  # the library's errors carry their own message
