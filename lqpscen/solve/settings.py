@@ -1,5 +1,6 @@
 """Solver settings: a small dataclass, built from a mapping that may only name
-known settings (unknown names are rejected with the valid ones listed)."""
+known settings (unknown names are rejected with the valid ones listed). The
+defaults the language also has are defined once, in :mod:`lqpscen.spec.defaults`."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any, Literal
 
 from lqpscen.errors import CompileError, unknown_name
+from lqpscen.spec import defaults
 
 Backend = Literal["dense", "sparse"]
 BACKENDS: tuple[str, ...] = ("dense", "sparse")
@@ -39,15 +41,15 @@ class SolverSettings:
     condition number ~10⁶) that the dense one solves; with it both solve them.
     """
 
-    backend: Backend = "dense"
-    eps_abs: float = 1e-8
-    eps_rel: float = 1e-9
-    max_iter: int = 250
+    backend: Backend = defaults.SOLVER_BACKEND
+    eps_abs: float = defaults.SOLVER_EPS_ABS
+    eps_rel: float = defaults.SOLVER_EPS_REL
+    max_iter: int = defaults.SOLVER_MAX_ITER
     preconditioner_iter: int = 10
     preconditioner_reuse: bool = False
     check_duality_gap: bool = True
     verbose: bool = False
-    screening: bool = True
+    screening: bool = defaults.SOLVER_WARM_START
     iterative_refinement: bool = True
 
     @classmethod

@@ -32,6 +32,8 @@ from pydantic import (
     model_validator,
 )
 
+from lqpscen.spec import defaults
+
 # --------------------------------------------------------------------------- basics
 
 NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_\-]*$"
@@ -168,33 +170,47 @@ class JointLimitSettings(SpecModel):
     """Joint position limits with anticipation (paper eq. 3):
     ``q_min ≤ q + q̇ h + q̈ h²/2 ≤ q_max``."""
 
-    enabled: bool = Field(default=True, description="enforce joint position limits")
-    horizon: float = Field(default=0.15, gt=0, description="anticipation horizon h (s)")
+    enabled: bool = Field(
+        default=defaults.JOINT_LIMITS, description="enforce joint position limits"
+    )
+    horizon: float = Field(
+        default=defaults.JOINT_LIMIT_HORIZON, gt=0, description="anticipation horizon h (s)"
+    )
 
 
 class VelocityLimitSettings(SpecModel):
     """Joint velocity limits (paper eq. 4): ``q̇_min ≤ q̇ + q̈ dt ≤ q̇_max``."""
 
-    enabled: bool = Field(default=True, description="enforce joint velocity limits")
+    enabled: bool = Field(
+        default=defaults.VELOCITY_LIMITS, description="enforce joint velocity limits"
+    )
 
 
 class Regularisation(SpecModel):
     """Weights of ``α_τ‖τ‖² + α_f‖f‖²`` in every QP (paper eq. 12)."""
 
-    torque: float = Field(default=1e-4, ge=0, description="α_τ (1/(N·m)²)")
-    force: float = Field(default=1e-5, ge=0, description="α_f (1/N²)")
+    torque: float = Field(
+        default=defaults.TORQUE_REGULARISATION, ge=0, description="α_τ (1/(N·m)²)"
+    )
+    force: float = Field(default=defaults.FORCE_REGULARISATION, ge=0, description="α_f (1/N²)")
 
 
 class SolverSettings(SpecModel):
     """The QP back-end; unknown settings are rejected."""
 
     name: Literal["piqp"] = Field(default="piqp", description="QP solver")
-    backend: Literal["dense", "sparse"] = Field(default="dense", description="PIQP dense or sparse")
-    eps_abs: float = Field(default=1e-8, gt=0, description="absolute tolerance (-)")
-    eps_rel: float = Field(default=1e-9, gt=0, description="relative tolerance (-)")
-    max_iter: int = Field(default=250, ge=1, description="iteration limit (-)")
+    backend: Literal["dense", "sparse"] = Field(
+        default=defaults.SOLVER_BACKEND, description="PIQP dense or sparse"
+    )
+    eps_abs: float = Field(
+        default=defaults.SOLVER_EPS_ABS, gt=0, description="absolute tolerance (-)"
+    )
+    eps_rel: float = Field(
+        default=defaults.SOLVER_EPS_REL, gt=0, description="relative tolerance (-)"
+    )
+    max_iter: int = Field(default=defaults.SOLVER_MAX_ITER, ge=1, description="iteration limit (-)")
     warm_start: bool = Field(
-        default=True,
+        default=defaults.SOLVER_WARM_START,
         description="start from the previous step's active set (an exact check; PIQP "
         "solves only when that set is no longer optimal)",
     )
@@ -204,10 +220,10 @@ class ControllerSpec(SpecModel):
     """The LQP controller (paper §3.3, §4)."""
 
     mode: Literal["weighted", "hierarchical"] = Field(
-        default="hierarchical",
+        default=defaults.CONTROL_MODE,
         description="'weighted': one QP, Σ αᵢδᵢ² (§4.1); 'hierarchical': one QP per level (§4.2)",
     )
-    dt: float = Field(default=0.002, gt=0, description="control period (s)")
+    dt: float = Field(default=defaults.CONTROL_DT, gt=0, description="control period (s)")
     joint_limits: JointLimitSettings = Field(
         default_factory=JointLimitSettings, description="joint position limits (eq. 3)"
     )
