@@ -97,7 +97,7 @@ def snapshot(program: Program, t: float) -> Snapshot:
         settings=program.settings,
     )
     levels, terms = program.levels(t)
-    program.sync_contacts(controller, t)
+    contact_states = program.sync_contacts(t)
     by_level: dict[int, list[TaskLine]] = {}
     for slot in program.tasks.values():
         term = terms.get(slot.name)
@@ -121,7 +121,9 @@ def snapshot(program: Program, t: float) -> Snapshot:
     # the same grouping as Program.levels: the task names go into each QP's meta
     lines = [by_level[k] for k in sorted(by_level)] if any(levels) else []
     names = [[line.name for line in level] for level in lines] if lines else None
-    solution = controller.solve(state, levels, names=names, meta={"t": t})
+    solution = controller.solve(
+        state, levels, contact_states, program.closure_states(), names=names, meta={"t": t}
+    )
     s = program.settings
     constraints = ["equation of motion (eq. 1, base rows)"]
     if s.torque_limits:
@@ -133,7 +135,7 @@ def snapshot(program: Program, t: float) -> Snapshot:
     active = [n for n, c in program.contacts.items() if c.active]
     if active:
         constraints.append(f"point contacts + friction cones (eqs. 5-6): {', '.join(active)}")
-    held = [n for n, c in program.closures.items() if c.spec.active]
+    held = [n for n, c in program.closures.items() if c.active]
     if held:
         constraints.append(f"loop closures (eq. 8): {', '.join(held)}")
     return Snapshot(

@@ -11,8 +11,9 @@ The program is the runtime form of a scenario. At every control step the loop
    weights stay continuous);
 3. :meth:`Program.levels` — the active tasks evaluated at ``t``, grouped by
    level (all in one group in weighted mode), each with its weight at ``t``;
-   then :meth:`Program.sync_contacts` pushes contact activations and force
-   weights into the controller.
+   then :meth:`Program.sync_contacts` gives each contact's activation and force
+   weight at ``t`` and :meth:`Program.closure_states` each grasp's, as the
+   controller's per-step input.
 
 Weights, stiffnesses and force weights at ``t`` are a pure function of ``t``
 and of the events fired so far (:mod:`lqpscen.compile.schedule`).
@@ -31,8 +32,8 @@ from numpy.typing import NDArray
 
 from lqpscen.compile.references import rotation_reference, rpy_matrix, vector_reference
 from lqpscen.compile.schedule import ScalarSchedule
-from lqpscen.constraints.closure import ClosureSpec
-from lqpscen.constraints.contacts import ContactSpec
+from lqpscen.constraints.closure import ClosureSpec, ClosureState
+from lqpscen.constraints.contacts import ContactSpec, ContactState
 from lqpscen.errors import CompileError, unknown_name
 from lqpscen.model import LimitOverride, Robot, State
 from lqpscen.model.objects import ObjectBody
@@ -290,17 +291,21 @@ class ClosureSlot:
     """A grasp of the scenario: the loop closure (eq. 8) between ``hand`` (a robot
     frame) and ``point`` (``object.point``, a frame of the object in the model).
 
-    ``spec.frame_a`` is the hand with ``offset_a`` the handle's position in the hand
-    frame *at the instant of the grasp* (the hand is within the trigger's distance of
-    the handle, not exactly on it: the closure keeps the points where they are, like
-    the simulator's ball joint or weld, rather than snapping them together);
-    ``spec.frame_b`` is the object point's frame. ``dofs`` 3 (ball) or 6 (weld)."""
+    ``spec.frame_a`` is the hand, ``spec.frame_b`` the object point's frame, ``dofs``
+    3 (ball) or 6 (weld). ``active`` whether the hand holds the point now, and
+    ``offset_a`` the handle's position in the hand frame *at the instant of the
+    grasp* (the hand is within the trigger's distance of the handle, not exactly on
+    it: the closure keeps the points where they are, like the simulator's ball joint
+    or weld, rather than snapping them together); both go to the controller as a
+    :class:`ClosureState` at every step."""
 
     name: str
     spec: ClosureSpec
     hand: str
     object: str
     point: str
+    active: bool = False
+    offset_a: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -644,8 +649,8 @@ class Program:
         spec = slot.spec
         hand = self.robot.frame_pose(slot.hand)
         p_point = self.robot.frame_pose(slot.point).translation
-        spec.offset_a = hand.rotation.T @ (p_point - hand.translation)
-        spec.active = True
+        slot.offset_a = hand.rotation.T @ (p_point - hand.translation)
+        slot.active = True
         points = None if spec.dofs == 6 else (tuple(float(c) for c in p_point),)
         self._pending.append(SimAction("grasp", slot.object, slot.hand, points))  # type: ignore[arg-type]
         gap = float(np.linalg.norm(p_point - hand.translation))
@@ -653,9 +658,9 @@ class Program:
         return f"grasp {slot.point} with {slot.hand} ({kind}, {gap * 1e3:.1f} mm apart)"
 
     def _release(self, obj: str) -> str:
-        held = [c for c in self.closures.values() if c.object == obj and c.spec.active]
+        held = [c for c in self.closures.values() if c.object == obj and c.active]
         for c in held:
-            c.spec.active = False
+            c.active = False
         if not held:  # nothing to let go of: the simulator holds nothing either
             return f"release {obj} (not held)"
         self._pending.append(SimAction("release", obj))
@@ -754,8 +759,9 @@ class Program:
         # empty levels (all their tasks inactive) are dropped: they constrain nothing
         return [by_level[k] for k in sorted(by_level)], terms
 
-    def sync_contacts(self, controller: Any, t: float) -> None:
-        """Push contact activations and force weights at ``t`` into the controller."""
+    def sync_contacts(self, t: float) -> dict[str, ContactState]:
+        """Every contact's activation and force weight at ``t``, for the controller."""
+        states: dict[str, ContactState] = {}
         overrides: dict[str, tuple[bool, float]] = {}
         for name, walk in self.walks.items():
             if self.tasks[name].active:
@@ -768,11 +774,14 @@ class Program:
                 # kept in the slot too: the loop's contact-lost check reads it, and a foot
                 # taking or shedding its load (weight > 1) is not expected to carry force
                 c.weight = ScalarSchedule(w)
-                controller.set_contact(c.name, active=c.active, weight=w)
+                states[c.name] = ContactState(c.active, w)
                 continue
-            controller.set_contact(c.name, active=c.active, weight=c.weight.value(t))
-        for cl in self.closures.values():
-            controller.set_closure(cl.name, active=cl.spec.active)
+            states[c.name] = ContactState(c.active, c.weight.value(t))
+        return states
+
+    def closure_states(self) -> dict[str, ClosureState]:
+        """Every grasp's closure state now, for the controller."""
+        return {c.name: ClosureState(c.active, c.offset_a) for c in self.closures.values()}
 
     @property
     def duration(self) -> float:

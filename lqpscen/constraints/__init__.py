@@ -1,37 +1,79 @@
-"""The physical constraints of the LQP, one module per kind (paper eqs. 1–8)."""
+"""The physical constraints of the LQP, one module per kind (paper eqs. 1–8),
+each a :class:`ConstraintTerm` (:mod:`lqpscen.constraints.base`): eq. 1
+(:mod:`.dynamics`), eq. 2 (:mod:`.torque_limits`), eqs. 3–4
+(:mod:`.joint_limits`), eqs. 5–6 (:mod:`.contacts`), eq. 8 (:mod:`.closure`).
 
-from lqpscen.constraints.closure import ClosureRows, ClosureSpec, LoopClosure
+To add a constraint kind: write one module with a subclass of
+:class:`ConstraintTerm` — ``declare`` its rows and force variables, ``fill``
+them into the views it is given each step (``constants`` for parts that never
+change), ``read`` its forces back — and pass an instance to
+``Controller(..., terms=[...])``; nothing else changes.
+"""
+
+from lqpscen.constraints.base import (
+    NOTHING,
+    ConstraintTerm,
+    Declaration,
+    Reading,
+    Step,
+    TermRows,
+    Workspace,
+    tighten,
+)
+from lqpscen.constraints.closure import (
+    ClosureRows,
+    ClosureSpec,
+    ClosureState,
+    ClosureTerm,
+    LoopClosure,
+)
 from lqpscen.constraints.contacts import (
     ContactRows,
     ContactSpec,
-    InactiveContact,
+    ContactState,
+    ContactTerm,
     PointContact,
     friction_pyramid,
 )
-from lqpscen.constraints.dynamics import EquationOfMotion, TorqueMap
+from lqpscen.constraints.dynamics import DynamicsTerm, EquationOfMotion, TorqueMap
 from lqpscen.constraints.joint_limits import (
     Bounds,
+    JointLimitTerm,
     JointPositionLimits,
     JointVelocityLimits,
     combine,
 )
-from lqpscen.constraints.torque_limits import InequalityRows, TorqueBounds
+from lqpscen.constraints.torque_limits import InequalityRows, TorqueBounds, TorqueLimitTerm
 
 __all__ = [
+    "NOTHING",
     "Bounds",
     "ClosureRows",
     "ClosureSpec",
+    "ClosureState",
+    "ClosureTerm",
+    "ConstraintTerm",
     "ContactRows",
     "ContactSpec",
+    "ContactState",
+    "ContactTerm",
+    "Declaration",
+    "DynamicsTerm",
     "EquationOfMotion",
-    "InactiveContact",
     "InequalityRows",
+    "JointLimitTerm",
     "JointPositionLimits",
     "JointVelocityLimits",
     "LoopClosure",
     "PointContact",
+    "Reading",
+    "Step",
+    "TermRows",
     "TorqueBounds",
+    "TorqueLimitTerm",
     "TorqueMap",
+    "Workspace",
     "combine",
     "friction_pyramid",
+    "tighten",
 ]

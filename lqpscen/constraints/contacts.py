@@ -35,6 +35,12 @@ identity ``J_ci = J_lin − [rᵢ]× J_ang``.
 An inactive contact has no force variables at all: its force is eliminated as
 ``f = 0`` (lifting off / no contact, the paper's cases 2 and 3), and its points
 are free to move.
+
+:class:`ContactTerm` is one contact as a constraint term
+(:mod:`lqpscen.constraints.base`): while active, its acceleration rows as
+equalities, its pyramids as inequality rows (constant: written once per
+layout), its 3k point forces with their columns ``J_frameᵀ W`` of the force
+map; inactive, nothing.
 """
 
 from __future__ import annotations
@@ -45,6 +51,15 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from lqpscen.constraints.base import (
+    NOTHING,
+    ConstraintTerm,
+    Declaration,
+    Reading,
+    Step,
+    TermRows,
+    Workspace,
+)
 from lqpscen.errors import CompileError
 
 FloatArray = NDArray[np.float64]
@@ -68,16 +83,16 @@ class FrameKinematics(Protocol):
     def frame_velocity(self, name: str) -> FloatArray: ...
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class ContactSpec:
-    """A contact of the robot with the environment (plain, mutable data).
+    """A contact of the robot with the environment (immutable: its run-time
+    state is a :class:`ContactState` given at every step).
 
     ``name`` the contact's name; ``frame`` the robot frame the ``points`` (k×3, m)
     are fixed in; ``friction`` Coulomb coefficient μ; ``facets`` N of the
-    linearised cone (≥ 3); ``active`` whether it carries force now; ``weight``
-    multiplies the controller's force regularisation αf for this contact's
-    forces (raised before lift-off so the forces move to the other contacts
-    smoothly); ``normal`` the environment's surface normal, world axes.
+    linearised cone (≥ 3); ``active`` whether it carries force initially (the
+    state of a step that gives it none); ``normal`` the environment's surface
+    normal, world axes (normalised here). The arrays are read-only copies.
     """
 
     name: str
@@ -86,16 +101,15 @@ class ContactSpec:
     friction: float = 0.8
     facets: int = 4
     active: bool = True
-    weight: float = 1.0
     normal: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
 
     def __post_init__(self) -> None:
-        self.points = np.atleast_2d(np.asarray(self.points, dtype=float))
-        self.normal = np.asarray(self.normal, dtype=float)
-        if self.points.ndim != 2 or self.points.shape[1] != 3 or len(self.points) == 0:
+        points = np.atleast_2d(np.array(self.points, dtype=float))
+        normal = np.array(self.normal, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
             raise CompileError(
                 f"contact '{self.name}': points must be a non-empty k×3 array, got shape "
-                f"{self.points.shape}"
+                f"{points.shape}"
             )
         if not (np.isfinite(self.friction) and self.friction > 0):
             raise CompileError(
@@ -105,16 +119,29 @@ class ContactSpec:
             raise CompileError(
                 f"contact '{self.name}': facets must be an integer ≥ 3, got {self.facets!r}"
             )
-        if not (np.isfinite(self.weight) and self.weight >= 0):
-            raise CompileError(f"contact '{self.name}': weight must be ≥ 0, got {self.weight!r}")
-        norm = float(np.linalg.norm(self.normal))
-        if self.normal.shape != (3,) or not norm > 1e-9:
+        norm = float(np.linalg.norm(normal))
+        if normal.shape != (3,) or not norm > 1e-9:
             raise CompileError(f"contact '{self.name}': normal must be a non-zero 3-vector")
-        self.normal = self.normal / norm
+        normal = normal / norm
+        points.setflags(write=False)
+        normal.setflags(write=False)
+        object.__setattr__(self, "points", points)
+        object.__setattr__(self, "normal", normal)
 
     @property
     def n_points(self) -> int:
         return int(self.points.shape[0])
+
+
+class ContactState(NamedTuple):
+    """A contact at one control step (``Controller.solve(contacts=…)``):
+    ``active`` whether it carries force (eqs. 5–6) or not (f = 0, its points
+    free); ``weight`` ≥ 0 multiplies the force regularisation αf of its forces
+    (raised before a lift-off so that the load moves to the other contacts
+    smoothly)."""
+
+    active: bool
+    weight: float = 1.0
 
 
 def friction_pyramid(friction: float, facets: int, normal: FloatArray) -> FloatArray:
@@ -156,8 +183,7 @@ class PointContact:
         scale = max(float(np.max(np.abs(centred), initial=0.0)), 1e-12)
         #: 6 frame rows for a planar/volumetric point set, else one 3-row block per point
         self.frame_rows = k >= 3 and int(np.sum(sv > 1e-9 * scale)) >= 2
-        self._cone_key: tuple[float, int, bytes] | None = None
-        self._cone: FloatArray = np.zeros((0, 0))
+        self._cone: FloatArray | None = None
         # W = W0 + L·vec(r): the wrench map is affine in the world offsets r (k×3);
         # precomputing W0 and L turns its per-step construction into one product.
         self._W0 = np.zeros((6, 3 * k))
@@ -179,13 +205,11 @@ class PointContact:
         return 3 * self.spec.n_points
 
     def cone(self) -> FloatArray:
-        """Block-diagonal ``kron(I_k, C)`` (k·N × 3k), cached while μ, N, n are unchanged."""
-        s = self.spec
-        key = (float(s.friction), int(s.facets), s.normal.tobytes())
-        if key != self._cone_key:
+        """Block-diagonal ``kron(I_k, C)`` (k·N × 3k) of eq. 6 (built once: the spec is immutable)."""
+        if self._cone is None:
+            s = self.spec
             C = friction_pyramid(s.friction, s.facets, s.normal)
             self._cone = np.asarray(np.kron(np.eye(s.n_points), C), dtype=np.float64)
-            self._cone_key = key
         return self._cone
 
     def wrench_map(self, r: FloatArray) -> FloatArray:
@@ -242,13 +266,52 @@ class PointContact:
         return r + pose.translation  # type: ignore[attr-defined,no-any-return]
 
 
-class InactiveContact:
-    """A contact that carries no force (f = 0, the paper's "lifting" and "no
-    contact" cases): its forces are eliminated from the QP, and its points are
-    unconstrained. :meth:`forces` gives the (zero) forces the solution reports."""
+class ContactTerm(ConstraintTerm[ContactState]):
+    """Eqs. 5–6 for one :class:`ContactSpec` as a constraint term (see the
+    module docstring); its per-step input is a :class:`ContactState`."""
+
+    group = "contact"
 
     def __init__(self, spec: ContactSpec) -> None:
+        super().__init__(spec.name)
         self.spec = spec
+        self.model = PointContact(spec)
+        n_forces = self.model.n_forces
+        self._declaration = Declaration(
+            equalities=6 if self.model.frame_rows else n_forces,
+            inequalities=spec.n_points * int(spec.facets),
+            forces=n_forces,
+            block=f"f/{spec.name}",
+        )
+        self._points = np.zeros((spec.n_points, 3))
 
-    def forces(self) -> FloatArray:
-        return np.zeros((self.spec.n_points, 3))
+    def is_active(self, state: ContactState | None) -> bool:
+        """Whether the contact carries force with this input (None: ``spec.active``)."""
+        return bool(self.spec.active if state is None else state.active)
+
+    def declare(self, state: ContactState | None) -> Declaration:
+        return self._declaration if self.is_active(state) else NOTHING
+
+    def constants(self, workspace: Workspace, rows: TermRows) -> None:
+        # C f ≤ 0 per point (eq. 6): the cone depends on μ, N and n only
+        rows.G[:, rows.columns] = self.model.cone()
+        rows.upper[...] = 0.0
+
+    def fill(self, step: Step, rows: TermRows, state: ContactState | None) -> None:
+        nv = step.workspace.nv
+        self._points = self.model.fill(step.robot, rows.A[:, :nv], rows.b, rows.force_map)
+
+    def force_weight(self, state: ContactState | None) -> float:
+        if state is None:
+            return 1.0
+        weight = float(state.weight)
+        if not 0.0 <= weight < np.inf:  # also refuses NaN
+            raise CompileError(f"contact '{self.name}': weight must be ≥ 0, got {state.weight!r}")
+        return weight
+
+    def read(self, forces: FloatArray | None, state: ContactState | None) -> Reading:
+        """(k, 3) point forces (N, world axes) and the points' world positions (m)
+        of this step; zero forces and no points when inactive."""
+        if forces is None:
+            return Reading(np.zeros((self.spec.n_points, 3)))
+        return Reading(forces.reshape(-1, 3).copy(), self._points)

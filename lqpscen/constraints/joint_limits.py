@@ -4,6 +4,10 @@ limits (eq. 4), both as bounds on the joint accelerations v̇ⱼ.
 Both constraints are linear in v̇ⱼ alone, so they become simple variable bounds
 ``x_l ≤ v̇ⱼ ≤ x_u`` of the QP (which PIQP treats far more cheaply than general
 inequality rows) and never need a matrix.
+
+:class:`JointLimitTerm` is both as one constraint term: they are intersected by
+:func:`combine`'s rule (the velocity bounds win where the two conflict), which
+needs both at once.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from lqpscen.constraints.base import ConstraintTerm, Declaration, Step, TermRows, tighten
 from lqpscen.errors import CompileError
 
 FloatArray = NDArray[np.float64]
@@ -215,3 +220,37 @@ def combine(position: Bounds | None, velocity: Bounds | None, na: int) -> Bounds
             lo[crossed] = velocity.lo[crossed]
             hi[crossed] = velocity.hi[crossed]
     return Bounds(lo, hi)
+
+
+class JointLimitTerm(ConstraintTerm[None]):
+    """Eqs. 3 and 4 as a constraint term: bounds on the actuated v̇ⱼ (rad/s²),
+    computed each step at the joints' positions and rates (see
+    :meth:`JointPositionLimits.bounds` and :func:`combine`), intersected with the
+    bounds other terms set."""
+
+    def __init__(
+        self,
+        position: JointPositionLimits | None,
+        velocity: JointVelocityLimits | None,
+        name: str = "joint limits (eqs. 3-4)",
+    ) -> None:
+        if position is None and velocity is None:
+            raise CompileError(f"{name}: neither position nor velocity limits given")
+        super().__init__(name)
+        self.position = position
+        self.velocity = velocity
+        self._declaration = Declaration(bounds=True)
+
+    def declare(self, state: None = None) -> Declaration:
+        return self._declaration
+
+    def bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
+        """The bounds on v̇ⱼ (rad/s²) at joint positions ``q`` (rad) and rates ``v`` (rad/s)."""
+        if self.position is not None:
+            return self.position.bounds(q, v, self.velocity)
+        return combine(None, self.velocity.bounds(v), len(v))  # type: ignore[union-attr]
+
+    def fill(self, step: Step, rows: TermRows, state: None = None) -> None:
+        robot = step.robot
+        jb = self.bounds(robot.joint_positions(step.state), robot.joint_velocities(step.state))
+        tighten(step.lower, step.upper, step.workspace.actuated, jb.lo, jb.hi)

@@ -7,6 +7,11 @@
 
 Joints whose bound is infinite contribute no row (PIQP must not see rows with
 both bounds infinite).
+
+As a constraint term (:class:`TorqueLimitTerm`) eq. 2 declares bounds on τ; the
+layout (:mod:`lqpscen.qp.layout`) places the rows ``T x`` of the bounded joints
+first among the inequality rows, with ``τ_lo − t₀`` and ``τ_hi − t₀`` as their
+sides, so for a robot whose every joint is bounded G begins with T itself.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from lqpscen.constraints.base import ConstraintTerm, Declaration, Step, TermRows, Workspace
 from lqpscen.constraints.dynamics import TorqueMap
 
 FloatArray = NDArray[np.float64]
@@ -49,3 +55,24 @@ class TorqueBounds:
     def violation(self, tau: FloatArray) -> float:
         """Largest |τ| − τ_max (≤ 0 when satisfied), N·m."""
         return float(np.max(np.abs(tau) - self.tau_max, initial=-np.inf))
+
+
+class TorqueLimitTerm(ConstraintTerm[None]):
+    """Eq. 2 as a constraint term: ``−τ_max ≤ τ ≤ τ_max`` (N·m) declared as
+    bounds on τ, constant for every layout (nothing to fill per step)."""
+
+    def __init__(self, bounds: TorqueBounds, name: str = "torque limits (eq. 2)") -> None:
+        super().__init__(name)
+        self.bounds = bounds
+        self._declaration = Declaration(torque_bounds=True)
+
+    def declare(self, state: None = None) -> Declaration:
+        return self._declaration
+
+    def constants(self, workspace: Workspace, rows: TermRows) -> None:
+        tau_max = self.bounds.tau_max
+        np.maximum(workspace.torque_lower, -tau_max, out=workspace.torque_lower)
+        np.minimum(workspace.torque_upper, tau_max, out=workspace.torque_upper)
+
+    def fill(self, step: Step, rows: TermRows, state: None = None) -> None:
+        return None

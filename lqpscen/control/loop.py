@@ -4,7 +4,7 @@ Each control step (period ``controller.dt``):
 
 1. read the simulator's state and contacts; ``robot.update(state)``;
 2. give the program what was measured (objects, contact forces), fire events;
-3. evaluate the tasks by level, push contact activations into the controller,
+3. evaluate the tasks by level, hand the contacts' and closures' states to the controller,
    solve the QP(s) → τ;
 4. record one trace row (state, τ, CoM, ZMP, forces, tasks, solver);
 5. hold τ over ``controller.dt / simulation.dt`` simulator steps.
@@ -280,11 +280,13 @@ class ControlLoop:
                             self._execute(action)
                     result.events.extend(fired)
                     levels, terms = program.levels(t)
-                    program.sync_contacts(self.controller, t)
+                    contact_states = program.sync_contacts(t)
                     solution: Solution | None = None
                     status = 0
                     try:
-                        solution = self.controller.solve(state, levels)
+                        solution = self.controller.solve(
+                            state, levels, contact_states, program.closure_states()
+                        )
                         tau = solution.tau
                         if not np.all(np.isfinite(tau)):
                             result.failure = Failure(
@@ -468,7 +470,7 @@ class ControlLoop:
             i = L.index[f"closure/{name}/x"]
             row[i : i + 3] = (
                 solution.closure_forces[name][:3]
-                if solution is not None and program.closures[name].spec.active
+                if solution is not None and program.closures[name].active
                 else 0.0
             )
         i = L.index["solver/status"]

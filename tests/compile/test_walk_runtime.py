@@ -224,24 +224,16 @@ def test_a_late_foot_keeps_its_contact_off_and_descends_until_it_lands() -> None
     assert walk.late_since(first.foot) is None
 
 
-def test_program_pushes_the_overrides_and_keeps_them_in_its_contact_slots() -> None:
+def test_program_hands_over_the_overrides_and_keeps_them_in_its_contact_slots() -> None:
     program = _program()
-
-    class Recorder:
-        def __init__(self) -> None:
-            self.calls: dict[str, tuple[bool, float]] = {}
-
-        def set_contact(self, name: str, *, active: bool, weight: float) -> None:
-            self.calls[name] = (active, weight)
-
     walk = program.walks["walk"]
     plan = walk.plan
     assert plan is not None
     lift = next(sw for sw in plan.contact_switches() if sw.kind == "lift_off")
     t = lift.time - 0.01  # inside the release ramp
-    rec = Recorder()
     walk.update(t)
-    program.sync_contacts(rec, t)
+    states = program.sync_contacts(t)
+    assert set(states) == set(program.contacts)
     name = walk.contact[lift.foot]
-    assert rec.calls[name] == walk.contact_overrides(t)[name]
-    assert program.contacts[name].weight.value(t) == rec.calls[name][1] > 1.0
+    assert tuple(states[name]) == walk.contact_overrides(t)[name]
+    assert program.contacts[name].weight.value(t) == states[name].weight > 1.0

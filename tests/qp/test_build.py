@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from lqpscen.constraints import ClosureState, ContactState
 from lqpscen.errors import CompileError, SolverError
 from lqpscen.model import Robot
 from lqpscen.qp import Controller, ControllerSettings
@@ -24,7 +25,9 @@ def test_build_save_and_replay_each_level(
     levels = [[(terms[0], 1.0)], [(terms[1], 1.0), (terms[2], np.array([1.0, 2.0, 3.0]))]]
     levels.append([(terms[3], 1.0)])
     names = [["com"], ["chest", "hand"], ["posture"]]
-    ctrl = Controller(icub, scene.contacts, settings=ControllerSettings(mode="hierarchical"))
+    ctrl = Controller(
+        icub, scene.contacts, settings=ControllerSettings(mode="hierarchical", dt=1e-3)
+    )
     sol = ctrl.solve(scene.state, levels, names=names, meta={"time": 0.5})
     qps = ctrl.build(scene.state, levels, names=names, meta={"time": 0.5})
     assert [q.name for q in qps] == ["level 0", "level 1", "level 2"]
@@ -46,11 +49,19 @@ def test_build_save_and_replay_each_level(
 def test_bad_inputs_are_the_librarys_errors(icub: Robot, scene_factory: Callable[..., Any]) -> None:
     scene = scene_factory(icub)
     term = scene.com.evaluate(icub, 0.0)
-    ctrl = Controller(icub, scene.contacts)
+    ctrl = Controller(icub, scene.contacts, settings=ControllerSettings("weighted", dt=1e-3))
     with pytest.raises(CompileError, match="weights must be finite"):
         ctrl.solve(scene.state, [[(term, -1.0)]])
-    with pytest.raises(CompileError, match="unknown contact 'l_fot'"):
-        ctrl.set_contact("l_fot", active=False)
+    with pytest.raises(
+        CompileError,
+        match=r"unknown contact 'l_fot' \(did you mean 'l_foot' or 'r_foot'\?\); "
+        r"valid contacts: l_foot, r_foot$",
+    ):
+        ctrl.solve(scene.state, [[(term, 1.0)]], {"l_fot": ContactState(active=False)})
+    with pytest.raises(CompileError, match="unknown closure 'grasp'.*valid closures: none"):
+        ctrl.solve(scene.state, [[(term, 1.0)]], closures={"grasp": ClosureState(active=True)})
+    with pytest.raises(CompileError, match="contact 'l_foot': weight must be ≥ 0"):
+        ctrl.solve(scene.state, [[(term, 1.0)]], {"l_foot": ContactState(True, float("nan"))})
     with pytest.raises(CompileError, match="valid modes"):
         ControllerSettings(mode="strict")  # type: ignore[arg-type]
     with pytest.raises(CompileError, match="horizon"):

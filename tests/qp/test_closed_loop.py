@@ -14,7 +14,7 @@ from lqpscen.tasks import Fixed, FramePositionTask, PostureTask
 def test_fixed_base_reach_with_forward_dynamics() -> None:
     robot = Robot.icub(floating_base=False)
     dt = 0.002
-    settings = ControllerSettings(dt=dt, horizon=0.1)
+    settings = ControllerSettings(mode="weighted", dt=dt, horizon=0.1)
     ctrl = Controller(robot, settings=settings)
     state = robot.state_from_posture(
         {"l_shoulder_pitch": -0.4, "l_shoulder_roll": 0.4, "l_elbow": 0.8}

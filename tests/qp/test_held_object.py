@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from lqpscen.constraints import ClosureSpec
+from lqpscen.constraints import ClosureSpec, ClosureState, LoopClosure
 from lqpscen.model import Robot
 from lqpscen.model.objects import ObjectBody
-from lqpscen.qp import Controller
+from lqpscen.qp import Controller, ControllerSettings
 from lqpscen.tasks import Fixed, PostureTask
 
 POSTURE = {"l_shoulder_pitch": -0.6, "l_shoulder_roll": 0.3, "l_elbow": 1.0}
@@ -37,24 +37,29 @@ def test_weld_to_a_free_box_carries_its_weight() -> None:
         robot.frame_pose("box.handle").translation, hand.translation, atol=1e-12
     )
     grasp = ClosureSpec("grasp", "l_hand", "box.handle", dofs=6)
-    ctrl = Controller(robot, closures=[grasp])
+    ctrl = Controller(robot, closures=[grasp], settings=ControllerSettings("weighted", dt=1e-3))
     posture = PostureTask("posture", robot, Fixed(robot.joint_positions(state).copy()), kp=10.0)
     levels = [[(posture.evaluate(robot, 0.0), 1.0)]]
-    held = ctrl.solve(state, levels)
+    held = ctrl.solve(state, levels, closures={"grasp": ClosureState(active=True)})
 
     # eq. 1 over every row, the box's included, with the closure wrench
-    J = ctrl._closure_models["grasp"].rows(robot).J
+    J = LoopClosure(grasp).rows(robot).J
     f = held.closure_forces["grasp"]
     res = robot.M @ held.vdot + robot.h - robot.S.T @ held.tau - J.T @ f
     assert np.abs(res).max() < 1e-8 * (np.abs(robot.h).max() + np.abs(robot.S.T @ held.tau).max())
-    rows = ctrl._closure_models["grasp"].rows(robot)
+    rows = LoopClosure(grasp).rows(robot)
     np.testing.assert_allclose(rows.J @ held.vdot + rows.drift, 0.0, atol=1e-8)
     # at rest, the hand holds the box up: −f on the box is its weight
     np.testing.assert_allclose(-f[:3], [0.0, 0.0, MASS * 9.81], atol=0.05 * MASS * 9.81)
 
     # released, the box falls in the model and the arm no longer carries it
-    ctrl.set_closure("grasp", active=False)
-    free = ctrl.solve(state, levels)
+    free = ctrl.solve(state, levels, closures={"grasp": ClosureState(active=False)})
+    assert not np.any(free.closure_forces["grasp"])
+    # a closure left out of the mapping takes its spec's initial state: inactive
+    default = ctrl.solve(state, levels)
+    assert "closure/grasp" not in default.qps[0].blocks
+    for key in ("P", "c", "A", "b", "G", "h_l", "h_u", "x_l", "x_u"):
+        np.testing.assert_array_equal(getattr(default.qps[0], key), getattr(free.qps[0], key))
     box_v = robot.objects["box"].v
     assert free.vdot[box_v][:3] @ (hand.rotation.T @ [0, 0, -1.0]) > 9.0  # free fall, local axes
     i = robot.joint_index("l_shoulder_pitch")

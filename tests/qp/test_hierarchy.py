@@ -47,7 +47,7 @@ def test_lower_level_leaves_higher_residuals_unchanged(
     level0 = [(terms["com_a"], 1.0), (terms["com_b"], 2.0)]
     level1 = [(terms["hand_a"], 1.0), (terms["hand_b"], 1.0), (terms["chest"], 0.5)]
     level2 = [(terms["posture"], 1.0)]
-    settings = ControllerSettings(mode="hierarchical")
+    settings = ControllerSettings(mode="hierarchical", dt=1e-3)
     two = Controller(icub, scene.contacts, settings=settings).solve(scene.state, [level0, level1])
     three = Controller(icub, scene.contacts, settings=settings).solve(
         scene.state, [level0, level1, level2]
@@ -73,40 +73,19 @@ def test_weighted_approaches_the_hierarchy(icub: Robot, scene_factory: Callable[
     big = 1e6
     top = [(terms["hand_a"], big), (terms["hand_b"], big)]
     bottom = [(terms["posture"], 1.0), (terms["com_a"], 1.0)]
-    hier = Controller(icub, scene.contacts, settings=ControllerSettings(mode="hierarchical")).solve(
-        scene.state, [top, bottom]
-    )
+    hier = Controller(
+        icub, scene.contacts, settings=ControllerSettings(mode="hierarchical", dt=1e-3)
+    ).solve(scene.state, [top, bottom])
     errors = []
     for ratio in (1e2, 1e4, 1e6):
-        weighted = Controller(icub, scene.contacts).solve(
+        weighted = Controller(
+            icub, scene.contacts, settings=ControllerSettings(mode="weighted", dt=1e-3)
+        ).solve(
             scene.state, [[(t, w * ratio / big) for t, w in top] + bottom]
         )
         errors.append(np.linalg.norm(weighted.vdot - hier.vdot) / np.linalg.norm(hier.vdot))
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 1e-3
-
-
-def test_independent_rows_keep_the_same_affine_set() -> None:
-    from lqpscen.qp.controller import _independent_rows
-
-    rng = np.random.default_rng(0)
-    n = 20
-    B = rng.normal(size=(6, n))
-    # E: 2 new directions, 2 rows inside rowspace(B), 1 duplicate of a new one
-    new = rng.normal(size=(2, n))
-    E = np.vstack((new, rng.normal(size=(2, 6)) @ B, 3.0 * new[:1]))
-    R = _independent_rows(E, B)
-    assert R.shape[0] == 2
-    assert np.linalg.matrix_rank(np.vstack((B, R))) == 8
-    # same affine set: the stacked rows of E lie in rowspace([B; R])
-    basis = np.vstack((B, R))
-    coef, *_ = np.linalg.lstsq(basis.T, E.T, rcond=None)
-    np.testing.assert_allclose(basis.T @ coef, E.T, atol=1e-9)
-    # full-rank, independent rows are returned as they are
-    np.testing.assert_array_equal(_independent_rows(new, B), new)
-    # a rank-deficient B still works (falls back to an orthonormal basis)
-    Bd = np.vstack((B, B[:1]))
-    assert _independent_rows(E, Bd).shape[0] == 2
 
 
 def test_redundant_levels_and_screening_agree_with_piqp(
@@ -122,7 +101,7 @@ def test_redundant_levels_and_screening_agree_with_piqp(
     out = {}
     for screening in (True, False):
         settings = ControllerSettings(
-            mode="hierarchical", solver=SolverSettings(screening=screening)
+            mode="hierarchical", dt=1e-3, solver=SolverSettings(screening=screening)
         )
         sol = Controller(icub, scene.contacts, settings=settings).solve(scene.state, levels)
         assert [r.status for r in sol.levels] == ["solved"] * 3

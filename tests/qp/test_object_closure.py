@@ -1,4 +1,4 @@
-"""A held object in the controller (issue 6): the iCub standing with a 3 kg box welded
+"""A held object in the controller (paper §5.2): the iCub standing with a 3 kg box welded
 (or pinned) to both hands by loop closures (eq. 8) between the wrists and the box's
 handle frames, the box being a free-flyer of the controller's model.
 
@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lqpscen.constraints import ClosureSpec
+from lqpscen.constraints import ClosureSpec, LoopClosure
 from lqpscen.constraints.contacts import ContactSpec
 from lqpscen.model import Robot, State
 from lqpscen.model.objects import ObjectBody
@@ -75,7 +75,7 @@ def _controller(robot: Robot, dofs: int, held: bool, mode: str = "weighted") -> 
         robot,
         contacts,
         closures,
-        settings=ControllerSettings(mode=mode),  # type: ignore[arg-type]
+        settings=ControllerSettings(mode=mode, dt=1e-3),  # type: ignore[arg-type]
     )
 
 
@@ -99,7 +99,7 @@ def _box_wrench_from_closures(robot: Robot, ctrl: Controller, sol: Solution) -> 
     """Generalised force the closures apply on the box's 6 coordinates."""
     out = np.zeros(robot.nv)
     for spec in ctrl.closures.values():
-        rows = ctrl._closure_models[spec.name].rows(robot)
+        rows = LoopClosure(spec).rows(robot)
         out += rows.J.T @ sol.closure_forces[spec.name]
     return out[robot.objects["box"].v]
 
@@ -120,13 +120,13 @@ def test_held_box_satisfies_eq1_and_eq8(scene: tuple[Robot, State], dofs: int) -
         for p, fi in zip(spec.points, sol.contact_forces[spec.name], strict=True):
             gen += robot.point_jacobian(spec.frame, p).T @ fi
     for spec in ctrl.closures.values():
-        gen += ctrl._closure_models[spec.name].rows(robot).J.T @ sol.closure_forces[spec.name]
+        gen += LoopClosure(spec).rows(robot).J.T @ sol.closure_forces[spec.name]
     res = robot.M @ sol.vdot + robot.h - robot.S.T @ sol.tau - gen
     scale = np.abs(robot.M @ sol.vdot).max() + np.abs(robot.h).max()
     assert np.abs(res).max() < 1e-8 * scale, f"EoM residual {np.abs(res).max():.3e}"
     # eq. 8: the hand points and the handles do not accelerate apart
     for spec in ctrl.closures.values():
-        rows = ctrl._closure_models[spec.name].rows(robot)
+        rows = LoopClosure(spec).rows(robot)
         np.testing.assert_allclose(rows.J @ sol.vdot + rows.drift, 0.0, atol=1e-7)
         # and the same from Pinocchio directly: classical accelerations of both points
         a = robot.point_jacobian(spec.frame_a, spec.offset_a) @ sol.vdot + robot.point_drift(

@@ -5,19 +5,28 @@ KKT screening and through PIQP, and with the inequalities made active."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import pytest
 
-from lqpscen.constraints import ClosureSpec, friction_pyramid
+from lqpscen.constraints import (
+    ClosureSpec,
+    ClosureState,
+    ContactState,
+    LoopClosure,
+    friction_pyramid,
+)
 from lqpscen.model import LimitOverride, Robot
 from lqpscen.qp import Controller, ControllerSettings, Solution
 from lqpscen.solve import SolverSettings
 from lqpscen.tasks import Fixed, FramePositionTask, PostureTask
 
 TOL = 1e-6  # solver tolerance on inequality rows, in their own units
+#: the settings these tests' figures were made with (weighted mode, 1 ms)
+WEIGHTED = ControllerSettings(mode="weighted", dt=1e-3)
 
 
 def levels_of(scene: Any, t: float = 0.0) -> list[list[tuple[Any, float]]]:
@@ -32,9 +41,19 @@ def levels_of(scene: Any, t: float = 0.0) -> list[list[tuple[Any, float]]]:
     ]
 
 
-def check_equations(ctrl: Controller, scene: Any, sol: Solution) -> dict[str, float]:
-    """Assert every original equation; return how close each inequality came."""
+def check_equations(
+    ctrl: Controller,
+    scene: Any,
+    sol: Solution,
+    contacts: Mapping[str, ContactState] | None = None,
+    closures: Mapping[str, ClosureState] | None = None,
+) -> dict[str, float]:
+    """Assert every original equation, with the contact and closure states the
+    solution was solved with; return how close each inequality came."""
     robot, state, s = scene.robot, scene.state, ctrl.settings
+    contacts, closures = contacts or {}, closures or {}
+    active = {n: contacts[n].active if n in contacts else c.active for n, c in ctrl.contacts.items()}
+    held = {n: closures[n] if n in closures else ClosureState(c.active) for n, c in ctrl.closures.items()}
     M, h, S = robot.M, robot.h, robot.S
     # eq. 1 from the point forces and closure forces, rebuilt from point Jacobians
     gen = np.zeros(robot.nv)
@@ -43,9 +62,11 @@ def check_equations(ctrl: Controller, scene: Any, sol: Solution) -> dict[str, fl
         for p, fi in zip(spec.points, f, strict=True):
             gen += robot.point_jacobian(spec.frame, p).T @ fi
     for cs in ctrl.closures.values():
-        if cs.active:
-            J = ctrl._closure_models[cs.name].rows(robot).J
+        if held[cs.name].active:
+            J = LoopClosure(cs).rows(robot, held[cs.name].offset_a).J
             gen += J.T @ sol.closure_forces[cs.name]
+        else:
+            np.testing.assert_array_equal(sol.closure_forces[cs.name], 0.0)
     res = M @ sol.vdot + h - S.T @ sol.tau - gen
     scale = np.abs(M @ sol.vdot).max() + np.abs(h).max() + np.abs(S.T @ sol.tau).max()
     assert np.abs(res).max() < 1e-8 * scale, f"EoM residual {np.abs(res).max():.3e}"
@@ -56,8 +77,9 @@ def check_equations(ctrl: Controller, scene: Any, sol: Solution) -> dict[str, fl
     cone_margin = -np.inf
     for spec in ctrl.contacts.values():
         f = sol.contact_forces[spec.name]
-        if not spec.active:
+        if not active[spec.name]:
             np.testing.assert_array_equal(f, 0.0)
+            assert spec.name not in sol.contact_points
             continue
         C = friction_pyramid(spec.friction, spec.facets, spec.normal)
         for p, fi in zip(spec.points, f, strict=True):
@@ -69,8 +91,8 @@ def check_equations(ctrl: Controller, scene: Any, sol: Solution) -> dict[str, fl
     margins["cone"] = cone_margin
     # eq. 8
     for cs in ctrl.closures.values():
-        if cs.active:
-            rows = ctrl._closure_models[cs.name].rows(robot)
+        if held[cs.name].active:
+            rows = LoopClosure(cs).rows(robot, held[cs.name].offset_a)
             np.testing.assert_allclose(rows.J @ sol.vdot + rows.drift, 0.0, atol=1e-7)
     lim = robot.limits
     # eq. 2
@@ -102,7 +124,7 @@ def test_weighted_solution_satisfies_the_equations(
     ctrl = Controller(
         icub,
         scene.contacts,
-        settings=ControllerSettings(solver=SolverSettings(screening=screening)),
+        settings=replace(WEIGHTED, solver=SolverSettings(screening=screening)),
     )
     sol = ctrl.solve(scene.state, levels_of(scene))
     assert sol.levels[0].status == "solved"
@@ -115,7 +137,7 @@ def test_sparse_and_dense_agree(icub: Robot, scene_factory: Callable[..., Any]) 
     scene = scene_factory(icub, 4)
     xs = []
     for backend in ("dense", "sparse"):
-        settings = ControllerSettings(solver=SolverSettings(backend=backend, screening=False))  # type: ignore[arg-type]
+        settings = replace(WEIGHTED, solver=SolverSettings(backend=backend, screening=False))  # type: ignore[arg-type]
         sol = Controller(icub, scene.contacts, settings=settings).solve(
             scene.state, levels_of(scene)
         )
@@ -129,7 +151,7 @@ def test_active_torque_limits_hold(scene_factory: Callable[..., Any]) -> None:
     weak = Robot.icub(limit_overrides={j: LimitOverride(tau_max=0.8) for j in arm})
     scene = scene_factory(weak, 5)
     scene.hand.kp = 400.0
-    ctrl = Controller(weak, scene.contacts)
+    ctrl = Controller(weak, scene.contacts, settings=WEIGHTED)
     sol = ctrl.solve(scene.state, levels_of(scene))
     margins = check_equations(ctrl, scene, sol)
     assert margins["torque"] > -1e-4  # a bound is active: the test exercises eq. 2
@@ -138,11 +160,10 @@ def test_active_torque_limits_hold(scene_factory: Callable[..., Any]) -> None:
 
 def test_active_friction_cones_hold(icub: Robot, scene_factory: Callable[..., Any]) -> None:
     scene = scene_factory(icub, 6)
-    for c in scene.contacts:
-        c.friction = 0.05
+    scene.contacts = [replace(c, friction=0.05) for c in scene.contacts]
     scene.com.set_reference(Fixed(icub.com() + np.array([0.3, 0.2, 0.0])))
     scene.com.kp = 200.0
-    ctrl = Controller(icub, scene.contacts)
+    ctrl = Controller(icub, scene.contacts, settings=WEIGHTED)
     sol = ctrl.solve(scene.state, levels_of(scene))
     margins = check_equations(ctrl, scene, sol)
     assert margins["cone"] > -1e-4  # some point force is on the pyramid's boundary
@@ -161,7 +182,7 @@ def test_active_horizon_and_velocity_limits_hold(
     target = icub.joint_positions(scene.state).copy()
     target[i] = lim.q_max[i] + 0.5  # the posture task pulls past the limit
     push = PostureTask("push", icub, Fixed(target), kp=400.0)
-    settings = ControllerSettings(horizon=0.05, dt=0.001)
+    settings = ControllerSettings(mode="weighted", horizon=0.05, dt=0.001)
     ctrl = Controller(icub, scene.contacts, settings=settings)
     levels = [[(push.evaluate(icub, 0.0), 1.0)]]
     sol = ctrl.solve(scene.state, levels)
@@ -173,8 +194,8 @@ def test_inactive_contact_carries_no_force_and_frees_its_points(
     icub: Robot, scene_factory: Callable[..., Any]
 ) -> None:
     scene = scene_factory(icub, 7)
-    ctrl = Controller(icub, scene.contacts)
-    ctrl.set_contact("r_foot", active=False)
+    ctrl = Controller(icub, scene.contacts, settings=WEIGHTED)
+    lifted = {"r_foot": ContactState(active=False)}
     lift = FramePositionTask(
         "lift",
         icub,
@@ -184,8 +205,8 @@ def test_inactive_contact_carries_no_force_and_frees_its_points(
     )
     levels = levels_of(scene)
     levels[0].append((lift.evaluate(icub, 0.0), 1.0))
-    sol = ctrl.solve(scene.state, levels)
-    check_equations(ctrl, scene, sol)
+    sol = ctrl.solve(scene.state, levels, lifted)
+    check_equations(ctrl, scene, sol, lifted)
     np.testing.assert_array_equal(sol.contact_forces["r_foot"], 0.0)
     assert "f/r_foot" not in sol.qps[0].blocks
     acc = icub.frame_jacobian("r_foot") @ sol.vdot + icub.frame_drift("r_foot")
@@ -196,12 +217,14 @@ def test_force_weight_shifts_load_between_feet(
     icub: Robot, scene_factory: Callable[..., Any]
 ) -> None:
     scene = scene_factory(icub)
-    ctrl = Controller(icub, scene.contacts, settings=ControllerSettings(force_regularisation=1e-3))
+    ctrl = Controller(
+        icub, scene.contacts, settings=replace(WEIGHTED, force_regularisation=1e-3)
+    )
     shares = []
     for w in (1.0, 10.0, 100.0):
-        ctrl.set_contact("l_foot", weight=w)
-        sol = ctrl.solve(scene.state, levels_of(scene))
-        check_equations(ctrl, scene, sol)
+        states = {"l_foot": ContactState(active=True, weight=w)}
+        sol = ctrl.solve(scene.state, levels_of(scene), states)
+        check_equations(ctrl, scene, sol, states)
         fl = sol.contact_forces["l_foot"][:, 2].sum()
         fr = sol.contact_forces["r_foot"][:, 2].sum()
         shares.append(fl / (fl + fr))
@@ -218,11 +241,13 @@ def test_loop_closure_between_the_hands() -> None:
     pb = robot.frame_pose("r_hand")
     offset_b = pb.rotation.T @ (pa.translation - pb.translation)  # same world point
     for dofs in (3, 6):
-        closure = ClosureSpec("bar", "l_hand", "r_hand", np.zeros(3), offset_b, dofs=dofs)
-        J = Controller(robot, closures=[closure])._closure_models["bar"].rows(robot).J
+        closure = ClosureSpec(
+            "bar", "l_hand", "r_hand", np.zeros(3), offset_b, dofs=dofs, active=True
+        )
+        J = LoopClosure(closure).rows(robot).J
         state.v = state.v - np.linalg.pinv(J) @ (J @ state.v)  # a motion the bar allows
         robot.update(state)
-        ctrl = Controller(robot, closures=[closure])
+        ctrl = Controller(robot, closures=[closure], settings=WEIGHTED)
         hand = FramePositionTask(
             "hand",
             robot,

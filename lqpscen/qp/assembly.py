@@ -1,0 +1,205 @@
+"""The cost of one QP level and the weighted QP (eq. 12, §4.1).
+
+Cost of a level over ``x = (v̇, f)``, written ``½ xᵀPx + cᵀx`` up to a constant::
+
+    Σᵢ ‖√wᵢ ∘ (Jᵢ v̇ + J̇ᵢ v − v̇desᵢ)‖² + ατ ‖τ‖² + αf Σ_c w_c ‖f_c‖² + αv ‖v̇‖²
+
+(wᵢ a task weight, a scalar or one per row; w_c a force term's weight). With
+τ = T x + t₀ (eq. 1, τ eliminated) the regularisation is
+``P_reg = 2ατ TᵀT + 2αv I_v̇ + diag(2αf w)``, ``c_reg = 2ατ Tᵀt₀`` and the
+constant ``ατ‖t₀‖²``; a task level adds ``2 JᵀWJ`` and ``2 JᵀW d`` with
+``d = J̇v − v̇des``. In weighted mode every task of every level is in one QP
+(:func:`solve_weighted`); the cascade (§4.2) is :mod:`lqpscen.qp.cascade`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen.errors import CompileError
+from lqpscen.qp.layout import Constraints
+from lqpscen.qp.solution import LevelReport
+from lqpscen.solve import QP, Solver
+
+FloatArray = NDArray[np.float64]
+Weight = float | FloatArray
+
+
+class TermLike(Protocol):
+    """A task at one instant (``lqpscen.tasks.TaskTerm``): cost ``‖J v̇ + drift − vdot_des‖²``."""
+
+    @property
+    def J(self) -> FloatArray: ...
+    @property
+    def drift(self) -> FloatArray: ...
+    @property
+    def vdot_des(self) -> FloatArray: ...
+
+
+Level = Sequence[tuple[TermLike, Weight]]
+
+
+class Regularisation(NamedTuple):
+    """``ατ ‖τ‖² + αf Σ w_c ‖f_c‖² + αv ‖v̇‖² = ½ xᵀ P x + cᵀ x + k``."""
+
+    P: FloatArray
+    c: FloatArray
+    k: float
+
+
+class LevelsResult(NamedTuple):
+    """The QPs of one step solved: the last level's ``x``, a report and the QP of
+    each level, and the time spent in the solver (s)."""
+
+    x: FloatArray
+    reports: list[LevelReport]
+    qps: list[QP]
+    solve_s: float
+
+
+SolverFor = Callable[[str], Solver]
+
+
+def regularisation(
+    cons: Constraints,
+    torque: float,
+    acceleration: float,
+    force_diagonal: FloatArray,
+) -> Regularisation:
+    """The regularisation of every level (module docstring): ``torque`` ατ,
+    ``acceleration`` αv, ``force_diagonal`` 2αf w per force variable."""
+    n, nv = cons.n, cons.nv
+    T, t0 = cons.torque
+    TT = T.T
+    P = TT @ T
+    P *= 2.0 * torque
+    flat = P.reshape(-1)
+    if acceleration:
+        flat[: nv * n : n + 1] += 2.0 * acceleration
+    if n > nv:
+        flat[nv * n + nv :: n + 1] += force_diagonal
+    c = TT @ t0
+    c *= 2.0 * torque
+    return Regularisation(P, c, float(torque * (t0 @ t0)))
+
+
+def stack_tasks(
+    terms: Sequence[tuple[TermLike, Weight]], nv: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """All tasks of a level as one ``(J, drift − vdot_des, w)`` with per-row weights."""
+    if not terms:
+        return np.zeros((0, nv)), np.zeros(0), np.zeros(0)
+    if len(terms) == 1:  # a level of one task (common in a cascade): nothing to stack
+        term = terms[0][0]
+        J = np.asarray(term.J)
+        d = term.drift - term.vdot_des
+    else:
+        J = np.concatenate([t.J for t, _ in terms])
+        d = np.concatenate([t.drift for t, _ in terms])
+        d -= np.concatenate([t.vdot_des for t, _ in terms])
+    if J.ndim != 2 or J.shape[1] != nv:
+        raise CompileError(f"task Jacobians have {J.shape[-1]} columns, the robot has nv = {nv}")
+    weights = [wt for _, wt in terms]
+    if all(isinstance(wt, float | int) for wt in weights):
+        # scalar weights (the usual case): checked in Python, one repeat builds the rows
+        if not all(0.0 <= wt < np.inf for wt in weights):  # also refuses NaN
+            raise CompileError(f"task weights must be finite and ≥ 0, got {weights}")
+        sizes = [len(t.drift) for t, _ in terms]
+        return J, d, np.repeat(np.array(weights, dtype=float), sizes)
+    w = np.concatenate(
+        [np.broadcast_to(np.asarray(wt, dtype=float), (len(t.drift),)) for t, wt in terms]
+    )
+    if not w.min() >= 0.0 or not np.isfinite(w.max()):
+        raise CompileError(f"task weights must be finite and ≥ 0, got {weights}")
+    return J, d, w
+
+
+def task_meta(
+    names: Sequence[str], terms: Sequence[tuple[TermLike, Weight]]
+) -> list[dict[str, Any]]:
+    """``[{name, rows, weight}]`` for a QP's ``meta`` (JSON-serialisable)."""
+    if len(names) != len(terms):
+        raise CompileError(f"{len(names)} task names given for {len(terms)} tasks")
+    return [
+        {
+            "name": str(n),
+            "rows": len(t.drift),
+            "weight": float(w) if np.ndim(w) == 0 else np.asarray(w, dtype=float).tolist(),
+        }
+        for n, (t, w) in zip(names, terms, strict=True)
+    ]
+
+
+def level_qp(
+    cons: Constraints,
+    reg: Regularisation,
+    tasks: tuple[FloatArray, FloatArray, FloatArray],
+    A: FloatArray,
+    b: FloatArray,
+    name: str,
+    meta: dict[str, Any],
+    *,
+    mode: str,
+    last: bool = False,
+) -> QP:
+    """One level's QP: the constraints (with equalities ``A x = b``, which the
+    cascade extends) and the cost of its stacked ``tasks`` (J, d, w) plus the
+    regularisation. The ``last`` (or only) level may take the regularisation's
+    arrays themselves. ``mode`` is recorded in the QP's ``meta``."""
+    Jt, dt, w = tasks
+    nv = cons.nv
+    P = reg.P if last else reg.P.copy()
+    c = reg.c if last else reg.c.copy()
+    if Jt.shape[0]:
+        # 2 (Jᵀ W J) and 2 Jᵀ W d with the 2 folded into W: scaling by 2 is exact
+        Jw = Jt * (2.0 * w)[:, None]
+        P[:nv, :nv] += Jt.T @ Jw
+        c[:nv] += Jw.T @ dt
+    meta = {**meta, "level": name, "mode": mode}
+    meta["cost_constant"] = float(reg.k + dt @ (w * dt))
+    return QP(
+        P, c, A, b, cons.G, cons.h_l, cons.h_u, cons.x_l, cons.x_u,
+        blocks=dict(cons.blocks), meta=meta,
+    )  # fmt: skip
+
+
+def report(
+    qp: QP, res: Any, tasks: tuple[FloatArray, FloatArray, FloatArray], nv: int
+) -> LevelReport:
+    """The level's :class:`LevelReport` from the solver's result."""
+    Jt, dt, w = tasks
+    delta = Jt @ res.x[:nv] + dt
+    return LevelReport(
+        qp.name,
+        res.status,
+        res.iterations,
+        res.solve_time * 1e3,
+        float(res.objective + qp.meta["cost_constant"]),
+        float(delta @ (w * delta)),
+        qp.n,
+        qp.n_eq,
+        qp.n_in,  # the assembly never builds rows with two infinite bounds
+    )
+
+
+def solve_weighted(
+    cons: Constraints,
+    reg: Regularisation,
+    levels: Sequence[Level],
+    names: Sequence[Sequence[str]] | None,
+    meta: Mapping[str, Any],
+    solver: SolverFor,
+) -> LevelsResult:
+    """Eq. 12 (§4.1): the tasks of every level in one QP, named "weighted"."""
+    flat = [term for level in levels for term in level]
+    tasks = stack_tasks(flat, cons.nv)
+    qp_meta = dict(meta)
+    if names is not None:
+        qp_meta["tasks"] = task_meta([n for level in names for n in level], flat)
+    qp = level_qp(cons, reg, tasks, cons.A, cons.b, "weighted", qp_meta, mode="weighted", last=True)
+    res = solver("weighted").solve(qp)
+    return LevelsResult(res.x, [report(qp, res, tasks, cons.nv)], [qp], res.solve_time)
