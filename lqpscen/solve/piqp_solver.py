@@ -18,7 +18,7 @@ right sign, within ``eps_abs``. Otherwise the equality-only problem is tried,
 and then PIQP solves the problem and its duals give the next active set. The
 answer is exact either way: the screening never accepts a non-optimal point.
 
-Traps handled here (NOTES.md): arguments are passed by keyword; rows of G whose
+Traps of PIQP 0.7 handled here: arguments are passed by keyword; rows of G whose
 two bounds are infinite are left out (PIQP would zero them and print a warning
 on every solve); non-finite inputs are refused before the solve (PIQP returns
 NaN with ``max_iter_reached`` instead of failing); any status other than solved

@@ -1,14 +1,19 @@
-"""Fixtures: the free-floating iCub at seeded random states (loaded once)."""
+"""Fixtures: the free-floating iCub at seeded random states (loaded once), and the
+rows constraint terms write, laid out as the controller lays them out."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from lqpscen.constraints import ConstraintTerm, DynamicsTerm, EquationOfMotion
+from lqpscen.constraints.dynamics import actuated_rows, row_index
 from lqpscen.model import Robot, State
+from lqpscen.qp.layout import Constraints, Layout
 
 
 @pytest.fixture(scope="session")
@@ -33,3 +38,34 @@ def random_state(robot: Robot, seed: int, speed: float = 0.5) -> State:
 def make_state() -> Callable[..., State]:
     """``make_state(robot, seed, speed=0.5)``: see :func:`random_state`."""
     return random_state
+
+
+def rows_of(
+    robot: Robot,
+    terms: Sequence[ConstraintTerm[Any]],
+    inputs: Sequence[object] | None = None,
+    state: State | None = None,
+) -> tuple[Layout, Constraints]:
+    """The rows ``terms`` write at ``state`` (the robot updated at it), laid out as
+    the controller lays them out: eq. 1 (:class:`DynamicsTerm`, which the layout
+    always needs) first, then ``terms`` in order, each with its input."""
+    act = actuated_rows(robot.S, robot.na, robot.nv)
+    dynamics = DynamicsTerm(EquationOfMotion(robot.nv, actuated=act))
+    all_terms = [dynamics, *terms]
+    given = [None, *(inputs if inputs is not None else [None] * len(terms))]
+    declarations = tuple(t.declare(i) for t, i in zip(all_terms, given, strict=True))
+    layout = Layout(
+        all_terms,
+        declarations,
+        robot.nv,
+        dynamics.actuated,
+        row_index(dynamics.eom.unactuated),
+        robot.na,
+    )
+    return layout, layout.fill(all_terms, given, robot, state)
+
+
+@pytest.fixture(scope="session")
+def term_rows() -> Callable[..., tuple[Layout, Constraints]]:
+    """``term_rows(robot, terms, inputs=None, state=None)``: see :func:`rows_of`."""
+    return rows_of

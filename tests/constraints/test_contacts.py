@@ -1,15 +1,25 @@
 """Contacts (eqs. 5–6): the friction pyramid against the Coulomb cone, the
-wrench map against the point Jacobians, the 6-D rows against the point rows."""
+wrench map against the point Jacobians, the 6-D rows against the point rows,
+and the contact term's rows in the layout, active and inactive."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import FrozenInstanceError
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from lqpscen.constraints import ContactSpec, PointContact, friction_pyramid
+from lqpscen.constraints import (
+    NOTHING,
+    ContactSpec,
+    ContactState,
+    ContactTerm,
+    PointContact,
+    friction_pyramid,
+)
 from lqpscen.errors import CompileError
 from lqpscen.model import Robot, State
 
@@ -133,3 +143,71 @@ def test_six_d_rows_give_zero_point_accelerations_at_rest(
     for p in spec.points:
         acc = icub.point_jacobian(spec.frame, p) @ vdot + icub.point_drift(spec.frame, p)
         np.testing.assert_allclose(acc, 0.0, atol=1e-9)
+
+
+def test_spec_is_immutable() -> None:
+    points = np.zeros((4, 3))
+    spec = ContactSpec("foot", "l_foot", points, normal=np.array([0.0, 0.0, 2.0]))
+    with pytest.raises(FrozenInstanceError):
+        spec.friction = 0.1  # type: ignore[misc]
+    with pytest.raises(ValueError, match="read-only"):
+        spec.points[0, 0] = 1.0
+    np.testing.assert_array_equal(spec.normal, [0.0, 0.0, 1.0])
+    points[0, 0] = 1.0  # the caller's array is copied, not frozen
+    assert spec.points[0, 0] == 0.0
+
+
+@pytest.mark.parametrize("n_points", [4, 2])
+def test_term_rows_are_eqs_5_and_6(
+    icub: Robot, n_points: int, make_state: MakeState, term_rows: Callable[..., Any]
+) -> None:
+    """Active: any v̇ meeting its equality rows gives every point zero acceleration
+    (the foot at rest); its inequality rows are C fᵢ ≤ 0 per point, in its own
+    columns; its force map is Σ J_ciᵀ fᵢ; it reads back (k, 3) forces and the
+    points' world positions. Inactive: nothing at all, zero forces."""
+    state = make_state(icub, 20 + n_points)
+    icub.update(state)
+    cps = icub.contact_points("r_foot")
+    spec = ContactSpec("foot", cps.frame, cps.points[:n_points], friction=0.6, facets=6)
+    J6 = icub.frame_jacobian(spec.frame)
+    state.v = state.v - np.linalg.pinv(J6) @ (J6 @ state.v)
+    icub.update(state)
+    term = ContactTerm(spec)
+    assert term.declare(ContactState(False)) == NOTHING
+    layout, cons = term_rows(icub, [term], [ContactState(True, 3.0)], state)
+    rows = layout.rows[1]
+    assert layout.key[1].block == "f/foot" and cons.blocks["f/foot"] == rows.columns
+    rng = np.random.default_rng(n_points)
+    J = rows.A[:, : icub.nv]
+    vdot = rng.normal(size=icub.nv)
+    vdot -= np.linalg.pinv(J) @ (J @ vdot - rows.b)
+    for p in spec.points:
+        acc = icub.point_jacobian(spec.frame, p) @ vdot + icub.point_drift(spec.frame, p)
+        np.testing.assert_allclose(acc, 0.0, atol=1e-9)
+    C = friction_pyramid(spec.friction, spec.facets, spec.normal)
+    f = rng.normal(size=(n_points, 3))
+    x = np.zeros(cons.n)
+    x[rows.columns] = f.ravel()
+    np.testing.assert_allclose(rows.G @ x, np.concatenate([C @ fi for fi in f]), atol=1e-15)
+    assert np.all(rows.upper == 0.0) and np.all(rows.lower == -np.inf)
+    expected = sum(
+        icub.point_jacobian(spec.frame, p).T @ fi for p, fi in zip(spec.points, f, strict=True)
+    )
+    np.testing.assert_allclose(rows.force_map @ f.ravel(), expected, atol=1e-10)
+    reading = term.read(x[rows.columns], ContactState(True))
+    np.testing.assert_array_equal(reading.forces, f)
+    world = np.array([icub.point_position(spec.frame, p) for p in spec.points])
+    np.testing.assert_allclose(reading.points, world, atol=1e-12)
+    assert term.force_weight(ContactState(True, 3.0)) == 3.0
+    off = term.read(None, ContactState(False))
+    assert off.points is None and off.forces.shape == (n_points, 3) and not off.forces.any()
+
+
+def test_state_defaults_to_the_spec_and_refuses_bad_weights(icub: Robot) -> None:
+    cps = icub.contact_points("l_foot")
+    term = ContactTerm(ContactSpec("foot", cps.frame, cps.points, active=False))
+    assert term.declare(None) == NOTHING and term.force_weight(None) == 1.0
+    assert term.declare(ContactState(True)).forces == 3 * len(cps.points)
+    for bad in (-1.0, np.inf, np.nan):
+        with pytest.raises(CompileError, match="contact 'foot': weight must be ≥ 0"):
+            term.force_weight(ContactState(True, bad))

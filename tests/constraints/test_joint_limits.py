@@ -1,16 +1,27 @@
 """Eq. 3 (horizon) and eq. 4 (velocity) as bounds on v̇: the bounds are exactly
 the limits' preimage, the feasibility cap only acts past a limit, and the
-combined interval is never empty."""
+combined interval is never empty; the joint-limit term writes them as bounds
+on the actuated v̇ⱼ, intersected with the bounds already there."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lqpscen.constraints import JointPositionLimits, JointVelocityLimits, combine
+from lqpscen.constraints import (
+    JointLimitTerm,
+    JointPositionLimits,
+    JointVelocityLimits,
+    Step,
+    combine,
+)
 from lqpscen.errors import CompileError
+from lqpscen.model import Robot, State
 
 Q_MIN = np.array([-1.0, -0.5, 0.0])
 Q_MAX = np.array([1.0, 0.5, 2.0])
@@ -154,3 +165,41 @@ def test_fused_bounds_equal_their_definition(q: list[float], v: list[float], h: 
     got = lim.bounds(qa, va)
     np.testing.assert_allclose(got.lo, lo, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(got.hi, hi, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("which", ["both", "position", "velocity"])
+def test_term_bounds_the_actuated_accelerations(
+    icub: Robot, which: str, make_state: Callable[..., State], term_rows: Callable[..., Any]
+) -> None:
+    state = make_state(icub, 30)
+    icub.update(state)
+    lim = icub.limits
+    dt = 0.002
+    pos = JointPositionLimits(lim.q_min, lim.q_max, 0.15, dt, braking=lim.v_max / 0.15)
+    vel = JointVelocityLimits(lim.v_max, dt)
+    term = JointLimitTerm(
+        pos if which != "velocity" else None, vel if which != "position" else None
+    )
+    _, cons = term_rows(icub, [term], state=state)
+    q, v = icub.joint_positions(state), icub.joint_velocities(state)
+    if which == "both":
+        expected = pos.bounds(q, v, vel)
+    elif which == "position":
+        expected = pos.bounds(q, v)
+    else:
+        expected = combine(None, vel.bounds(v), icub.na)
+    np.testing.assert_array_equal(cons.x_l[6 : icub.nv], expected.lo)
+    np.testing.assert_array_equal(cons.x_u[6 : icub.nv], expected.hi)
+    assert np.all(cons.x_l[:6] == -np.inf) and np.all(cons.x_u[:6] == np.inf)
+    # intersected with a bound set before it, never loosened
+    lower, upper = np.full(icub.nv, -np.inf), np.full(icub.nv, np.inf)
+    lower[10], upper[11] = expected.lo[4] + 1.0, expected.hi[5] - 1.0
+    ws = term_rows(icub, [], state=state)[0].workspace
+    term.fill(Step(icub, state, lower, upper, ws), None, None)  # type: ignore[arg-type]
+    assert lower[10] == expected.lo[4] + 1.0 and upper[11] == expected.hi[5] - 1.0
+    np.testing.assert_array_equal(lower[12 : icub.nv], expected.lo[6:])
+
+
+def test_term_needs_a_limit() -> None:
+    with pytest.raises(CompileError, match="neither position nor velocity limits"):
+        JointLimitTerm(None, None)

@@ -80,9 +80,7 @@ def test_weighted_approaches_the_hierarchy(icub: Robot, scene_factory: Callable[
     for ratio in (1e2, 1e4, 1e6):
         weighted = Controller(
             icub, scene.contacts, settings=ControllerSettings(mode="weighted", dt=1e-3)
-        ).solve(
-            scene.state, [[(t, w * ratio / big) for t, w in top] + bottom]
-        )
+        ).solve(scene.state, [[(t, w * ratio / big) for t, w in top] + bottom])
         errors.append(np.linalg.norm(weighted.vdot - hier.vdot) / np.linalg.norm(hier.vdot))
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 1e-3

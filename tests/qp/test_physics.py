@@ -52,8 +52,13 @@ def check_equations(
     solution was solved with; return how close each inequality came."""
     robot, state, s = scene.robot, scene.state, ctrl.settings
     contacts, closures = contacts or {}, closures or {}
-    active = {n: contacts[n].active if n in contacts else c.active for n, c in ctrl.contacts.items()}
-    held = {n: closures[n] if n in closures else ClosureState(c.active) for n, c in ctrl.closures.items()}
+    active = {
+        n: contacts[n].active if n in contacts else c.active for n, c in ctrl.contacts.items()
+    }
+    held = {
+        n: closures[n] if n in closures else ClosureState(c.active)
+        for n, c in ctrl.closures.items()
+    }
     M, h, S = robot.M, robot.h, robot.S
     # eq. 1 from the point forces and closure forces, rebuilt from point Jacobians
     gen = np.zeros(robot.nv)
@@ -217,9 +222,7 @@ def test_force_weight_shifts_load_between_feet(
     icub: Robot, scene_factory: Callable[..., Any]
 ) -> None:
     scene = scene_factory(icub)
-    ctrl = Controller(
-        icub, scene.contacts, settings=replace(WEIGHTED, force_regularisation=1e-3)
-    )
+    ctrl = Controller(icub, scene.contacts, settings=replace(WEIGHTED, force_regularisation=1e-3))
     shares = []
     for w in (1.0, 10.0, 100.0):
         states = {"l_foot": ContactState(active=True, weight=w)}

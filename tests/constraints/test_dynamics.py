@@ -1,14 +1,17 @@
-"""Eq. 1 with τ eliminated, eq. 2 through it, and eq. 8 (loop closure) rows."""
+"""Eq. 1 with τ eliminated: the torque map and the base rows against RNEA, and
+the dynamics term's rows in the layout against M v̇ + h = Sᵀτ + Φ f."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from lqpscen.constraints import ClosureSpec, EquationOfMotion, LoopClosure, TorqueBounds
+from lqpscen.constraints import ContactSpec, ContactTerm, EquationOfMotion
+from lqpscen.constraints.dynamics import actuated_rows
 from lqpscen.errors import CompileError
 from lqpscen.model import Robot, State
 
@@ -40,53 +43,6 @@ def test_torque_map_and_base_rows_reproduce_rnea(
     np.testing.assert_allclose(res[6:], 0.0, atol=1e-9)
 
 
-def test_torque_bounds_rows_skip_infinite_limits() -> None:
-    tau_max = np.array([10.0, np.inf, 5.0])
-    T = np.arange(12.0).reshape(3, 4)
-    t0 = np.array([1.0, 2.0, 3.0])
-    rows = TorqueBounds(tau_max).rows((T, t0))  # type: ignore[arg-type]
-    assert rows.G.shape == (2, 4)
-    np.testing.assert_array_equal(rows.G, T[[0, 2]])
-    np.testing.assert_array_equal(rows.hi, [9.0, 2.0])
-    np.testing.assert_array_equal(rows.lo, [-11.0, -8.0])
-
-
-@pytest.mark.parametrize("dofs", [3, 6])
-@pytest.mark.parametrize("seed", [2, 3])
-def test_closure_rows_are_relative_velocity_and_its_derivative(
-    icub: Robot, dofs: int, seed: int, make_state: MakeState
-) -> None:
-    state = make_state(icub, seed)
-    icub.update(state)
-    spec = ClosureSpec(
-        "hands", "l_hand", "r_hand", np.array([0.02, 0.0, 0.05]), np.array([0.0, 0.03, 0.0]), dofs
-    )
-    closure = LoopClosure(spec)
-
-    def rel_vel() -> np.ndarray:
-        dv = icub.point_velocity("l_hand", spec.offset_a) - icub.point_velocity(
-            "r_hand", spec.offset_b
-        )
-        if dofs == 6:
-            dw = icub.frame_velocity("l_hand")[3:] - icub.frame_velocity("r_hand")[3:]
-            dv = np.concatenate((dv, dw))
-        return dv
-
-    rows = closure.rows(icub)
-    np.testing.assert_allclose(rows.J @ state.v, rel_vel(), atol=1e-10)
-    vdot = np.random.default_rng(seed).normal(size=icub.nv)
-    eps = 1e-6
-    before = rel_vel()
-    icub.update(State(pin.integrate(icub.model, state.q, state.v * eps), state.v + eps * vdot))
-    after = rel_vel()
-    np.testing.assert_allclose((after - before) / eps, rows.J @ vdot + rows.drift, atol=2e-4)
-
-
-def test_closure_spec_validation() -> None:
-    with pytest.raises(CompileError, match="closure 'c': dofs"):
-        ClosureSpec("c", "a", "b", dofs=4)
-
-
 def test_unactuated_rows_anywhere(icub: Robot, make_state: MakeState) -> None:
     """A layout with unactuated rows after the joints (a held object's free-flyer):
     the split of eq. 1 follows ``actuated``, not the position of the base."""
@@ -103,3 +59,44 @@ def test_unactuated_rows_anywhere(icub: Robot, make_state: MakeState) -> None:
     gen = icub.M @ x[: icub.nv] + icub.h - Phi @ x[icub.nv :]
     np.testing.assert_allclose(T @ x + t0, gen[actuated], atol=1e-9)
     np.testing.assert_allclose(A @ x - b, gen[[0, 1, 2, 3, 4, 5, 10, 20]], atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_dynamics_term_rows_are_eq1(
+    icub: Robot, seed: int, make_state: MakeState, term_rows: Callable[..., Any]
+) -> None:
+    """With both feet as contacts: for any x = (v̇, f), τ = T x + t₀ makes the
+    actuated rows of M v̇ + h − Sᵀτ − Φ f vanish, and the equality rows A x − b of
+    the dynamics term are exactly its base rows; Φ is the sum of the feet's point
+    Jacobians."""
+    state = make_state(icub, seed)
+    icub.update(state)
+    feet = []
+    for body in ("l_foot", "r_foot"):
+        cps = icub.contact_points(body)
+        feet.append(ContactTerm(ContactSpec(body, cps.frame, cps.points)))
+    layout, cons = term_rows(icub, feet, state=state)
+    x = np.random.default_rng(seed).normal(size=cons.n)
+    vdot, f = x[: icub.nv], x[icub.nv :]
+    gen = np.zeros(icub.nv)
+    for term in feet:
+        spec, fc = term.spec, x[cons.blocks[f"f/{term.name}"]].reshape(-1, 3)
+        for p, fi in zip(spec.points, fc, strict=True):
+            gen += icub.point_jacobian(spec.frame, p).T @ fi
+    np.testing.assert_allclose(cons.force_map @ f, gen, atol=1e-10)
+    T, t0 = cons.torque
+    tau = T @ x + t0
+    res = icub.M @ vdot + icub.h - icub.S.T @ tau - gen
+    scale = np.abs(icub.M @ vdot).max() + np.abs(icub.h).max() + np.abs(gen).max()
+    np.testing.assert_allclose(res[6:], 0.0, atol=1e-12 * scale)
+    base = layout.rows[0]
+    assert base.A.shape == (6, cons.n)
+    np.testing.assert_allclose(cons.A[:6] @ x - cons.b[:6], res[:6], atol=1e-12 * scale)
+
+
+def test_actuated_rows_are_read_from_the_selection(icub: Robot) -> None:
+    np.testing.assert_array_equal(actuated_rows(icub.S, icub.na, icub.nv), np.arange(6, icub.nv))
+    S = np.zeros((2, 4))
+    S[0, 1] = S[1, 1] = 1.0
+    with pytest.raises(CompileError, match="must select distinct velocity rows"):
+        actuated_rows(S, 2, 4)
