@@ -1,4 +1,5 @@
-"""Benchmark of one control step of the LQP controller (issue 3, item 8).
+"""Benchmark of one control step of the LQP controller (the speed notes of
+:mod:`lqpscen.qp.controller`).
 
 iCub stands on its two soles (8 contact points, 4-facet cones) with a CoM task
 (swaying 2 cm sideways), a posture task, a chest orientation task and a left-hand
@@ -136,10 +137,17 @@ def sample_indices(total: int, sample: int) -> set[int]:
 def run(mode: str, steps: int, dt: float, backend: str, sample: int) -> dict[str, Any]:
     robot = Robot.icub()
     scene = Scene(robot)
+    # every setting the figures depend on, explicit: they must not move with the defaults
     settings = ControllerSettings(
         mode=mode,  # type: ignore[arg-type]
         dt=dt,
         horizon=0.15,
+        joint_limits=True,
+        velocity_limits=True,
+        torque_limits=True,
+        torque_regularisation=1e-4,
+        force_regularisation=1e-5,
+        acceleration_regularisation=1e-6,
         solver=SolverSettings(backend=backend),  # type: ignore[arg-type]
     )
     ctrl = Controller(robot, scene.contacts, settings=settings)
