@@ -25,7 +25,8 @@ Life cycle, for one term and the per-step input it is given (a
    declarations for equal structures.
 2. :meth:`~ConstraintTerm.constants` — once per layout: the parts of its rows
    that do not change from step to step (a cone matrix, torque bounds).
-3. :meth:`~ConstraintTerm.fill` — every step: its rows at the current state,
+3. :meth:`~ConstraintTerm.fill` — every step (unless the term does not
+   override it: rows that are all constants): its rows at the current state,
    written into :class:`TermRows`, views of one preallocated per-layout buffer
    (so a step makes few, large numpy calls and no per-row Python work). The
    views are the same arrays at every step of a layout: a term writes, each
@@ -170,9 +171,11 @@ class ConstraintTerm(ABC, Generic[S]):
         layout (called once, when the layout is built). Default: none."""
         return None
 
-    @abstractmethod
     def fill(self, step: Step, rows: TermRows, state: S | None) -> None:
-        """Write this step's rows (see :class:`TermRows` and :class:`Step`)."""
+        """Write this step's rows (see :class:`TermRows` and :class:`Step`). Called
+        only for terms that declared something and override it; the default, for
+        terms whose rows are all constant, writes nothing."""
+        return None
 
     def force_weight(self, state: S | None) -> float:
         """``w_i`` of the regularisation ``αf w_i ‖f_i‖²`` of its force variables."""

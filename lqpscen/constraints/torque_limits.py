@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from lqpscen.constraints.base import ConstraintTerm, Declaration, Step, TermRows, Workspace
+from lqpscen.constraints.base import ConstraintTerm, Declaration, TermRows, Workspace
 from lqpscen.constraints.dynamics import TorqueMap
 
 FloatArray = NDArray[np.float64]
@@ -73,6 +73,3 @@ class TorqueLimitTerm(ConstraintTerm[None]):
         tau_max = self.bounds.tau_max
         np.maximum(workspace.torque_lower, -tau_max, out=workspace.torque_lower)
         np.minimum(workspace.torque_upper, tau_max, out=workspace.torque_upper)
-
-    def fill(self, step: Step, rows: TermRows, state: None = None) -> None:
-        return None

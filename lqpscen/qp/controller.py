@@ -47,7 +47,6 @@ from lqpscen.constraints.dynamics import (
     DynamicsTerm,
     EquationOfMotion,
     actuated_rows,
-    row_index,
 )
 from lqpscen.constraints.joint_limits import (
     JointLimitTerm,
@@ -157,7 +156,7 @@ class Controller:
             for t in self._terms
         )
         self._actuated = dynamics.actuated
-        self._unactuated = row_index(self.eom.unactuated)
+        self._unactuated = dynamics.unactuated
         self._solvers: dict[str, Solver] = {}
         self._layout: Layout | None = None
 

@@ -162,8 +162,13 @@ class Layout:
         self.rows = tuple(views(self._h_l[nb:], self._h_u[nb:]))
         self._x_template = np.empty((2, n))
         self._x_template[0], self._x_template[1] = -np.inf, np.inf
-        # the terms to fill each step: those that contribute, the readers of Φ last
-        active = [i for i, d in enumerate(declarations) if d != NOTHING]
+        # the terms to fill each step: those that contribute and have rows that vary
+        # (they override fill), the readers of Φ last
+        active = [
+            i
+            for i, (t, d) in enumerate(zip(terms, declarations, strict=True))
+            if d != NOTHING and type(t).fill is not ConstraintTerm.fill
+        ]
         self._order = tuple(
             [i for i in active if not terms[i].needs_force_map]
             + [i for i in active if terms[i].needs_force_map]

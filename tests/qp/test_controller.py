@@ -65,9 +65,6 @@ class NormalForceCap(ConstraintTerm[None]):
             rows.G[0, cols.start + 2 : cols.stop : 3] = 1.0
         rows.upper[0] = self.f_max
 
-    def fill(self, step: Step, rows: TermRows, state: None = None) -> None:
-        return None
-
 
 class Wall(ConstraintTerm[None]):
     """A hand resting on a wall: the hand point does not accelerate,
