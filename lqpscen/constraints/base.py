@@ -164,7 +164,8 @@ class ConstraintTerm(ABC, Generic[S]):
 
     @abstractmethod
     def declare(self, state: S | None) -> Declaration:
-        """What the term contributes with this input (None: its initial state)."""
+        """What the term contributes with this input (None: its initial state): a
+        function of the input alone (a term without one is declared once)."""
 
     def constants(self, workspace: Workspace, rows: TermRows) -> None:
         """Write the parts of the rows that are the same at every step of this

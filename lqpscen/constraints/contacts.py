@@ -186,19 +186,15 @@ class PointContact:
         self._cone: FloatArray | None = None
         # W = W0 + L·vec(r): the wrench map is affine in the world offsets r (k×3);
         # precomputing W0 and L turns its per-step construction into one product.
-        self._W0 = np.zeros((6, 3 * k))
-        self._W0[:3] = np.tile(np.eye(3), k)
+        #: the constant part of the wrench map (6×3k)
+        self.W0 = np.zeros((6, 3 * k))
+        self.W0[:3] = np.tile(np.eye(3), k)
         L = np.zeros((6, 3 * k, k, 3))
         for i in range(k):
             # rows 3..5, columns 3i..3i+2 hold [rᵢ]×: entry (a, b) = −ε_abc rᵢ_c
             L[3:, 3 * i : 3 * i + 3, i, :] = -_EPS
-        self._L = L.reshape(6 * 3 * k, 3 * k)
-
-        # the same map with the constant folded in, W = L_aug · (vec(r), 1), so that
-        # fill() builds it with one product into a preallocated buffer
-        self._L_aug = np.hstack((self._L, self._W0.reshape(-1, 1)))
-        self._r_aug = np.ones(3 * k + 1)
-        self._W = np.empty((6, 3 * k))
+        #: its linear part: vec(W − W0) = L · vec(r), (6·3k × 3k)
+        self.L = L.reshape(6 * 3 * k, 3 * k)
 
     @property
     def n_forces(self) -> int:
@@ -214,7 +210,7 @@ class PointContact:
 
     def wrench_map(self, r: FloatArray) -> FloatArray:
         """``W = [I … I; [r₁]× … [r_k]×]`` (6×3k) for world offsets ``r`` (k×3)."""
-        return self._W0 + (self._L @ r.ravel()).reshape(6, -1)
+        return self.W0 + (self.L @ r.ravel()).reshape(6, -1)
 
     def rows(self, robot: FrameKinematics) -> ContactRows:
         """Acceleration rows, force map, cone and world points at the robot's current state."""
@@ -236,35 +232,6 @@ class PointContact:
             drift = (a6[:3] + np.cross(a6[3:], r) + np.cross(w, np.cross(w, r))).reshape(-1)
         return ContactRows(J, drift, force_map, self.cone(), r + pose.translation)  # type: ignore[attr-defined]
 
-    def fill(
-        self,
-        robot: FrameKinematics,
-        J_out: FloatArray,
-        drift_out: FloatArray,
-        force_map_out: FloatArray,
-    ) -> FloatArray:
-        """:meth:`rows` written into the caller's buffers (the controller's hot path):
-        ``J_out`` (m×nv) ← J, ``drift_out`` (m,) ← −drift (the right-hand side of
-        ``J v̇ = −drift``), ``force_map_out`` (nv×3k) ← force_map. Returns the
-        world points (k×3); the cone is :meth:`cone`. Same values as :meth:`rows`."""
-        s = self.spec
-        if not self.frame_rows:
-            rows = self.rows(robot)
-            J_out[...] = rows.J
-            np.negative(rows.drift, out=drift_out)
-            force_map_out[...] = rows.force_map
-            return rows.points
-        pose = robot.frame_pose(s.frame)
-        J6 = robot.frame_jacobian(s.frame)
-        k = s.n_points
-        r = self._r_aug[: 3 * k].reshape(k, 3)
-        np.matmul(s.points, pose.rotation.T, out=r)  # type: ignore[attr-defined]
-        np.matmul(self._L_aug, self._r_aug, out=self._W.reshape(-1))
-        np.matmul(J6.T, self._W, out=force_map_out)
-        J_out[...] = J6
-        np.negative(robot.frame_drift(s.frame), out=drift_out)
-        return r + pose.translation  # type: ignore[attr-defined,no-any-return]
-
 
 class ContactTerm(ConstraintTerm[ContactState]):
     """Eqs. 5–6 for one :class:`ContactSpec` as a constraint term (see the
@@ -284,13 +251,20 @@ class ContactTerm(ConstraintTerm[ContactState]):
             block=f"f/{spec.name}",
         )
         self._points = np.zeros((spec.n_points, 3))
+        # the wrench map with its constant folded in, W = L_aug · (vec(r), 1), so that
+        # fill() builds it with one product into a preallocated buffer
+        k = spec.n_points
+        self._L_aug = np.hstack((self.model.L, self.model.W0.reshape(-1, 1)))
+        self._r_aug = np.ones(3 * k + 1)
+        self._W = np.empty((6, 3 * k))
 
     def is_active(self, state: ContactState | None) -> bool:
         """Whether the contact carries force with this input (None: ``spec.active``)."""
         return bool(self.spec.active if state is None else state.active)
 
     def declare(self, state: ContactState | None) -> Declaration:
-        return self._declaration if self.is_active(state) else NOTHING
+        active = self.spec.active if state is None else state.active
+        return self._declaration if active else NOTHING
 
     def constants(self, workspace: Workspace, rows: TermRows) -> None:
         # C f ≤ 0 per point (eq. 6): the cone depends on μ, N and n only
@@ -298,8 +272,29 @@ class ContactTerm(ConstraintTerm[ContactState]):
         rows.upper[...] = 0.0
 
     def fill(self, step: Step, rows: TermRows, state: ContactState | None) -> None:
-        nv = step.workspace.nv
-        self._points = self.model.fill(step.robot, rows.A[:, :nv], rows.b, rows.force_map)
+        """:meth:`PointContact.rows` written into the layout (the controller's hot
+        path): the v̇ columns of ``rows.A`` ← J, ``rows.b`` ← −drift (the right-hand
+        side of ``J v̇ = −drift``), ``rows.force_map`` ← ``J_frameᵀ W``; the world
+        points are kept for :meth:`read`. The same values as :meth:`PointContact.rows`."""
+        robot, s = step.robot, self.spec
+        J_out = rows.A[:, : step.workspace.nv]
+        if not self.model.frame_rows:
+            ref = self.model.rows(robot)
+            J_out[...] = ref.J
+            np.negative(ref.drift, out=rows.b)
+            rows.force_map[...] = ref.force_map
+            self._points = ref.points
+            return
+        pose = robot.frame_pose(s.frame)
+        J6 = robot.frame_jacobian(s.frame)
+        k = s.n_points
+        r = self._r_aug[: 3 * k].reshape(k, 3)
+        np.matmul(s.points, pose.rotation.T, out=r)
+        np.matmul(self._L_aug, self._r_aug, out=self._W.reshape(-1))
+        np.matmul(J6.T, self._W, out=rows.force_map)
+        J_out[...] = J6
+        np.negative(robot.frame_drift(s.frame), out=rows.b)
+        self._points = r + pose.translation
 
     def force_weight(self, state: ContactState | None) -> float:
         if state is None:

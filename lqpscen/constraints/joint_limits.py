@@ -252,5 +252,9 @@ class JointLimitTerm(ConstraintTerm[None]):
 
     def fill(self, step: Step, rows: TermRows, state: None = None) -> None:
         robot = step.robot
-        jb = self.bounds(robot.joint_positions(step.state), robot.joint_velocities(step.state))
+        q, v = robot.joint_positions(step.state), robot.joint_velocities(step.state)
+        if self.position is not None:  # self.bounds, without the call on the hot path
+            jb = self.position.bounds(q, v, self.velocity)
+        else:
+            jb = combine(None, self.velocity.bounds(v), len(v))  # type: ignore[union-attr]
         tighten(step.lower, step.upper, step.workspace.actuated, jb.lo, jb.hi)

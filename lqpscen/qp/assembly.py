@@ -14,6 +14,7 @@ constant ``ατ‖t₀‖²``; a task level adds ``2 JᵀWJ`` and ``2 JᵀW d`` 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple, Protocol
 
@@ -27,6 +28,8 @@ from lqpscen.solve import QP, Solver
 
 FloatArray = NDArray[np.float64]
 Weight = float | FloatArray
+_SCALAR = (float, int)
+_INF = math.inf
 
 
 class TermLike(Protocol):
@@ -104,10 +107,16 @@ def stack_tasks(
     if J.ndim != 2 or J.shape[1] != nv:
         raise CompileError(f"task Jacobians have {J.shape[-1]} columns, the robot has nv = {nv}")
     weights = [wt for _, wt in terms]
-    if all(isinstance(wt, float | int) for wt in weights):
-        # scalar weights (the usual case): checked in Python, one repeat builds the rows
-        if not all(0.0 <= wt < np.inf for wt in weights):  # also refuses NaN
+    # scalar weights (the usual case): checked in Python, one repeat builds the rows
+    # (plain loops: this runs for every level of every step)
+    scalar = True
+    for wt in weights:
+        if not isinstance(wt, _SCALAR):
+            scalar = False
+            break
+        if not 0.0 <= wt < _INF:  # also refuses NaN
             raise CompileError(f"task weights must be finite and ≥ 0, got {weights}")
+    if scalar:
         sizes = [len(t.drift) for t, _ in terms]
         return J, d, np.repeat(np.array(weights, dtype=float), sizes)
     w = np.concatenate(

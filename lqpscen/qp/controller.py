@@ -40,7 +40,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from lqpscen.constraints.base import ConstraintTerm, Declaration
+from lqpscen.constraints.base import NOTHING, ConstraintTerm, Declaration
 from lqpscen.constraints.closure import ClosureSpec, ClosureState, ClosureTerm
 from lqpscen.constraints.contacts import ContactSpec, ContactState, ContactTerm
 from lqpscen.constraints.dynamics import (
@@ -150,11 +150,21 @@ class Controller:
         self.closures: Mapping[str, ClosureSpec] = MappingProxyType(
             {t.name: t.spec for t in self._terms if isinstance(t, ClosureTerm)}
         )
-        #: per term, where its per-step input comes from: 1 contacts, 2 closures, 0 none
-        self._routes = tuple(
-            (1 if t.group == "contact" else 2 if t.group == "closure" else 0, t.name)
-            for t in self._terms
-        )
+        #: per-step input slots: name → index of its term, for contacts and closures
+        self._slots: dict[str, dict[str, int]] = {"contact": {}, "closure": {}}
+        for i, term in enumerate(self._terms):
+            if term.group:
+                self._slots[term.group][term.name] = i
+        self._no_inputs: tuple[object, ...] = (None,) * len(self._terms)
+        # a declaration is a function of the input alone: terms without an input
+        # are declared once, the others at every step
+        self._declared = [NOTHING if t.group else t.declare(None) for t in self._terms]
+        self._varying = tuple(i for i, t in enumerate(self._terms) if t.group)
+        #: the terms read back into the solution every step, with their group, and
+        #: the extra terms (which may have forces of their own)
+        self._grouped = tuple((i, t.group) for i, t in enumerate(self._terms) if t.group)
+        self._extra = tuple(range(len(built), len(self._terms)))
+        self._solve_levels = solve_weighted if s.mode == "weighted" else solve_cascade
         self._actuated = dynamics.actuated
         self._unactuated = dynamics.unactuated
         self._solvers: dict[str, Solver] = {}
@@ -209,18 +219,27 @@ class Controller:
         t_start = time.perf_counter()
         inputs = self._inputs(contacts, closures)
         terms = self._terms
-        layout = self._layout_for(tuple([t.declare(i) for t, i in zip(terms, inputs, strict=True)]))
+        declared = self._declared.copy()
+        for i in self._varying:
+            declared[i] = terms[i].declare(inputs[i])
+        key = tuple(declared)
+        layout = self._layout
+        if layout is None or layout.key != key:
+            layout = self._new_layout(key)
         cons = layout.fill(terms, inputs, self.robot, state)
         s = self.settings
-        weights = tuple([terms[i].force_weight(inputs[i]) for i in layout.force_terms])
+        weights = []
+        for i in layout.force_terms:
+            weights.append(terms[i].force_weight(inputs[i]))
         reg = regularisation(
             cons,
             s.torque_regularisation,
             s.acceleration_regularisation,
-            layout.force_diagonal(weights, s.force_regularisation),
+            layout.force_diagonal(tuple(weights), s.force_regularisation),
         )
-        solve = solve_weighted if s.mode == "weighted" else solve_cascade
-        x, reports, qps, solve_s = solve(cons, reg, levels, names, dict(meta or {}), self._solver)
+        x, reports, qps, solve_s = self._solve_levels(
+            cons, reg, levels, names, dict(meta or {}), self._solver
+        )
         solution = self._solution(x, cons, layout, inputs, reports, qps)
         solution.assemble_ms = (time.perf_counter() - t_start - solve_s) * 1e3
         return solution
@@ -239,24 +258,29 @@ class Controller:
         self,
         contacts: Mapping[str, ContactState] | None,
         closures: Mapping[str, ClosureState] | None,
-    ) -> list[object]:
+    ) -> Sequence[object]:
         """Each term's input of this step (None: its spec's initial state)."""
-        for given, known, kind in ((contacts, self.contacts, "contact"),
-                                   (closures, self.closures, "closure")):  # fmt: skip
-            if given and not known.keys() >= given.keys():
-                name = next(n for n in given if n not in known)
-                valid = ", ".join(known) or "none"
-                raise CompileError(f"{unknown_name(kind, name, known)}; valid {kind}s: {valid}")
-        sources = (_NONE, contacts or _NONE, closures or _NONE)
-        return [sources[k].get(name) for k, name in self._routes]
+        if not contacts and not closures:
+            return self._no_inputs
+        inputs = list(self._no_inputs)
+        for given, kind in ((contacts, "contact"), (closures, "closure")):
+            if given:
+                slots = self._slots[kind]
+                for name, value in given.items():
+                    i = slots.get(name)
+                    if i is None:
+                        valid = ", ".join(slots) or "none"
+                        raise CompileError(
+                            f"{unknown_name(kind, name, slots)}; valid {kind}s: {valid}"
+                        )
+                    inputs[i] = value
+        return inputs
 
-    def _layout_for(self, declarations: tuple[Declaration, ...]) -> Layout:
-        """The layout for these declarations (rebuilt only when they change)."""
-        layout = self._layout
-        if layout is None or layout.key != declarations:
-            r = self.robot
-            layout = Layout(self._terms, declarations, r.nv, self._actuated, self._unactuated, r.na)
-            self._layout = layout
+    def _new_layout(self, declarations: tuple[Declaration, ...]) -> Layout:
+        """The layout for these declarations (built when they change)."""
+        r = self.robot
+        layout = Layout(self._terms, declarations, r.nv, self._actuated, self._unactuated, r.na)
+        self._layout = layout
         return layout
 
     def _solver(self, name: str) -> Solver:
@@ -282,19 +306,20 @@ class Controller:
         contact_points: dict[str, FloatArray] = {}
         closure_forces: dict[str, FloatArray] = {}
         forces: dict[str, FloatArray] = {}
-        for term, inp, d, rows in zip(self._terms, inputs, layout.key, layout.rows, strict=True):
-            group = term.group
-            if not group and not d.forces:
-                continue
-            reading = term.read(x[rows.columns] if d.forces else None, inp)
+        terms, columns = self._terms, layout.columns
+        for i, group in self._grouped:
+            term, cols = terms[i], columns[i]
+            reading = term.read(None if cols is None else x[cols], inputs[i])
             if group == "contact":
                 contact_forces[term.name] = reading.forces
                 if reading.points is not None:
                     contact_points[term.name] = reading.points
-            elif group == "closure":
-                closure_forces[term.name] = reading.forces
             else:
-                forces[term.name] = reading.forces
+                closure_forces[term.name] = reading.forces
+        for i in self._extra:
+            cols = columns[i]
+            if cols is not None:
+                forces[terms[i].name] = terms[i].read(x[cols], inputs[i]).forces
         return Solution(
             vdot=x[:nv].copy(),
             tau=T @ x + t0,

@@ -169,9 +169,12 @@ class Layout:
             for i, (t, d) in enumerate(zip(terms, declarations, strict=True))
             if d != NOTHING and type(t).fill is not ConstraintTerm.fill
         ]
-        self._order = tuple(
-            [i for i in active if not terms[i].needs_force_map]
-            + [i for i in active if terms[i].needs_force_map]
+        order = [i for i in active if not terms[i].needs_force_map]
+        order += [i for i in active if terms[i].needs_force_map]
+        self._fills = tuple((terms[i].fill, self.rows[i], i) for i in order)
+        #: each term's force columns in x, None for a term without force variables
+        self.columns = tuple(
+            r.columns if d.forces else None for r, d in zip(self.rows, declarations, strict=True)
         )
         #: indices of the terms with force variables, and their sizes
         self.force_terms = tuple(i for i, d in enumerate(declarations) if d.forces)
@@ -189,9 +192,8 @@ class Layout:
         ``state`` (the robot updated at it), then the buffers are copied out."""
         xb = self._x_template.copy()
         step = Step(robot, state, xb[0], xb[1], self.workspace)
-        rows = self.rows
-        for i in self._order:
-            terms[i].fill(step, rows[i], inputs[i])
+        for fill, rows, i in self._fills:
+            fill(step, rows, inputs[i])
         K = self._K.copy()
         b = self._b.copy()
         h_l = self._h_l.copy()
