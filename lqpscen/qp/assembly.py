@@ -96,19 +96,26 @@ def stack_tasks(
     """All tasks of a level as one ``(J, drift − vdot_des, w)`` with per-row weights."""
     if not terms:
         return np.zeros((0, nv)), np.zeros(0), np.zeros(0)
+    # plain loops, not comprehensions: this runs for every level of every step
     if len(terms) == 1:  # a level of one task (common in a cascade): nothing to stack
-        term = terms[0][0]
+        term, weight = terms[0]
         J = np.asarray(term.J)
         d = term.drift - term.vdot_des
+        weights, sizes = [weight], [len(term.drift)]
     else:
-        J = np.concatenate([t.J for t, _ in terms])
-        d = np.concatenate([t.drift for t, _ in terms])
-        d -= np.concatenate([t.vdot_des for t, _ in terms])
+        Js, drifts, targets, weights, sizes = [], [], [], [], []
+        for term, weight in terms:
+            Js.append(term.J)
+            drifts.append(term.drift)
+            targets.append(term.vdot_des)
+            weights.append(weight)
+            sizes.append(len(term.drift))
+        J = np.concatenate(Js)
+        d = np.concatenate(drifts)
+        d -= np.concatenate(targets)
     if J.ndim != 2 or J.shape[1] != nv:
         raise CompileError(f"task Jacobians have {J.shape[-1]} columns, the robot has nv = {nv}")
-    weights = [wt for _, wt in terms]
     # scalar weights (the usual case): checked in Python, one repeat builds the rows
-    # (plain loops: this runs for every level of every step)
     scalar = True
     for wt in weights:
         if not isinstance(wt, _SCALAR):
@@ -117,10 +124,12 @@ def stack_tasks(
         if not 0.0 <= wt < _INF:  # also refuses NaN
             raise CompileError(f"task weights must be finite and ≥ 0, got {weights}")
     if scalar:
-        sizes = [len(t.drift) for t, _ in terms]
         return J, d, np.repeat(np.array(weights, dtype=float), sizes)
     w = np.concatenate(
-        [np.broadcast_to(np.asarray(wt, dtype=float), (len(t.drift),)) for t, wt in terms]
+        [
+            np.broadcast_to(np.asarray(wt, dtype=float), (m,))
+            for wt, m in zip(weights, sizes, strict=True)
+        ]
     )
     if not w.min() >= 0.0 or not np.isfinite(w.max()):
         raise CompileError(f"task weights must be finite and ≥ 0, got {weights}")
