@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from lqpscen.constraints.closure import ClosureState
+from lqpscen.constraints.contacts import ContactState
 from lqpscen.tasks import ContactCommand, TaskTerm
 
 FloatArray = NDArray[np.float64]
@@ -54,22 +56,14 @@ class TaskStatus:
 
 
 @dataclass(frozen=True)
-class ClosureCommand:
-    """A loop closure at one step: held or not, and the hand-frame offset of the held
-    point fixed at the grasp (m)."""
-
-    active: bool
-    offset_a: FloatArray | None = None
-
-
-@dataclass(frozen=True)
 class StepCommand:
     """The program's answer for the control step at ``time`` (s).
 
     ``levels``: the QP levels, each a tuple of (task term, weight) — one level in
     weighted mode; ``level_names``: the task names of each level, in the same order;
     ``tasks``: every task's status by name, in the program's order (the trace);
-    ``contacts``: every contact's command; ``closures``: every grasp's closure;
+    ``contacts``: every contact's command; ``closures``: every grasp's closure state
+    (held or not, and the hand-frame offset of the held point fixed at the grasp);
     ``events``: the events that fired at this step, with their simulator actions."""
 
     time: float
@@ -77,8 +71,13 @@ class StepCommand:
     level_names: tuple[tuple[str, ...], ...]
     tasks: Mapping[str, TaskStatus]
     contacts: Mapping[str, ContactCommand]
-    closures: Mapping[str, ClosureCommand]
+    closures: Mapping[str, ClosureState]
     events: tuple[FiredEvent, ...] = ()
+
+    @property
+    def contact_states(self) -> dict[str, ContactState]:
+        """The contacts as the controller takes them (activation and force weight)."""
+        return {n: ContactState(c.active, c.weight) for n, c in self.contacts.items()}
 
     @property
     def sim_actions(self) -> tuple[SimAction, ...]:

@@ -114,14 +114,15 @@ def snapshot(program: Program, t: float) -> Snapshot:
             )
         )
     lines = [by_level[k] for k in sorted(by_level)] if any(command.levels) else []
-    for name, cmd in command.contacts.items():
-        controller.set_contact(name, active=cmd.active, weight=cmd.weight)
-    for name, cl in command.closures.items():
-        if cl.offset_a is not None:
-            program.closures[name].spec.offset_a = cl.offset_a
-        controller.set_closure(name, active=cl.active)
     names = [list(n) for n in command.level_names] if lines else None
-    solution = controller.solve(state, command.levels, names=names, meta={"t": t})
+    solution = controller.solve(
+        state,
+        command.levels,
+        command.contact_states,
+        command.closures,
+        names=names,
+        meta={"t": t},
+    )
     s = program.settings
     constraints = ["equation of motion (eq. 1, base rows)"]
     if s.torque_limits:

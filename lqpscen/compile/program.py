@@ -25,18 +25,13 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from lqpscen.compile.command import (
-    ClosureCommand,
-    FiredEvent,
-    StepCommand,
-    TaskStatus,
-)
+from lqpscen.compile.command import FiredEvent, StepCommand, TaskStatus
 from lqpscen.compile.events import Events
 from lqpscen.compile.points import WorldPoints
 from lqpscen.compile.schedule import ScalarSchedule
 from lqpscen.compile.setup import initial_state
 from lqpscen.compile.slots import ClosureSlot, ContactSlot, TaskSlot, closure_name
-from lqpscen.constraints.closure import ClosureSpec
+from lqpscen.constraints.closure import ClosureSpec, ClosureState
 from lqpscen.constraints.contacts import ContactSpec
 from lqpscen.errors import CompileError
 from lqpscen.model import ContactPointSet, Robot, State
@@ -290,7 +285,7 @@ class Program:
             tasks=status,
             contacts=self._contact_commands(t, driven),
             closures={
-                n: ClosureCommand(c.active, None if c.offset_a is None else c.offset_a.copy())
+                n: ClosureState(c.active, None if c.offset_a is None else c.offset_a.copy())
                 for n, c in self.closures.items()
             },
             events=events,

@@ -213,14 +213,9 @@ class ControlLoop:
 
     def _solve(self, state: State, command: StepCommand) -> Solution:
         """The controller's solution for the step's levels, contacts and closures."""
-        for name, cmd in command.contacts.items():
-            self.controller.set_contact(name, active=cmd.active, weight=cmd.weight)
-        for name, cl in command.closures.items():
-            spec = self.program.closures[name].spec
-            if cl.offset_a is not None:
-                spec.offset_a = cl.offset_a
-            self.controller.set_closure(name, active=cl.active)
-        return self.controller.solve(state, command.levels)
+        return self.controller.solve(
+            state, command.levels, command.contact_states, command.closures
+        )
 
     # ------------------------------------------------------------------ pieces
     def _execute(self, action: SimAction) -> None:
