@@ -159,3 +159,36 @@ def test_the_behaviour_recipe_works_as_written(tmp_path: Path) -> None:
         print("ok")
         """,
     )
+
+
+def test_the_constraint_recipe_works_as_written(tmp_path: Path) -> None:
+    _run(
+        tmp_path,
+        "constraint",
+        "wall",
+        """
+        from wall import Wall
+        from lqpscen.qp import Controller, ControllerSettings
+        from lqpscen.tasks import Fixed, FramePositionTask
+        p = program('''
+        [tasks.balance]
+        kind = "com"
+        axes = "xy"
+        ''')
+        robot = p.robot
+        cmd = p.command(0.0)
+        hand0 = robot.point_position("l_hand", np.zeros(3))
+        # the wall is in front of the hand (-x of it) and pushes along +x: the task pulls into it
+        into = FramePositionTask("into", robot, Fixed(hand0 - [0.1, 0.0, 0.0]), frame="l_hand", kp=50.0)
+        tasks = [pair for level in cmd.levels for pair in level] + [(into.evaluate(robot, 0.0), 1.0)]
+        ctrl = Controller(robot, p.contact_specs, p.closure_specs,
+                          settings=ControllerSettings(mode="weighted", dt=0.002), terms=[Wall("l_hand")])
+        sol = ctrl.solve(p.initial_state, [tasks], cmd.contact_states, cmd.closures)
+        f = sol.forces["wall"]
+        # the wall carries part of the robot and only ever pushes (f_x >= 0)
+        assert f.shape == (3,) and f[0] >= -1e-9 and np.abs(f).max() > 1.0, f
+        acc = robot.point_jacobian("l_hand") @ sol.vdot + robot.point_drift("l_hand")
+        assert np.abs(acc).max() < 1e-7, acc
+        print("ok")
+        """,
+    )

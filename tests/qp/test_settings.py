@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import pytest
 
-from lqpscen import spec
-from lqpscen.compile.program import Program, load_robot
+from lqpscen import api
+from lqpscen.compile.program import Program
+from lqpscen.compile.setup import load_robot
 from lqpscen.errors import CompileError
 from lqpscen.qp import ControllerSettings
 from lqpscen.solve import SolverSettings
@@ -50,7 +51,7 @@ def test_defaults_equal_the_languages() -> None:
 
 
 def test_a_scenario_without_a_controller_table_gets_the_default_settings() -> None:
-    scenario = spec.validate_text(SCENARIO, "defaults.toml")
+    scenario = api.validate_text(SCENARIO, "defaults.toml")
     program = Program(scenario, load_robot(scenario))
     assert program.settings == ControllerSettings()
 
