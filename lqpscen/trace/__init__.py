@@ -3,9 +3,12 @@
 Column names and metadata keys: :mod:`lqpscen.trace.columns`; every row is built by
 :class:`TraceRecorder` (:mod:`lqpscen.trace.recorder`); while a run goes its trace
 streams to a journal (:mod:`lqpscen.trace.journal`), from which :func:`recover_run`
-writes a killed run's trace.
+writes a killed run's trace. Every run's torque continuity (``summary.json``'s
+``continuity``) is measured on its trace by :func:`continuity_of`
+(:mod:`lqpscen.trace.continuity`).
 """
 
+from lqpscen.trace.continuity import Continuity, continuity_of
 from lqpscen.trace.diff import (
     DEFAULT_TOLERANCES,
     DiffReport,
@@ -27,6 +30,7 @@ __all__ = [
     "DEFAULT_TOLERANCES",
     "JOURNAL_FILE",
     "TRACE_FILE",
+    "Continuity",
     "DiffReport",
     "GoldenResult",
     "Recovery",
@@ -39,6 +43,7 @@ __all__ = [
     "check_golden",
     "collect_provenance",
     "compare",
+    "continuity_of",
     "export_csv",
     "load_tolerances",
     "read_journal",

@@ -1,0 +1,376 @@
+"""Torque continuity of a run, from its trace: the figures of ``summary.json``'s ``continuity``.
+
+The paper's claim (§4.3, §5.2) is that sliding task weights keep the torques
+continuous, so that they jump only where the physics changes: when the box is lifted
+and put down, or a foot lands or leaves. These figures measure it on any trace, with
+``k`` a row (one control step, period ``dt``), ``τ_j`` the commanded torque
+(``tau/<joint>``, N·m) and ``v_j`` the joint velocity (``v/<joint>``, rad/s):
+
+**Torque step** at row ``k ≥ 1`` on joint ``j``: ``|τ_j(t_k) − τ_j(t_{k−1})|`` (N·m per
+control step), dated ``t_k`` (the step whose torque jumped).
+
+**Velocity reversal** at row ``1 ≤ k ≤ n − 2`` on joint ``j``: with
+``d₁ = v_j(t_k) − v_j(t_{k−1})`` and ``d₂ = v_j(t_{k+1}) − v_j(t_k)``, a one-sample spike
+when ``d₁`` and ``d₂`` have opposite signs (``d₁·d₂ < 0``); its size is
+``min(|d₁|, |d₂|)`` (rad/s), dated ``t_k``, and 0 when the signs do not oppose. The
+smaller magnitude is what makes it a spike: a velocity that jumps and stays (after a
+torque step) has one large and one small difference, and a smooth extremum has two
+tiny ones (``≈ |v̈|·dt²``), so neither counts; a sample that goes out and comes back
+by ``s`` has size ``≈ s``.
+
+**At an event** means within :data:`EVENT_WINDOW_STEPS` rows (± 2 control steps) of an
+*instant* where the physics changes: a row where a contact switches (its
+``contact/<name>/active`` column changes value), or the row of a fired event (the
+trace's ``lqpscen.events``) with a grasp or a release action (a ``release … (not
+held)``, which lets go of nothing, is not one). Every other row is **elsewhere**.
+
+Per figure and region: the largest value, its time and joint (the first in time, then
+in column order, on a tie), and how many rows have some joint beyond the goal; the
+goals (:data:`TORQUE_STEP_GOAL`, :data:`VELOCITY_REVERSAL_GOAL`) are for elsewhere —
+at an event the torques may jump (§5.2), the count there is for information. A
+difference with a NaN sample (a torque the trace does not have) is left out and
+counted as ``undefined``; a trace of one row has no torque step, one of fewer than
+three rows no reversal, and a region without rows has no largest value (``None``).
+
+Everything is vectorised over the ``(rows, joints)`` arrays: a few milliseconds for an
+8.5 s walk at 1 kHz (``tools/continuity.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lqpscen.trace.columns import joints_of, names_with
+from lqpscen.trace.reader import Trace
+
+FloatArray = NDArray[np.float64]
+
+#: Goal for the largest torque step elsewhere (N·m per control step).
+TORQUE_STEP_GOAL = 1.0
+
+#: Goal for the largest velocity reversal elsewhere (rad/s).
+VELOCITY_REVERSAL_GOAL = 0.05
+
+#: Half-width of the window around an instant, in control steps (rows).
+EVENT_WINDOW_STEPS = 2
+
+
+@dataclass(frozen=True)
+class Peak:
+    """The largest value of a figure over a region: ``value`` (None: the region has no
+    row), its ``time`` (s) and ``joint``, and ``over_goal``, the rows where some joint
+    exceeds the goal."""
+
+    value: float | None
+    time: float | None
+    joint: str | None
+    over_goal: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "max": self.value,
+            "time": self.time,
+            "joint": self.joint,
+            "over_goal": self.over_goal,
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Peak:
+        return cls(d.get("max"), d.get("time"), d.get("joint"), int(d.get("over_goal", 0)))
+
+
+@dataclass(frozen=True)
+class Figure:
+    """One figure (torque step or velocity reversal) split at the instants: ``goal``,
+    ``unit``, the peaks ``elsewhere`` and ``at_events``, and the ``undefined``
+    (row, joint) differences left out for a NaN sample."""
+
+    goal: float
+    unit: str
+    elsewhere: Peak
+    at_events: Peak
+    undefined: int
+
+    @property
+    def meets_goal(self) -> bool:
+        v = self.elsewhere.value
+        return v is None or v <= self.goal
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "goal": self.goal,
+            "unit": self.unit,
+            "meets_goal": self.meets_goal,
+            "elsewhere": self.elsewhere.to_dict(),
+            "at_events": self.at_events.to_dict(),
+            "undefined": self.undefined,
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Figure:
+        return cls(
+            float(d["goal"]),
+            str(d["unit"]),
+            Peak.from_dict(d["elsewhere"]),
+            Peak.from_dict(d["at_events"]),
+            int(d.get("undefined", 0)),
+        )
+
+
+@dataclass(frozen=True)
+class Instant:
+    """A row where the physics changes: its ``time`` (s), ``row`` and ``what``."""
+
+    time: float
+    row: int
+    what: str
+
+
+@dataclass(frozen=True)
+class Continuity:
+    """The figures of one trace (module docstring); :meth:`to_dict` is ``summary.json``'s
+    ``continuity``."""
+
+    torque_step: Figure
+    velocity_reversal: Figure
+    instants: tuple[Instant, ...]
+    rows: int
+    window_steps: int = EVENT_WINDOW_STEPS
+
+    @property
+    def meets_goal(self) -> bool:
+        """Both figures within their goals elsewhere."""
+        return self.torque_step.meets_goal and self.velocity_reversal.meets_goal
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "meets_goal": self.meets_goal,
+            "rows": self.rows,
+            "window_steps": self.window_steps,
+            "instants": [{"time": i.time, "row": i.row, "what": i.what} for i in self.instants],
+            "torque_step": self.torque_step.to_dict(),
+            "velocity_reversal": self.velocity_reversal.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Continuity:
+        """Back from :meth:`to_dict` (e.g. a ``summary.json``'s ``continuity``)."""
+        return cls(
+            Figure.from_dict(d["torque_step"]),
+            Figure.from_dict(d["velocity_reversal"]),
+            tuple(
+                Instant(float(i["time"]), int(i["row"]), str(i["what"]))
+                for i in d.get("instants", [])
+            ),
+            int(d["rows"]),
+            int(d.get("window_steps", EVENT_WINDOW_STEPS)),
+        )
+
+
+# --- instants ------------------------------------------------------------------------
+
+
+def _physical_action(action: Any) -> str | None:
+    """The text of a grasp or release action, else None. Actions are the loop's texts
+    (``grasp box.left_handle with l_hand (weld, 3.0 mm apart)``, ``release box (l_hand)``);
+    a mapping ``{"grasp": …}`` / ``{"release": …}`` counts too."""
+    if isinstance(action, Mapping):
+        for key in ("grasp", "release"):
+            if key in action:
+                return key
+        return None
+    text = str(action)
+    head = text.split(" ", 1)[0]
+    if head not in ("grasp", "release") or "(not held)" in text:
+        return None
+    return text.split(" (", 1)[0]
+
+
+def _row_of(time: FloatArray, t: float) -> int:
+    """The row nearest to ``t``."""
+    i = int(np.searchsorted(time, t))
+    if i >= len(time):
+        return len(time) - 1
+    if i > 0 and t - time[i - 1] < time[i] - t:
+        return i - 1
+    return i
+
+
+def instants(trace: Trace) -> tuple[Instant, ...]:
+    """The rows where the physics changes (module docstring), in time order."""
+    time = trace.time
+    n = len(time)
+    found: dict[tuple[int, str], Instant] = {}
+    if n == 0:
+        return ()
+    for ev in trace.events:
+        try:
+            t = float(ev["time"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        if not math.isfinite(t):
+            continue
+        for action in ev.get("actions", ()) or ():
+            what = _physical_action(action)
+            if what is not None:
+                row = _row_of(time, t)
+                found.setdefault((row, what), Instant(float(time[row]), row, what))
+    for name in names_with(trace.columns, "contact", "active"):
+        active = trace.array(f"contact/{name}/active")
+        before, after = active[:-1], active[1:]
+        with np.errstate(invalid="ignore"):
+            switched = (before != after) & ~np.isnan(before) & ~np.isnan(after)
+        for k in np.flatnonzero(switched) + 1:
+            what = f"contact {name} {'on' if after[k - 1] > 0.5 else 'off'}"
+            found.setdefault((int(k), what), Instant(float(time[k]), int(k), what))
+    return tuple(sorted(found.values(), key=lambda i: (i.row, i.what)))
+
+
+def near_instants(
+    n: int, rows: Sequence[int], window: int = EVENT_WINDOW_STEPS
+) -> NDArray[np.bool_]:
+    """``(n,)`` mask of the rows within ``window`` rows of one of ``rows``."""
+    mask = np.zeros(n, dtype=bool)
+    if n == 0 or not rows:
+        return mask
+    # +1 at the start of each window, −1 past its end: the running sum is > 0 inside one
+    edges = np.zeros(n + 1, dtype=np.int64)
+    r = np.asarray(rows, dtype=np.int64)
+    np.add.at(edges, np.clip(r - window, 0, n), 1)
+    np.add.at(edges, np.clip(r + window + 1, 0, n), -1)
+    return np.cumsum(edges[:n]) > 0
+
+
+# --- the figures ---------------------------------------------------------------------
+
+
+def _stack(trace: Trace, kind: str) -> tuple[list[str], FloatArray]:
+    joints = joints_of(trace.columns, kind)
+    if not joints:
+        return [], np.zeros((len(trace), 0))
+    return joints, np.stack([trace.array(f"{kind}/{j}") for j in joints], axis=1)
+
+
+def _peaks(
+    values: FloatArray,
+    rows: NDArray[np.intp],
+    at_event: NDArray[np.bool_],
+    time: FloatArray,
+    joints: Sequence[str],
+    goal: float,
+) -> tuple[Peak, Peak]:
+    """Peaks elsewhere and at events of ``values`` (m, joints), NaN left out, whose i-th
+    line belongs to row ``rows[i]``; ``at_event`` is the rows' mask."""
+    filled = np.where(np.isnan(values), -np.inf, values)
+    per_row = filled.max(axis=1, initial=-np.inf)
+    out = []
+    for region in (~at_event[rows], at_event[rows]):
+        if not region.any():
+            out.append(Peak(None, None, None, 0))
+            continue
+        sub = np.where(region[:, None], filled, -np.inf)
+        flat = int(np.argmax(sub))  # first in time, then in column order, on a tie
+        i, j = divmod(flat, sub.shape[1])
+        best = float(sub[i, j])
+        over = int(np.count_nonzero(region & (per_row > goal)))
+        if not math.isfinite(best):  # every difference of the region is undefined
+            out.append(Peak(None, None, None, over))
+            continue
+        out.append(Peak(best, float(time[rows[i]]), joints[j], over))
+    return out[0], out[1]
+
+
+def torque_steps(tau: FloatArray) -> FloatArray:
+    """``(n − 1, joints)``: ``|τ(t_k) − τ(t_{k−1})|`` for rows k = 1 … n − 1 (NaN kept)."""
+    return np.abs(np.diff(tau, axis=0))
+
+
+def velocity_reversals(v: FloatArray) -> FloatArray:
+    """``(n − 2, joints)``: the reversal size at rows k = 1 … n − 2 (module docstring),
+    0 where the two differences do not have opposite signs, NaN where one is NaN."""
+    d = np.diff(v, axis=0)
+    d1, d2 = d[:-1], d[1:]
+    with np.errstate(invalid="ignore"):
+        size = np.where(d1 * d2 < 0, np.minimum(np.abs(d1), np.abs(d2)), 0.0)
+    return np.where(np.isnan(d1) | np.isnan(d2), np.nan, size)
+
+
+def continuity_of(trace: Trace, window: int = EVENT_WINDOW_STEPS) -> Continuity:
+    """The continuity figures of ``trace`` (definitions in the module docstring)."""
+    time = trace.time
+    n = len(time)
+    found = instants(trace)
+    at_event = near_instants(n, [i.row for i in found], window)
+
+    tau_joints, tau = _stack(trace, "tau")
+    steps = torque_steps(tau) if n >= 2 else np.zeros((0, len(tau_joints)))
+    step_rows = np.arange(1, 1 + len(steps), dtype=np.intp)
+    torque = Figure(
+        TORQUE_STEP_GOAL,
+        "N·m",
+        *_peaks(steps, step_rows, at_event, time, tau_joints, TORQUE_STEP_GOAL),
+        undefined=int(np.count_nonzero(np.isnan(steps))),
+    )
+
+    v_joints, v = _stack(trace, "v")
+    spikes = velocity_reversals(v) if n >= 3 else np.zeros((0, len(v_joints)))
+    spike_rows = np.arange(1, 1 + len(spikes), dtype=np.intp)
+    reversal = Figure(
+        VELOCITY_REVERSAL_GOAL,
+        "rad/s",
+        *_peaks(spikes, spike_rows, at_event, time, v_joints, VELOCITY_REVERSAL_GOAL),
+        undefined=int(np.count_nonzero(np.isnan(spikes))),
+    )
+    return Continuity(torque, reversal, found, n, window)
+
+
+# --- text ----------------------------------------------------------------------------
+
+
+def _fmt_value(x: float | None, unit: str) -> str:
+    if x is None:
+        return "-"
+    return f"{x:.3g} {unit}"
+
+
+def describe_peak(peak: Peak, unit: str) -> str:
+    """``0.42 N·m at 3.2100 s (l_knee)``, or ``-`` without a value."""
+    if peak.value is None:
+        return "-"
+    return f"{_fmt_value(peak.value, unit)} at {peak.time:.4f} s ({peak.joint})"
+
+
+def figure_lines(c: Continuity) -> list[tuple[str, str]]:
+    """(label, text) rows of one run's figures, in the order :func:`side_by_side` prints."""
+    ts, vr = c.torque_step, c.velocity_reversal
+    return [
+        ("torque step, elsewhere", describe_peak(ts.elsewhere, ts.unit)),
+        (f"  steps > {ts.goal:g} {ts.unit}", str(ts.elsewhere.over_goal)),
+        ("torque step, at events", describe_peak(ts.at_events, ts.unit)),
+        ("reversal, elsewhere", describe_peak(vr.elsewhere, vr.unit)),
+        (f"  reversals > {vr.goal:g} {vr.unit}", str(vr.elsewhere.over_goal)),
+        ("reversal, at events", describe_peak(vr.at_events, vr.unit)),
+        (f"instants (±{c.window_steps} steps)", str(len(c.instants))),
+        ("meets goal", "yes" if c.meets_goal else "NO"),
+    ]
+
+
+def side_by_side(runs: Sequence[tuple[str, Continuity]]) -> str:
+    """The figures of several runs as a plain-text table, one column per run."""
+    if not runs:
+        return ""
+    cols = [figure_lines(c) for _, c in runs]
+    labels = [label for label, _ in cols[0]]
+    header = ["continuity", *[name for name, _ in runs]]
+    table = [header] + [[labels[i], *[col[i][1] for col in cols]] for i in range(len(labels))]
+    widths = [max(len(r[j]) for r in table) for j in range(len(header))]
+    lines = [
+        "  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in table
+    ]
+    return "\n".join(lines)
