@@ -39,6 +39,7 @@ def killed_summary(recovery: Recovery) -> dict[str, Any]:
     import numpy as np
 
     from lqpscen.control.result import Failure, RunResult
+    from lqpscen.trace.continuity import continuity_of
     from lqpscen.trace.journal import JOURNAL_FILE
 
     trace = recovery.trace
@@ -71,6 +72,7 @@ def killed_summary(recovery: Recovery) -> dict[str, Any]:
         steps=steps,
         step_ms=step_ms,
         solve_ms=solve_ms,
+        continuity=continuity_of(trace).to_dict(),
     )
     summary = result.summary()
     summary["events"] = [dict(e) for e in trace.events]

@@ -80,6 +80,9 @@ class RunResult:
     #: what became of the optional outputs (plots, recording): "written", "skipped: …",
     #: "failed: …" — set once they are written
     outputs: dict[str, str] = field(default_factory=dict)
+    #: the trace's torque-continuity figures (:mod:`lqpscen.trace.continuity`), set once
+    #: the trace is written; None without a trace
+    continuity: dict[str, Any] | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -111,6 +114,7 @@ class RunResult:
                 {"time": e.time, "event": e.name, "actions": list(e.actions)} for e in self.events
             ],
             "outputs": dict(self.outputs),
+            "continuity": self.continuity,
         }
 
 

@@ -201,6 +201,7 @@ def write_run_directory(
 ) -> RunOutput:
     """Write trace, summary, plots and recording (see the module docstring for the order
     and what a signal or a failing recording does); ``stop`` the run's stop request."""
+    from lqpscen.trace.continuity import continuity_of
     from lqpscen.trace.reader import Trace
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -226,8 +227,9 @@ def write_run_directory(
             return RunOutput(result, out_dir, trace_path, summary_path, None, [], result.outputs)
         if result.traceback is not None:
             write_text_atomically(out_dir / "traceback.txt", result.traceback)
-        write_summary(result, summary_path)
         trace = Trace.load(trace_path)
+        result.continuity = continuity_of(trace).to_dict()
+        write_summary(result, summary_path)
         empty = len(trace.time) == 0
         for name, wanted in (("plots", plots), ("recording", recording)):
             if not wanted:
