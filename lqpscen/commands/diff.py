@@ -5,6 +5,10 @@ incompatible traces (the message on stderr says exactly what differs), a trace
 that is missing, corrupt or truncated, or a bad tolerance file or option. So 1
 always means "the motion changed", which is what CI scripts test for.
 Definitions: :mod:`lqpscen.trace.diff`.
+
+Both runs' torque-continuity figures (:mod:`lqpscen.trace.continuity`) are printed
+side by side after the tables (``--json``: under ``continuity``, ``a`` and ``b``); they
+are for reading and never change the exit code.
 """
 
 from __future__ import annotations
@@ -97,6 +101,7 @@ def diff_command(
     from rich.console import Console
 
     from lqpscen.errors import TraceError
+    from lqpscen.trace.continuity import continuity_of, side_by_side
     from lqpscen.trace.diff import DEFAULT_TOLERANCES, compare, load_tolerances
     from lqpscen.trace.reader import Trace
     from lqpscen.trace.render import print_report
@@ -117,9 +122,15 @@ def diff_command(
         from lqpscen.viz.recording import write_diff_recording
 
         write_diff_recording(ta, tb, report, recording)
+    # each run's own torque continuity, for reading only: it never changes the exit code
+    ca, cb = continuity_of(ta), continuity_of(tb)
     if as_json:
-        print(json.dumps(report.to_dict(), indent=2))
+        out = report.to_dict()
+        out["continuity"] = {"a": ca.to_dict(), "b": cb.to_dict()}
+        print(json.dumps(out, indent=2))
     else:
         # 80 columns (rich's default off a terminal) truncate channel names.
-        print_report(report, Console() if sys.stdout.isatty() else Console(width=120), top)
+        console = Console() if sys.stdout.isatty() else Console(width=120)
+        table = side_by_side([("A", ca), ("B", cb)]).splitlines()
+        print_report(report, console, top, extra=table)
     return 0 if report.within else 1

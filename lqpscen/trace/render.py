@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import math
+from collections.abc import Sequence
 
 from rich.console import Console
 from rich.table import Table
@@ -93,10 +94,14 @@ def verdict(report: DiffReport) -> str:
     )
 
 
-def print_report(report: DiffReport, console: Console, top: int = 20) -> None:
+def print_report(
+    report: DiffReport, console: Console, top: int = 20, extra: Sequence[str] = ()
+) -> None:
+    """The tables, provenance and events, then the ``extra`` lines (plain text), then
+    the verdict."""
     console.print(channel_table(report, top))
     console.print(group_table(report))
-    for line in provenance_lines(report) + event_lines(report):
+    for line in [*provenance_lines(report), *event_lines(report), *extra]:
         console.print(line, highlight=False, markup=False)
     console.print(verdict(report), highlight=False, markup=False)
 
