@@ -32,8 +32,8 @@ difference with a NaN sample (a torque the trace does not have) is left out and
 counted as ``undefined``; a trace of one row has no torque step, one of fewer than
 three rows no reversal, and a region without rows has no largest value (``None``).
 
-Everything is vectorised over the ``(rows, joints)`` arrays: a few milliseconds for an
-8.5 s walk at 1 kHz (``tools/continuity.py``).
+Everything is vectorised over the ``(rows, joints)`` arrays, so measuring every run costs
+milliseconds once its trace is loaded (``tools/continuity.py --json`` reports it).
 """
 
 from __future__ import annotations
@@ -265,13 +265,13 @@ def _peaks(
     joints: Sequence[str],
     goal: float,
 ) -> tuple[Peak, Peak]:
-    """Peaks elsewhere and at events of ``values`` (m, joints), NaN left out, whose i-th
-    line belongs to row ``rows[i]``; ``at_event`` is the rows' mask."""
+    """Peaks elsewhere and at events of ``values`` (m × joints; NaN left out), whose
+    i-th line belongs to row ``rows[i]``; ``at_event`` is the mask over the trace's rows."""
     filled = np.where(np.isnan(values), -np.inf, values)
     per_row = filled.max(axis=1, initial=-np.inf)
     out = []
     for region in (~at_event[rows], at_event[rows]):
-        if not region.any():
+        if not region.any() or not values.shape[1]:
             out.append(Peak(None, None, None, 0))
             continue
         sub = np.where(region[:, None], filled, -np.inf)
