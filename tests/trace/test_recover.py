@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from lqpscen.cli import main
-from lqpscen.trace import Trace, TraceWriter
+from lqpscen.trace import Trace, TraceWriter, continuity_of
 from lqpscen.trace.journal import JOURNAL_FILE, read_journal
 from lqpscen.trace.synthetic import synthetic_writer
 
@@ -54,6 +54,7 @@ def test_recover_writes_the_trace_and_a_killed_summary(
     assert summary["steps"] == len(trace)
     assert summary["events"] == trace.events
     assert summary["recovered"] == {"journal": JOURNAL_FILE, "rows": len(trace), "dropped_bytes": 0}
+    assert summary["continuity"] == continuity_of(trace).to_dict()
     # done once: nothing more to do
     assert main(["recover", str(run)]) == 0
     assert "nothing to recover" in capsys.readouterr().out
