@@ -242,8 +242,12 @@ def write_run_directory(
                 from lqpscen.viz.plots import write_plots
 
                 involved = task_joints(loop.program)
-                plot_files = write_plots(trace, out_dir / "plots", joints=involved or None)
-                outputs[name] = "written"
+                try:
+                    plot_files = write_plots(trace, out_dir / "plots", joints=involved or None)
+                except OSError as exc:  # a full disk: the trace and the summary stand
+                    outputs[name] = f"failed: {exc}"
+                else:
+                    outputs[name] = "written"
             else:
                 rec_path, outputs[name] = write_recording_bounded(
                     trace_path, out_dir / "recording.rrd", loop.program.robot.urdf_path

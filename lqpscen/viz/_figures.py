@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -11,7 +10,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from lqpscen.trace.writer import atomic_replace_path
+from lqpscen.trace.durable import write_atomically
 
 
 def new_figure(
@@ -25,16 +24,9 @@ def new_figure(
 
 
 def save_png(fig: Figure, path: Path, dpi: int = 110) -> Path:
-    """Save ``fig`` as PNG through a temporary name and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = atomic_replace_path(path)
-    try:
-        fig.savefig(tmp, format="png", dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    """Save ``fig`` as PNG durably (:mod:`lqpscen.trace.durable`: a temporary name unique
+    to the process, fsync, rename, directory fsync)."""
+    return write_atomically(path, lambda f: fig.savefig(f, format="png", dpi=dpi))
 
 
 def mark_events(ax: Axes, events: Iterable[Mapping[str, Any]], label: bool = True) -> None:

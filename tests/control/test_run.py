@@ -474,3 +474,22 @@ def test_a_trace_that_cannot_be_written_keeps_its_journal_and_a_summary(
     assert f"lqpscen recover {out}" in summary["failure"]["message"]
     assert (out / JOURNAL_FILE).exists() and not (out / "trace.parquet").exists()
     assert "output at t=0.100 s" in capsys.readouterr().err
+
+
+def test_plots_that_cannot_be_written_end_with_exit_7_keeping_trace_and_summary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import errno
+
+    import lqpscen.viz.plots as plots
+
+    def full(*args: object, **kwargs: object) -> list[Path]:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(plots, "write_plots", full)
+    out = tmp_path / "run"
+    assert _run(SCENARIOS / "stand.toml", out, "--duration", "0.1") == 7
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok"
+    assert summary["outputs"]["plots"] == "failed: [Errno 28] No space left on device"
+    assert len(Trace.load(out).time) == summary["steps"]
