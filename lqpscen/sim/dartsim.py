@@ -18,9 +18,22 @@ consistent with it:
 - only the URDF's ``<collision>`` elements are loaded (visuals are dropped: nothing
   is rendered here, and the meshes would double the load time);
 - self-collision is off; robot–ground, robot–object, object–ground and object–object
-  collisions are on, using the URDF's ``<collision>`` geometry (the sole boxes of the
-  feet, collision meshes elsewhere), never the visual meshes. Fixed bodies (ground,
-  fixed objects) are not checked against each other.
+  collisions are on — every world object against every robot link that has collision
+  geometry — using the URDF's ``<collision>`` geometry (the sole boxes of the feet,
+  collision meshes elsewhere), never the visual meshes. Fixed bodies (ground, fixed
+  objects) are not checked against each other.
+
+Collision detection is ODE's (``SimSettings.collision_detector = "ode"``, the default):
+measured right for a sphere, a box and a cylinder against the robot's meshes and against
+each other, and the cheapest of DART's detectors (docs/simulation.md). FCL, DART's
+default, is kept as ``"fcl"`` to reproduce earlier runs: its sphere–mesh contacts have
+the wrong sign, so a sphere sinks through the robot, with up to 1000 contacts and steps
+of 3 to 270 ms instead of ODE's 0.2 to 0.4 ms; and it reports one contact point between
+a cylinder and a box, so a cylinder rocks on its rim (≈1 mm) where ODE rests it on 8
+points. DART can use one detector per world only, and dartpy cannot add contacts found
+by another, so detectors cannot be combined per pair. The two detectors' sole contacts
+differ only in where the point lies in the penetration (FCL: half way, ODE: at the
+penetrating corner; ≤ 20 µm apart).
 
 The ground is a welded box whose top face is ``z = ground_height``. Objects are one
 skeleton each: a FreeJoint body of uniform density, or a welded body when fixed.
@@ -35,14 +48,10 @@ welded to a fixed object. While grasped, collisions between the object and the
 grasping link, its parent link and the links welded to either are ignored, since the
 hand holds it at a point that may lie inside their collision meshes.
 
-Known limitation: FCL reports a single contact point between a cylinder and a box, so
-a free cylinder standing on the ground or a table rocks on its rim (≈1 mm) instead of
-resting flat; use boxes for objects that must rest stably.
-
 Determinism: one thread, the Dantzig LCP solver, no sleeping bodies, no randomness;
-:meth:`reset` restores every piece of state that influences a step (including a fresh
-collision detector once one has been used), so two runs from the same reset with the
-same torques give bit-identical states, in one process or across processes.
+:meth:`reset` restores every piece of state that influences a step (including, for FCL,
+a fresh collision detector once one has been used), so two runs from the same reset with
+the same torques give bit-identical states, in one process or across processes.
 """
 
 from __future__ import annotations
@@ -63,6 +72,7 @@ from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix, quat_to_rotv
 from lqpscen.model.state import State
 from lqpscen.sim.mapping import dart_to_pin, pin_to_dart
 from lqpscen.sim.world import (
+    COLLISION_DETECTORS,
     GROUND_NAME,
     Box,
     ContactSample,
@@ -137,7 +147,9 @@ class DartSimulator:
         self._world.setGravity(np.asarray(self._settings.gravity, dtype=np.float64))
         # One thread keeps the contact solve order, hence the results, reproducible.
         self._world.setNumSimulationThreads(1)
-        self._world.getConstraintSolver().setCollisionDetector(_collision_detector())
+        self._world.getConstraintSolver().setCollisionDetector(
+            _collision_detector(self._settings.collision_detector)
+        )
         self._detector_used = False
         # Split impulse corrects penetration in positions only: without it the correction
         # shows as a spurious ~1 mm/s velocity of bodies at rest, which the controller
@@ -361,9 +373,13 @@ class DartSimulator:
         # run; removing and re-adding the skeletons does not help): a fresh detector makes
         # a run after reset bit-identical to a run on a new simulator. It rebuilds the
         # collision meshes' bounding volumes (~0.9 s for the iCub), so it is only done
-        # when the detector has stepped since it was made.
-        if self._detector_used:
-            self._world.getConstraintSolver().setCollisionDetector(_collision_detector())
+        # when the detector has stepped since it was made. ODE's runs after a reset are
+        # bit-identical without it (docs/simulation.md), and a new ODE detector costs
+        # ~0.6 s, so it is kept.
+        if self._detector_used and self._settings.collision_detector == "fcl":
+            self._world.getConstraintSolver().setCollisionDetector(
+                _collision_detector(self._settings.collision_detector)
+            )
             self._detector_used = False
         self._labels.clear()
         self._world.getConstraintSolver().clearLastCollisionResult()
@@ -646,15 +662,25 @@ def _without_visuals(urdf: Path) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def _collision_detector() -> Any:
-    """FCL with analytic primitives (box–box gives the 4 corners of a sole) and DART's
-    contact-point computation, DART's defaults, stated so that they cannot drift."""
-    detector = dart.collision.FCLCollisionDetector()
-    detector.setPrimitiveShapeType(dart.collision.FCLCollisionDetector.PrimitiveShape.PRIMITIVE)
-    detector.setContactPointComputationMethod(
-        dart.collision.FCLCollisionDetector.ContactPointComputationMethod.DART
+def _collision_detector(kind: str) -> Any:
+    """A new collision detector of ``kind`` (one of :data:`COLLISION_DETECTORS`).
+
+    FCL is configured as DART's defaults, stated so that they cannot drift: analytic
+    primitives (box–box gives the 4 corners of a sole) and DART's contact-point
+    computation.
+    """
+    if kind == "ode":
+        return dart.collision.OdeCollisionDetector()
+    if kind == "fcl":
+        detector = dart.collision.FCLCollisionDetector()
+        detector.setPrimitiveShapeType(dart.collision.FCLCollisionDetector.PrimitiveShape.PRIMITIVE)
+        detector.setContactPointComputationMethod(
+            dart.collision.FCLCollisionDetector.ContactPointComputationMethod.DART
+        )
+        return detector
+    raise SimulationError(
+        f"unknown collision detector '{kind}' (valid: {', '.join(COLLISION_DETECTORS)})"
     )
-    return detector
 
 
 def _prune_inert_leaves(skel: Any) -> int:

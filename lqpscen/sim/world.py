@@ -139,6 +139,18 @@ class WorldObject:
         return self.mass is None
 
 
+COLLISION_DETECTORS: dict[str, str] = {
+    "ode": "ODE's colliders (DART's OdeCollisionDetector): correct for every world shape "
+    "(box, sphere, cylinder) against the robot's collision meshes and against each other; "
+    "the default",
+    "fcl": "FCL (DART's default FCLCollisionDetector, the simulator's detector before ODE): "
+    "its sole contacts reproduce earlier runs, but a sphere passes through the robot's "
+    "collision meshes",
+}
+"""The collision detectors a simulation can use, each with what it is right for
+(docs/simulation.md has the measurements behind these lines)."""
+
+
 @dataclass(frozen=True)
 class SimSettings:
     """Simulation settings.
@@ -146,6 +158,7 @@ class SimSettings:
     ``time_step`` (s) is the integration step; the control period must be a whole
     multiple of it. ``gravity`` (m/s², world). ``ground`` adds a fixed ground whose top
     surface is the plane ``z = ground_height`` (m), with Coulomb ``ground_friction``.
+    ``collision_detector`` is one of :data:`COLLISION_DETECTORS`.
     """
 
     time_step: float = 0.001
@@ -153,8 +166,14 @@ class SimSettings:
     ground_height: float = 0.0
     ground_friction: float = 1.0
     ground: bool = True
+    collision_detector: str = "ode"
 
     def __post_init__(self) -> None:
+        if self.collision_detector not in COLLISION_DETECTORS:
+            raise SimulationError(
+                f"unknown collision detector {self.collision_detector!r} "
+                f"(valid: {', '.join(COLLISION_DETECTORS)})"
+            )
         if not (np.isfinite(self.time_step) and self.time_step > 0.0):
             raise SimulationError(f"time_step must be positive, got {self.time_step!r}")
         object.__setattr__(self, "gravity", _vec(self.gravity, 3, "gravity"))

@@ -56,10 +56,12 @@ def settled(world: DartSimulator, icub_fixed: Robot) -> DartSimulator:
     return world
 
 
-@pytest.mark.parametrize(("name", "half_height"), [("crate", 0.05), ("ball", 0.08)])
+@pytest.mark.parametrize(("name", "half_height"), [("crate", 0.05), ("ball", 0.08), ("can", 0.1)])
 def test_free_objects_come_to_rest_on_the_ground(
     settled: DartSimulator, name: str, half_height: float
 ) -> None:
+    """Each rests flat where it was dropped, the cylinder too: ODE puts contact points
+    around its rim (FCL's single point made it rock, lqpscen.sim.dartsim)."""
     position, quat = settled.object_pose(name)
     # resting height within DART's contact penetration (well under a millimetre)
     assert position[2] == pytest.approx(GROUND_Z + half_height, abs=1e-3)
@@ -77,21 +79,6 @@ def test_free_objects_come_to_rest_on_the_ground(
     )
     for c in samples:
         assert c.point[2] == pytest.approx(GROUND_Z, abs=1e-3)
-
-
-def test_cylinder_stands_on_the_ground_and_carries_its_weight(settled: DartSimulator) -> None:
-    """FCL reports a single contact point between a cylinder and a box, so a standing
-    cylinder rocks on its rim by about a millimetre instead of resting flat (a known
-    limitation, documented in DartSimulator): check it stands and its weight is carried."""
-    position, quat = settled.object_pose("can")
-    assert position[2] == pytest.approx(GROUND_Z + 0.1, abs=2.5e-3)
-    assert quat_to_matrix(quat)[2, 2] > np.cos(np.radians(3.0))  # still upright
-    # averaged over 0.2 s the ground carries the weight (the rocking averages out)
-    fz = []
-    for _ in range(200):
-        settled.step(1)
-        fz.append(sum(c.force[2] for c in settled.contacts() if c.body == "can"))
-    assert np.mean(fz) == pytest.approx(MASSES["can"] * 9.81, rel=0.02)
 
 
 def test_fixed_object_does_not_move_and_carries_what_rests_on_it(settled: DartSimulator) -> None:

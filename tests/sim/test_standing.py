@@ -17,6 +17,7 @@ import pytest
 
 from lqpscen.model import Robot, State
 from lqpscen.sim import ContactSample, DartSimulator, SimSettings
+from lqpscen.sim.world import COLLISION_DETECTORS
 
 GROUND_Z = 0.05  # m, not 0, so that a wrong ground placement shows
 FRICTION = 0.7
@@ -33,17 +34,21 @@ class Standing:
     forces_z: list[float]  # total vertical ground force at every step (N)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="module", params=list(COLLISION_DETECTORS))
 def standing(
+    request: pytest.FixtureRequest,
     icub: Robot,
     standing_posture: dict[str, float],
     standing_controller: Callable[[Robot, np.ndarray], Callable[[State], np.ndarray]],
 ) -> Iterator[Standing]:
+    """Each collision detector the simulator offers (docs/simulation.md)."""
     start = icub.standing_state(standing_posture, ground_height=GROUND_Z)
     sim = DartSimulator(
         icub.urdf_path,
         floating_base=True,
-        settings=SimSettings(ground_height=GROUND_Z, ground_friction=FRICTION),
+        settings=SimSettings(
+            ground_height=GROUND_Z, ground_friction=FRICTION, collision_detector=request.param
+        ),
         joint_names=icub.joint_names,
     )
     control = standing_controller(icub, start.q)

@@ -16,14 +16,14 @@ Controller = Callable[[State], np.ndarray]
 SUBSTEPS = 4  # sim steps per control period
 
 
-def _make(icub: Robot) -> DartSimulator:
+def _make(icub: Robot, detector: str = "ode") -> DartSimulator:
     # a free box next to the feet: robot–ground and object–ground contacts both present
     crate = WorldObject("crate", Box([0.2, 0.2, 0.2]), 2.0, [0.4, 0.0, 0.12])
     return DartSimulator(
         icub.urdf_path,
         floating_base=True,
         objects=[crate],
-        settings=SimSettings(time_step=0.0005),
+        settings=SimSettings(time_step=0.0005, collision_detector=detector),
         joint_names=icub.joint_names,
     )
 
@@ -31,6 +31,15 @@ def _make(icub: Robot) -> DartSimulator:
 @pytest.fixture(scope="module")
 def sims(icub: Robot) -> Iterator[tuple[DartSimulator, DartSimulator]]:
     first, second = _make(icub), _make(icub)
+    yield first, second
+    first.close()
+    second.close()
+
+
+@pytest.fixture(scope="module")
+def fcl_sims(icub: Robot) -> Iterator[tuple[DartSimulator, DartSimulator]]:
+    """The same with FCL, whose detector keeps state that reset renews (ODE's needs not)."""
+    first, second = _make(icub, "fcl"), _make(icub, "fcl")
     yield first, second
     first.close()
     second.close()
@@ -56,14 +65,16 @@ def _run(sim: DartSimulator, start: State, control: Controller, periods: int) ->
     return out
 
 
+@pytest.mark.parametrize("pair", ["sims", "fcl_sims"])
 def test_identical_runs_are_bit_identical_across_resets_and_instances(
-    sims: tuple[DartSimulator, DartSimulator],
+    pair: str,
+    request: pytest.FixtureRequest,
     start: State,
     icub: Robot,
     standing_controller: Callable[[Robot, np.ndarray], Controller],
 ) -> None:
     control = standing_controller(icub, start.q)
-    first, second = sims
+    first, second = request.getfixturevalue(pair)
     a = _run(first, start, control, 60)
     b = _run(first, start, control, 60)  # same instance, after reset
     c = _run(second, start, control, 60)  # a fresh instance
