@@ -111,6 +111,7 @@ def run_scenario(
             ground_height=sim_spec.ground.height,
             ground_friction=sim_spec.ground.friction,
             ground=sim_spec.ground.enabled,
+            collision_detector=sim_spec.collision_detector,
         ),
         joint_names=robot.joint_names,
     )

@@ -240,6 +240,15 @@ class SimulationSpec(SpecModel):
     )
     gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="gravity (m/s²)")
     ground: Ground = Field(default_factory=Ground, description="ground plane")
+    collision_detector: Literal["ode", "fcl"] = Field(
+        default="ode",
+        description=(
+            "collision detector: 'ode' (every world shape against the robot's collision "
+            "meshes and each other, docs/simulation.md) or 'fcl' (DART's default: "
+            "reproduces runs made before 'ode' became the default, but a sphere passes "
+            "through the robot's collision meshes)"
+        ),
+    )
 
 
 # --------------------------------------------------------------------------- world

@@ -14,16 +14,18 @@ import struct
 from collections.abc import Iterator, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 import pytest
 
-from lqpscen.errors import SimulationError
+from lqpscen.api import loads
+from lqpscen.errors import SimulationError, SpecError
 from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.sim import Box, Cylinder, DartSimulator, SimSettings, Sphere, WorldObject
 from lqpscen.sim.world import COLLISION_DETECTORS
+from lqpscen.spec.models import SimulationSpec
 
 ARMS_FORWARD = {  # rad: both forearms horizontal, pointing forward
     "l_shoulder_roll": 0.35,
@@ -241,9 +243,19 @@ def test_every_link_with_collision_geometry_collides_with_an_object(welded: Weld
     assert missed == []
 
 
-def test_an_unknown_collision_detector_is_refused_with_the_choices() -> None:
-    assert list(COLLISION_DETECTORS) == ["ode", "fcl"]
-    assert SimSettings().collision_detector == "ode"
+def test_the_collision_detector_is_one_of_the_documented_choices() -> None:
+    """The language offers exactly the simulator's detectors, ODE by default, and an
+    unknown one is refused with the valid choices, by the language and the simulator."""
+    choices = get_args(SimulationSpec.model_fields["collision_detector"].annotation)
+    assert list(choices) == list(COLLISION_DETECTORS)
+    assert SimulationSpec().collision_detector == SimSettings().collision_detector == "ode"
+    scenario = '[scenario]\nname = "c"\nduration = 1.0\n\n[simulation]\ncollision_detector = '
+    assert loads(scenario + '"fcl"\n', "case.toml").simulation.collision_detector == "fcl"
+    with pytest.raises(SpecError) as info:
+        loads(scenario + '"bullet"\n', "case.toml")
+    assert str(info.value) == (
+        "case.toml:6:22: simulation.collision_detector: unknown value 'bullet'; valid: ode, fcl"
+    )
     with pytest.raises(
         SimulationError, match=r"unknown collision detector 'bullet' \(valid: ode, fcl\)"
     ):
