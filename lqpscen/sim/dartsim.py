@@ -28,9 +28,8 @@ measured right for a sphere, a box and a cylinder against the robot's meshes and
 each other, and the cheapest of DART's detectors (docs/simulation.md). FCL, DART's
 default, is kept as ``"fcl"`` to reproduce earlier runs: its sphere–mesh contacts have
 the wrong sign, so a sphere sinks through the robot, with up to 1000 contacts and steps
-of 3 to 270 ms instead of ODE's 0.2 to 0.4 ms; and it reports one contact point between
-a cylinder and a box, so a cylinder rocks on its rim (≈1 mm) where ODE rests it on 8
-points. DART can use one detector per world only, and dartpy cannot add contacts found
+4 to 700 times slower than ODE's; and it reports one contact point between a cylinder
+and a box, so a cylinder rocks on its rim (≈1 mm) where ODE rests it on 8 points. DART can use one detector per world only, and dartpy cannot add contacts found
 by another, so detectors cannot be combined per pair. The two detectors' sole contacts
 differ only in where the point lies in the penetration (FCL: half way, ODE: at the
 penetrating corner; ≤ 20 µm apart).
