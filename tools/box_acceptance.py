@@ -74,7 +74,7 @@ def _target_place(scenario: Any, obj: str, release_time: float) -> FloatArray:
         if e.at is None or e.at >= release_time - 1e-9:
             continue
         for name, change in (e.set_target or {}).items():
-            pos = change.position
+            pos = change.get("position")  # set_target: new references by target field
             value = pos.get("target") if isinstance(pos, dict) else pos
             if name in hand_task and isinstance(value, list | tuple):
                 targets[name] = np.asarray(value, dtype=float)
