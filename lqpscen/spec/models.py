@@ -29,6 +29,7 @@ from pydantic import (
     StringConstraints,
     Tag,
     create_model,
+    field_validator,
     model_validator,
 )
 
@@ -43,6 +44,9 @@ from lqpscen.spec.limits import (
     MAX_WAYPOINTS,
     MIN_CONTROL_DT,
 )
+
+#: Largest gravity component (m/s²): a hundred times the Earth's.
+MAX_GRAVITY = 1000.0
 
 # --------------------------------------------------------------------------- basics
 
@@ -279,7 +283,21 @@ class SimulationSpec(SpecModel):
         "unless LQPSCEN_MIN_SIM_DT lowers it, and scenario.duration / dt at most 10⁶ steps "
         "unless LQPSCEN_MAX_STEPS raises it (README)",
     )
-    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="gravity (m/s²)")
+    gravity: Vec3 = Field(
+        default_factory=lambda: [0.0, 0.0, -9.81],
+        description=f"gravity (m/s²), each component within ±{MAX_GRAVITY:g}",
+    )
+
+    @field_validator("gravity")
+    @classmethod
+    def _bounded_gravity(cls, g: list[float]) -> list[float]:
+        # a gravity that large only makes the simulation diverge at the first step
+        if any(abs(x) > MAX_GRAVITY for x in g):
+            raise ValueError(
+                f"each component of gravity must be within ±{MAX_GRAVITY:g} m/s², got {g}"
+            )
+        return g
+
     ground: Ground = Field(default_factory=Ground, description="ground plane")
     collision_detector: Literal["ode", "fcl"] = Field(
         default="ode",
