@@ -125,17 +125,18 @@ def run_scenario(
     fresh ``runs/<name>-<time>-<random>``). The directory is created, locked and probed
     first (:class:`~lqpscen.errors.OutputError` if it cannot be used: nothing is
     simulated then); ``overwrite`` lets a non-empty ``out_dir`` be cleared and reused."""
-    from lqpscen.sim.dartsim import DartSimulator
-    from lqpscen.sim.world import SimSettings
-    from lqpscen.trace.journal import JOURNAL_FILE
-    from lqpscen.trace.provenance import collect_provenance
-    from lqpscen.trace.writer import TraceWriter
-
-    # Ctrl-C / SIGTERM from here on: noted, acted on between two steps (module docstring)
+    # Ctrl-C / SIGTERM from here on: noted, acted on between two steps (module docstring);
+    # also during the imports below, which a KeyboardInterrupt would break (dartpy's)
     with (
-        RunDirectory.create(out_dir, scenario.scenario.name, overwrite=overwrite) as rundir,
         stop_on_signals() as stop,
+        RunDirectory.create(out_dir, scenario.scenario.name, overwrite=overwrite) as rundir,
     ):
+        from lqpscen.sim.dartsim import DartSimulator
+        from lqpscen.sim.world import SimSettings
+        from lqpscen.trace.journal import JOURNAL_FILE
+        from lqpscen.trace.provenance import collect_provenance
+        from lqpscen.trace.writer import TraceWriter
+
         program = compile_scenario(scenario)
         robot = program.robot
         opts = options if options is not None else RunOptions()
