@@ -20,13 +20,20 @@ from lqpscen.spec.source import Format
 
 
 def check(scenario: Scenario) -> Scenario:
-    """Check a loaded scenario against its robot (names, limits, geometry) and itself;
-    raises SpecError with every diagnostic, or returns the scenario."""
+    """Check a loaded scenario against its robot (names, limits, geometry, meshes) and
+    itself; raises SpecError with every diagnostic, or returns the scenario."""
     from lqpscen.model.names import builtin_urdf, robot_names
+    from lqpscen.model.packages import PackageError, Packages
 
+    robot = scenario.robot
+    base_dir = Path(scenario.source.path).parent if scenario.source is not None else None
     try:
-        urdf = resolve_urdf(scenario, builtin_urdf(scenario.robot.builtin or "icub"))
-        names = robot_names(urdf, scenario.robot.base == "floating", scenario.robot.builtin)
+        packages = Packages.from_spec(robot.packages, base_dir)
+        urdf = resolve_urdf(scenario, builtin_urdf(robot.builtin) if robot.builtin else "")
+        names = robot_names(urdf, robot.base == "floating", robot.builtin, packages)
+    except PackageError as exc:
+        key = ("robot", "packages", exc.package) if exc.explicit and exc.package else None
+        return validate_scenario(scenario, str(exc), key=key)
     except ModelError as exc:
         return validate_scenario(scenario, str(exc))
     return validate_scenario(scenario, names)

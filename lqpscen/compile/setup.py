@@ -23,9 +23,10 @@ from lqpscen.maths.rotations import (
     rotation_z,
     rpy_to_matrix,
 )
-from lqpscen.model import LimitOverride, Robot, State
+from lqpscen.model import LimitOverride, Packages, Robot, State
 from lqpscen.model.objects import ObjectBody
 from lqpscen.spec import models as sm
+from lqpscen.spec.robots import DEFAULT_ROBOT_MODEL
 
 if TYPE_CHECKING:
     from lqpscen.sim.world import Box, Cylinder, Sphere
@@ -93,14 +94,25 @@ def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
         for joint, lim in spec.limits.items()
     }
     floating = spec.base == "floating"
+    packages = Packages.from_spec(spec.packages, base_dir)
     if spec.urdf is not None:
-        path = Path(spec.urdf)
+        path = Path(spec.urdf).expanduser()
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
         return Robot.from_urdf(
-            path, floating_base=floating, limit_overrides=overrides, objects=objects
+            path,
+            floating_base=floating,
+            limit_overrides=overrides,
+            objects=objects,
+            packages=packages,
         )
-    return Robot.icub(floating_base=floating, limit_overrides=overrides, objects=objects)
+    return Robot.builtin(
+        spec.builtin or DEFAULT_ROBOT_MODEL,
+        floating_base=floating,
+        limit_overrides=overrides,
+        objects=objects,
+        packages=packages,
+    )
 
 
 def quat_xyzw(R: FloatArray) -> FloatArray:

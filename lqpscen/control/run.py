@@ -22,7 +22,7 @@ import contextlib
 import json
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -156,6 +156,7 @@ def run_scenario(
                 ground=sim_spec.ground.enabled,
             ),
             joint_names=robot.joint_names,
+            package_dirs=robot.package_dirs,
         )
         try:
             source = scenario.source
@@ -243,8 +244,9 @@ def write_run_directory(
                 plot_files = write_plots(trace, out_dir / "plots", joints=involved or None)
                 outputs[name] = "written"
             else:
+                robot = loop.program.robot
                 rec_path, outputs[name] = write_recording_bounded(
-                    trace_path, out_dir / "recording.rrd", loop.program.robot.urdf_path
+                    trace_path, out_dir / "recording.rrd", robot.urdf_path, robot.package_dirs
                 )
         if deferred.reason is not None and result.failure is None:
             result.failure = Failure(
@@ -260,16 +262,20 @@ def write_run_directory(
 
 
 def write_recording_bounded(
-    trace_path: Path, out: Path, urdf: Path, timeout: float = RECORDING_TIMEOUT
+    trace_path: Path,
+    out: Path,
+    urdf: Path,
+    package_dirs: Mapping[str, Path] | None = None,
+    timeout: float = RECORDING_TIMEOUT,
 ) -> tuple[Path | None, str]:
     """Write the recording in a process of its own; stop it after ``timeout`` seconds.
-    Returns the file (or None) and what became of it."""
-    from lqpscen.sim.dartsim import default_package_dirs
-
+    ``package_dirs``: the directory of each package the URDF's meshes use (the robot's
+    :attr:`~lqpscen.model.Robot.package_dirs`). Returns the file (or None) and what
+    became of it."""
     cmd = [sys.executable, "-m", "lqpscen.viz.recording", str(trace_path), str(out)]
     cmd += ["--urdf", str(urdf)]
-    for d in default_package_dirs().values():
-        cmd += ["--package-dir", str(d)]
+    for name, d in (package_dirs or {}).items():
+        cmd += ["--package", f"{name}={d}"]
     try:
         proc = subprocess.run(
             cmd, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL

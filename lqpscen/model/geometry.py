@@ -35,6 +35,30 @@ class ContactPointSet:
 
 
 @dataclass(frozen=True)
+class Sole:
+    """A rectangular sole in a body's frame: ``length`` along the body's x axis,
+    ``width`` along its y (m), centred at ``offset`` (m, body frame), in the plane
+    normal to the body's z axis through ``offset``. Its contact points are the four
+    corners."""
+
+    length: float
+    width: float
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("length", "width"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ModelError(f"sole {name} must be > 0 m, got {value}")
+
+    def points(self) -> NDArray[np.float64]:
+        """The four corners (4, 3), m, body frame: (+x +y), (+x −y), (−x +y), (−x −y)."""
+        hx, hy = 0.5 * self.length, 0.5 * self.width
+        corners = [(sx * hx, sy * hy, 0.0) for sx in (1.0, -1.0) for sy in (1.0, -1.0)]
+        return np.asarray(corners, dtype=float) + np.asarray(self.offset, dtype=float)
+
+
+@dataclass(frozen=True)
 class CollisionShape:
     """One ``<collision>`` element of a link.
 

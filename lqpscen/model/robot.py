@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import ClassVar, NamedTuple
+from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -32,7 +32,12 @@ from lqpscen.model.geometry import (
 )
 from lqpscen.model.limits import JointLimits, LimitOverride, apply_overrides, limits_from_arrays
 from lqpscen.model.objects import ObjectBody, ObjectJoint, append_object
+from lqpscen.model.packages import Packages
 from lqpscen.model.state import State
+
+if TYPE_CHECKING:
+    from lqpscen.model.profiles.base import RobotProfile
+    from lqpscen.model.srdf import Srdf
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _NO_OVERRIDES: Mapping[str, LimitOverride] = {}
@@ -106,8 +111,19 @@ class Robot:
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
         profile_name: str = "robot profile",
         objects: Sequence[ObjectBody] = (),
+        profile: RobotProfile | None = None,
+        packages: Packages | None = None,
     ) -> None:
         self.urdf_path = Path(urdf_path)
+        #: the built-in profile the robot comes from (None for a plain URDF)
+        self.profile: RobotProfile | None = profile
+        #: where its package:// meshes are found (:mod:`lqpscen.model.packages`)
+        self.packages: Packages = packages if packages is not None else Packages()
+        #: package name → directory, for every package the URDF's meshes use; a mesh
+        #: that cannot be found fails here (PackageError), when the scenario is validated
+        self.package_dirs: dict[str, Path] = self.packages.check_urdf(self.urdf_path)
+        #: the profile's SRDF (named states, disabled self-collision pairs), or None
+        self.srdf: Srdf | None = profile.read_srdf() if profile is not None else None
         self.model = model
         self.floating_base = floating_base
         self.nq_robot: int = model.nq
@@ -202,10 +218,48 @@ class Robot:
         floating_base: bool = True,
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
         objects: Sequence[ObjectBody] = (),
+        packages: Packages | None = None,
     ) -> Robot:
         """Load ``urdf`` with a free-flyer (or fixed) base; limits from the URDF + overrides;
-        ``objects`` appended as free bodies (:mod:`lqpscen.model.objects`)."""
-        return cls._load(Path(urdf), floating_base, _NO_OVERRIDES, limit_overrides, "URDF", objects)
+        ``objects`` appended as free bodies (:mod:`lqpscen.model.objects`); ``packages``
+        where its ``package://`` meshes are (default: the environment's and the installed
+        robot descriptions)."""
+        return cls._load(
+            Path(urdf),
+            floating_base,
+            _NO_OVERRIDES,
+            limit_overrides,
+            "URDF",
+            objects,
+            packages=packages,
+        )
+
+    @classmethod
+    def builtin(
+        cls,
+        name: str,
+        *,
+        floating_base: bool = True,
+        limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
+        objects: Sequence[ObjectBody] = (),
+        packages: Packages | None = None,
+    ) -> Robot:
+        """A built-in robot (:mod:`lqpscen.model.profiles`: ``icub``, ``talos``, ``g1``):
+        its URDF with the profile's limits, then ``limit_overrides``; ``objects`` appended
+        as free bodies (:mod:`lqpscen.model.objects`)."""
+        from lqpscen.model.profiles import robot_profile
+
+        profile = robot_profile(name)
+        return cls._load(
+            profile.urdf(),
+            floating_base,
+            profile.limits,
+            limit_overrides,
+            profile.label,
+            objects,
+            profile=profile,
+            packages=packages,
+        )
 
     @classmethod
     def icub(
@@ -215,17 +269,10 @@ class Robot:
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
         objects: Sequence[ObjectBody] = (),
     ) -> Robot:
-        """iCubGazeboV2_5 from icub-models with the built-in limits of ``lqpscen.model.icub``;
-        ``objects`` appended as free bodies (:mod:`lqpscen.model.objects`)."""
-        from lqpscen.model.icub import ICUB_LIMITS, icub_urdf_path
-
-        return cls._load(
-            icub_urdf_path(),
-            floating_base,
-            ICUB_LIMITS,
-            limit_overrides,
-            "built-in iCub profile",
-            objects,
+        """iCubGazeboV2_5 from icub-models with the built-in limits of
+        ``lqpscen.model.profiles.icub`` (``Robot.builtin("icub")``)."""
+        return cls.builtin(
+            "icub", floating_base=floating_base, limit_overrides=limit_overrides, objects=objects
         )
 
     @classmethod
@@ -233,10 +280,13 @@ class Robot:
         cls,
         urdf: Path,
         floating_base: bool,
-        profile: Mapping[str, LimitOverride],
+        profile_limits: Mapping[str, LimitOverride],
         overrides: Mapping[str, LimitOverride],
         profile_name: str,
         objects: Sequence[ObjectBody] = (),
+        *,
+        profile: RobotProfile | None = None,
+        packages: Packages | None = None,
     ) -> Robot:
         if not urdf.is_file():
             raise ModelError(f"URDF file not found: '{urdf}'")
@@ -251,10 +301,12 @@ class Robot:
             urdf,
             model,
             floating_base=floating_base,
-            limits_profile=profile,
+            limits_profile=profile_limits,
             limit_overrides=overrides,
             profile_name=profile_name,
             objects=objects,
+            profile=profile,
+            packages=packages,
         )
 
     # ------------------------------------------------------------------ names

@@ -60,6 +60,7 @@ from numpy.typing import NDArray
 
 from lqpscen.errors import DivergenceError, ModelError, SimulationError, unknown_name
 from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix, quat_to_rotvec
+from lqpscen.model.packages import Packages
 from lqpscen.model.state import State
 from lqpscen.sim.mapping import dart_to_pin, pin_to_dart
 from lqpscen.sim.world import (
@@ -88,8 +89,12 @@ _GRASP_ERROR_REDUCTION = 0.2
 _MAX_START_PENETRATION = 0.005  # m; deeper overlaps at reset are refused
 
 
-def default_package_dirs() -> dict[str, Path]:
-    """``package://`` roots for the built-in models: ``iCub`` → icub-models' share dir."""
+def default_package_dirs(urdf: Path | None = None) -> dict[str, Path]:
+    """The directory of each package ``urdf``'s meshes use, found as the controller's model
+    finds them (:mod:`lqpscen.model.packages`: ROS_PACKAGE_PATH, AMENT_PREFIX_PATH, the
+    installed robot descriptions); without a URDF, icub-models' ``iCub``."""
+    if urdf is not None:
+        return Packages().check_urdf(urdf)
     try:
         import icub_models
     except ImportError:  # the iCub models are optional for other URDFs
@@ -112,8 +117,8 @@ class DartSimulator:
     ``urdf``: the robot's URDF; ``floating_base``: a free-floating root (FreeJoint) or a
     root link welded to the world; ``objects``: the world objects; ``settings``: time
     step, gravity, ground. ``joint_names``: the controller's actuated-joint order
-    (default: the URDF loader's, which is Pinocchio's); ``package_dirs``: roots for
-    ``package://`` URIs (default: the iCub models).
+    (default: the URDF loader's, which is Pinocchio's); ``package_dirs``: the directory
+    of each ``package://`` package (default: :func:`default_package_dirs`).
     """
 
     def __init__(
@@ -190,7 +195,7 @@ class DartSimulator:
         if not urdf.is_file():
             raise ModelError(f"URDF '{urdf}' does not exist or is not a file")
         loader = dart.utils.DartLoader()
-        dirs = default_package_dirs() if package_dirs is None else dict(package_dirs)
+        dirs = default_package_dirs(urdf) if package_dirs is None else dict(package_dirs)
         for package, root in dirs.items():
             loader.addPackageDirectory(package, str(root))
         options = loader.getOptions()

@@ -36,7 +36,7 @@ import importlib
 import threading
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Annotated, Any, Protocol, Union
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Protocol, Union
 
 from pydantic import Discriminator, Tag
 
@@ -208,7 +208,11 @@ def ensure_language() -> None:
         if _language_ready:
             return
         from lqpscen.spec import models
+        from lqpscen.spec.robots import robot_models
 
+        if not models.RobotSpec.__pydantic_complete__:
+            names = Literal[tuple(robot_models())]  # type: ignore[valid-type]
+            models.RobotSpec.model_rebuild(force=True, _types_namespace={"RobotModelName": names})
         union = task_union()
         models.Scenario.model_rebuild(force=True, _types_namespace={"TaskSpecUnion": union})
         _language_ready = True

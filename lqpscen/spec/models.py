@@ -128,13 +128,23 @@ class JointLimits(SpecModel):
 class RobotSpec(SpecModel):
     """The controlled robot: a built-in model or a URDF, its base and initial state."""
 
-    model: Literal["icub"] | None = Field(
+    # RobotModelName: the Literal of the registered robot profiles (lqpscen.spec.robots),
+    # completed by lqpscen.spec.kinds.ensure_language
+    model_config = ConfigDict(**SpecModel.model_config, defer_build=True)
+
+    model: RobotModelName | None = Field(  # type: ignore[name-defined]  # noqa: F821
         default=None,
-        description="built-in model: 'icub' = icub-models iCubGazeboV2_5 with realistic "
-        "limits (the default when neither model nor urdf is given)",
+        description="built-in model (a robot profile: URDF, SRDF, realistic limits, feet; "
+        "docs/robots.md); 'icub' when neither model nor urdf is given",
     )
     urdf: str | None = Field(
         default=None, description="path to a URDF, relative to the scenario file"
+    )
+    packages: dict[str, str] = Field(
+        default_factory=dict,
+        description="package:// roots: package name → its directory, relative to the "
+        "scenario file (searched before ROS_PACKAGE_PATH, AMENT_PREFIX_PATH and the "
+        "installed robot descriptions)",
     )
     base: Literal["floating", "fixed"] = Field(
         default="floating", description="free-flyer or fixed base"

@@ -475,14 +475,23 @@ class _Checker:
                     )
 
 
-def check(scenario: m.Scenario, robot: RobotNames | str) -> list[Diagnostic]:
+def check(
+    scenario: m.Scenario, robot: RobotNames | str, key: Key | None = None
+) -> list[Diagnostic]:
     """Every semantic diagnostic of a structurally valid scenario against ``robot`` — the
     names on its robot, or why the robot could not be loaded (then that is the only
-    diagnostic, located at ``robot.urdf`` or ``robot``)."""
+    diagnostic, located at ``key``, by default ``robot.urdf``, ``robot.model`` or ``robot``)."""
     if isinstance(robot, str):
         path = scenario.source.path if scenario.source is not None else "<scenario>"
         doc = scenario._document
-        key: Key = ("robot", "urdf") if scenario.robot.urdf is not None else ("robot",)
+        if key is None:
+            key = (
+                ("robot", "urdf")
+                if scenario.robot.urdf is not None
+                else ("robot", "model")
+                if scenario.robot.model is not None
+                else ("robot",)
+            )
         line, col = (0, 0)
         if isinstance(doc, Document):
             line, col = doc.positions.value(key)
@@ -492,9 +501,12 @@ def check(scenario: m.Scenario, robot: RobotNames | str) -> list[Diagnostic]:
     return found
 
 
-def validate_scenario(scenario: m.Scenario, robot: RobotNames | str) -> m.Scenario:
-    """Raise SpecError with every semantic diagnostic, or return the scenario."""
-    found = check(scenario, robot)
+def validate_scenario(
+    scenario: m.Scenario, robot: RobotNames | str, key: Key | None = None
+) -> m.Scenario:
+    """Raise SpecError with every semantic diagnostic, or return the scenario (``key``:
+    where a robot that could not be loaded is reported, see :func:`check`)."""
+    found = check(scenario, robot, key)
     if found:
         raise SpecError(found)
     return scenario

@@ -1,4 +1,5 @@
-"""``python -m lqpscen.viz.recording TRACE OUT [--urdf URDF] [--package-dir DIR ...]``:
+"""``python -m lqpscen.viz.recording TRACE OUT [--urdf URDF] [--package NAME=DIR ...]
+[--package-dir DIR ...]``:
 write the recording of a trace in a process of its own.
 
 A run writes its recording this way (:mod:`lqpscen.control.run`) so that a recording
@@ -23,13 +24,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("trace", type=Path)
     parser.add_argument("out", type=Path)
     parser.add_argument("--urdf", type=Path, default=None)
+    parser.add_argument("--package", action="append", default=[], metavar="NAME=DIR")
     parser.add_argument("--package-dir", type=Path, action="append", default=[])
     args = parser.parse_args(argv)
+    packages = {}
+    for item in args.package:
+        name, sep, d = item.partition("=")
+        if not sep or not name:
+            parser.error(f"--package expects NAME=DIR, got '{item}'")
+        packages[name] = Path(d)
     from lqpscen.trace.reader import Trace
     from lqpscen.viz.recording import write_recording
 
     try:
-        write_recording(Trace.load(args.trace), args.out, args.urdf, args.package_dir)
+        write_recording(
+            Trace.load(args.trace), args.out, args.urdf, args.package_dir, packages=packages
+        )
     except Exception as exc:  # reported to the parent run, which keeps its other outputs
         print(f"{ERROR_PREFIX}{type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
         return 1

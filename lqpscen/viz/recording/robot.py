@@ -7,7 +7,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import rerun as rr
@@ -24,8 +24,9 @@ def log_robot(
     prefix: str,
     urdf_path: Path,
     package_dirs: Sequence[Path],
+    packages: Mapping[str, Path] | None = None,
 ) -> None:
-    visuals = parse_visuals(urdf_path, package_dirs)
+    visuals = parse_visuals(urdf_path, package_dirs, packages)
     links = sorted({v.link for v in visuals})
     if not links:
         return

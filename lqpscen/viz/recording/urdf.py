@@ -3,18 +3,18 @@
 The URDF is parsed here (ElementTree) rather than through ``rr.log_file_from_path``,
 which resolves ``package://`` only through ``ROS_PACKAGE_PATH``, and rather than
 Pinocchio's geometry loader, which builds collision structures for every mesh
-(2.6 s for the iCub) that a recording does not need. ``package://<pkg>/<rest>``
-is looked up as ``<dir>/<pkg>/<rest>`` and, when ``<dir>`` is itself named
-``<pkg>``, as ``<dir>/<rest>``, in the given package directories and then in
-every ancestor of the URDF's directory (which finds icub-models' meshes without
-configuration). Malformed numeric attributes fall back to URDF's defaults: a
-recording draws what it can.
+(2.6 s for the iCub) that a recording does not need. ``package://<pkg>/<rest>`` is
+resolved by :class:`lqpscen.model.packages.Packages`, as the controller and the
+simulator resolve it: the packages given by name (``packages``), then the given
+package directories (each named ``<pkg>`` or holding ``<pkg>/``), ``ROS_PACKAGE_PATH``,
+``AMENT_PREFIX_PATH``, the installed robot descriptions and the URDF's ancestors.
+Malformed numeric attributes fall back to URDF's defaults: a recording draws what it can.
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from lqpscen.errors import ModelError
 from lqpscen.maths.rotations import rpy_to_matrix
+from lqpscen.model.packages import Packages
 
 
 @dataclass(frozen=True)
@@ -45,33 +46,27 @@ def _floats(text: str | None, n: int, default: float) -> tuple[float, ...]:
     return values if len(values) == n else (default,) * n
 
 
-def resolve_uri(uri: str, urdf_path: Path, package_dirs: Sequence[Path]) -> Path:
+def resolve_uri(
+    uri: str,
+    urdf_path: Path,
+    package_dirs: Sequence[Path],
+    packages: Mapping[str, Path] | None = None,
+) -> Path:
     """A mesh file of the URDF as a path (see the module docstring for the search order)."""
-    if uri.startswith("file://"):
-        path = Path(uri[len("file://") :])
-        candidates = [path if path.is_absolute() else urdf_path.parent / path]
-    elif uri.startswith("package://"):
-        pkg, _, rest = uri[len("package://") :].partition("/")
-        dirs = [*package_dirs, *urdf_path.resolve().parent.parents]
-        candidates = []
-        for d in dirs:
-            candidates.append(Path(d) / pkg / rest)
-            if Path(d).name == pkg:
-                candidates.append(Path(d) / rest)
-    else:
-        candidates = [urdf_path.parent / uri]
-    for c in candidates:
-        if c.is_file():
-            return c
-    searched = ", ".join(str(d) for d in package_dirs) or "(none given)"
-    raise ModelError(
-        f"{urdf_path}: mesh '{uri}' not found (package directories: {searched}, and the "
-        "URDF's ancestors)"
-    )
+    resolver = Packages(dict(packages or {}), tuple(Path(d) for d in package_dirs))
+    try:
+        return resolver.resolve(uri, urdf_path)
+    except ModelError as exc:
+        raise ModelError(f"{urdf_path}: mesh {exc}") from None
 
 
-def parse_visuals(urdf_path: Path, package_dirs: Sequence[Path] = ()) -> list[Visual]:
-    """Every ``<visual>`` of every link of ``urdf_path``, meshes resolved to files."""
+def parse_visuals(
+    urdf_path: Path,
+    package_dirs: Sequence[Path] = (),
+    packages: Mapping[str, Path] | None = None,
+) -> list[Visual]:
+    """Every ``<visual>`` of every link of ``urdf_path``, meshes resolved to files
+    (``packages``: directories by package name, searched first)."""
     try:
         root = ET.parse(urdf_path).getroot()
     except (OSError, ET.ParseError) as exc:
@@ -111,7 +106,7 @@ def parse_visuals(urdf_path: Path, package_dirs: Sequence[Path] = ()) -> list[Vi
             scale: tuple[float, ...] = (1.0, 1.0, 1.0)
             primitive: tuple[str, tuple[float, ...]] | None = None
             if mesh_el is not None:
-                mesh = resolve_uri(str(mesh_el.get("filename")), urdf_path, package_dirs)
+                mesh = resolve_uri(str(mesh_el.get("filename")), urdf_path, package_dirs, packages)
                 scale = _floats(mesh_el.get("scale"), 3, 1.0)
             elif box is not None:
                 primitive = ("box", _floats(box.get("size"), 3, 0.0))

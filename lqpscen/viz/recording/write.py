@@ -7,7 +7,7 @@ Bulk data goes through ``send_columns`` (one call per entity for the whole run).
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import rerun as rr
@@ -27,11 +27,13 @@ def log_trace(
     prefix: str = "",
     urdf_path: Path | None = None,
     package_dirs: Sequence[Path] = (),
+    packages: Mapping[str, Path] | None = None,
 ) -> None:
     """Log everything of ``trace`` into the recording stream ``rec`` under ``prefix``."""
     rec.log(f"{prefix}world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     if urdf_path is not None:
-        log_robot(rec, trace, prefix, Path(urdf_path), [Path(p) for p in package_dirs])
+        dirs = [Path(p) for p in package_dirs]
+        log_robot(rec, trace, prefix, Path(urdf_path), dirs, packages)
     log_world(rec, trace, prefix)
     log_series(rec, trace, prefix)
     log_events(rec, trace, prefix)
@@ -78,16 +80,18 @@ def write_recording(
     path: str | os.PathLike[str],
     urdf_path: str | os.PathLike[str] | None,
     package_dirs: Sequence[str | os.PathLike[str]] = (),
+    packages: Mapping[str, Path] | None = None,
 ) -> Path:
     """Write the recording of ``trace`` to ``path`` (``.rrd``); entities in :mod:`lqpscen.viz.recording`.
 
     ``urdf_path`` is the robot's URDF (``None``: no robot meshes, everything else);
-    ``package_dirs`` where ``package://`` URIs are looked for first.
+    ``packages`` (name → directory) and then ``package_dirs`` are where ``package://``
+    URIs are looked for first (:mod:`lqpscen.viz.recording.urdf`).
     """
     out = Path(path)
     urdf = Path(urdf_path) if urdf_path else None
     with _AtomicRecording(out) as rec:
-        log_trace(rec, trace, "", urdf, [Path(p) for p in package_dirs])
+        log_trace(rec, trace, "", urdf, [Path(p) for p in package_dirs], packages)
     return out
 
 

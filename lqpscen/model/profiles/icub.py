@@ -1,4 +1,4 @@
-"""The built-in ``icub`` model: icub-models' iCubGazeboV2_5 with realistic limits.
+"""The built-in ``icub`` profile: icub-models' iCubGazeboV2_5 with realistic limits.
 
 The URDF's torso, arm and neck ``<limit effort velocity>`` are placeholders
 (50000 N·m, 50000 rad/s). The values below replace them. Sources:
@@ -25,6 +25,7 @@ from pathlib import Path
 import icub_models
 
 from lqpscen.model.limits import LimitOverride
+from lqpscen.model.profiles.base import FootProfile, RobotProfile
 
 ICUB_MODEL_NAME = "iCubGazeboV2_5"
 
@@ -57,3 +58,13 @@ ICUB_LIMITS: Mapping[str, LimitOverride] = {
     **_side("r"),
 }
 """Built-in limits of the iCub's upper body (v_max rad/s, tau_max N·m)."""
+
+
+PROFILE = RobotProfile(
+    name="icub",
+    summary="iCub (icub-models iCubGazeboV2_5, 32 joints, 33 kg) with realistic upper-body "
+    "limits; feet l_foot / r_foot (sole boxes), walk frames l_sole / r_sole",
+    urdf=icub_urdf_path,
+    limits=ICUB_LIMITS,
+    feet={"left": FootProfile("l_foot", "l_sole"), "right": FootProfile("r_foot", "r_sole")},
+)
