@@ -34,7 +34,7 @@ from lqpscen.compile.command import (
 from lqpscen.compile.events import Events
 from lqpscen.compile.points import WorldPoints
 from lqpscen.compile.schedule import ScalarSchedule
-from lqpscen.compile.setup import initial_state
+from lqpscen.compile.setup import contact_point_set, initial_state
 from lqpscen.compile.slots import ClosureSlot, ContactSlot, TaskSlot, closure_name
 from lqpscen.constraints.closure import ClosureSpec
 from lqpscen.constraints.contacts import ContactSpec
@@ -94,12 +94,8 @@ class Program:
         self.observation = Observation()
         self.contacts: dict[str, ContactSlot] = {}
         for name, c in scenario.contacts.items():
-            if c.points is not None:
-                frame, points = c.body, np.asarray(c.points, dtype=float)
-                robot.frame_id(frame)
-            else:
-                cps = robot.contact_points(c.body)
-                frame, points = cps.frame, cps.points
+            cps = contact_point_set(robot, c)
+            frame, points = cps.frame, cps.points
             spec = ContactSpec(
                 name=name,
                 frame=frame,

@@ -23,7 +23,8 @@ from lqpscen.maths.rotations import (
     rotation_z,
     rpy_to_matrix,
 )
-from lqpscen.model import LimitOverride, Packages, Robot, State
+from lqpscen.model import ContactPointSet, LimitOverride, Packages, Robot, State
+from lqpscen.model.geometry import Sole
 from lqpscen.model.objects import ObjectBody
 from lqpscen.spec import models as sm
 from lqpscen.spec.robots import DEFAULT_ROBOT_MODEL
@@ -115,6 +116,17 @@ def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
     )
 
 
+def contact_point_set(robot: Robot, contact: sm.Contact) -> ContactPointSet:
+    """A contact's points on its body: listed, the corners of its sole, or from the robot
+    (its profile's sole or the body's collision geometry, :meth:`Robot.contact_points`)."""
+    sole = contact.sole
+    return robot.contact_point_set(
+        contact.body,
+        contact.points,
+        None if sole is None else Sole(sole.length, sole.width, tuple(sole.offset)),  # type: ignore[arg-type]
+    )
+
+
 def quat_xyzw(R: FloatArray) -> FloatArray:
     """The unit quaternion (x, y, z, w) of a rotation matrix."""
     return normalize_quat(matrix_to_quat(R))
@@ -144,9 +156,9 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
             "robot.initial_base.on_ground needs at least one initially active contact "
             "(the bodies the robot stands on)"
         )
-    # the soles are made flat from the contacts whose points come from the collision
-    # geometry; contacts that list their own points only take part in the lowering
-    feet = tuple(dict.fromkeys(c.body for c in active if c.points is None))
+    # the soles are made flat from the contacts whose points come from a sole or the
+    # collision geometry; contacts that list their own points only take part in the lowering
+    feet = [contact_point_set(robot, c) for c in active if c.points is None]
     if feet:
         state = robot.standing_state(posture, feet=feet, ground_height=ground)
     else:
@@ -162,12 +174,7 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     turned = State(q, state.v.copy())
     # re-lower: the turn about z keeps heights, but be exact about the lowest point
     robot.update(turned)
-    point_sets = [
-        (c.body, np.asarray(c.points, dtype=float))
-        if c.points is not None
-        else (robot.contact_points(c.body).frame, robot.contact_points(c.body).points)
-        for c in active
-    ]
+    point_sets = [(cps.frame, cps.points) for cps in (contact_point_set(robot, c) for c in active)]
     lowest = min(
         float(np.min(robot.points_kinematics(frame, pts).positions[:, 2]))
         for frame, pts in point_sets

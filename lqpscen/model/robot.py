@@ -27,6 +27,7 @@ from lqpscen.maths.rotations import matrix_to_quat, normalize_quat, rotvec_to_qu
 from lqpscen.model.geometry import (
     CollisionShape,
     ContactPointSet,
+    Sole,
     lowest_points,
     read_collision_shapes,
 )
@@ -385,12 +386,13 @@ class Robot:
     def standing_state(
         self,
         joints: Mapping[str, float],
-        feet: Sequence[str] = ("l_foot", "r_foot"),
+        feet: Sequence[str | ContactPointSet] = ("l_foot", "r_foot"),
         ground_height: float = 0.0,
     ) -> State:
         """A state at rest with the feet's lowest contact points on the ground.
 
-        The base orientation is the smallest rotation that makes the average
+        ``feet``: bodies (their :meth:`contact_points`) or contact point sets. The
+        base orientation is the smallest rotation that makes the average
         sole normal vertical (so the soles are flat when the posture keeps them
         parallel); the base is then raised so the lowest contact point of
         ``feet`` is at ``ground_height`` (m). The base stays at x = y = 0.
@@ -400,7 +402,7 @@ class Robot:
         if not feet:
             raise ModelError("standing_state needs at least one foot body")
         state = self.state_from_posture(joints)
-        sets = [self.contact_points(f) for f in feet]
+        sets = [self.contact_points(f) if isinstance(f, str) else f for f in feet]
 
         normals = []
         for cps, world in zip(sets, self._world_points(state, sets), strict=True):
@@ -683,34 +685,51 @@ class Robot:
 
     # ------------------------------------------------------------------ contact geometry
     def contact_points(self, body: str) -> ContactPointSet:
-        """Contact points of ``body`` from its URDF collision geometry (box corners of
-        the face lowest at the neutral upright posture, or a sphere's lowest point)."""
+        """Contact points of ``body``: its robot profile's sole when the profile gives
+        one, else from its URDF collision geometry (:mod:`lqpscen.model.geometry`: box
+        corners of the face lowest at the neutral upright posture, a sphere's lowest
+        point, a cylinder's, the support rectangle of a mesh's lowest vertices)."""
         if body in self._contact_sets:
             return self._contact_sets[body]
         if body not in self.body_names:
             raise ModelError(unknown_name("body", body, self.body_names))
-        usable = [
-            b
-            for b in self.bodies_with_collision
-            if any(s.kind in ("box", "sphere") for s in self._shapes[b])
-        ]
-        shapes = [s for s in self._shapes.get(body, []) if s.kind in ("box", "sphere")]
+        if self.profile is not None and body in self.profile.soles:
+            cps = ContactPointSet(body, body, self.profile.soles[body].points())
+            self._contact_sets[body] = cps
+            return cps
+        shapes = self._shapes.get(body, [])
         if not shapes:
-            has = (
-                "has only mesh/cylinder collision geometry"
-                if body in self._shapes
-                else "has no collision geometry"
-            )
             raise ModelError(
-                f"body '{body}' {has}, so its contact points cannot be taken from it; "
-                f"bodies with box/sphere collision geometry: {', '.join(usable) or 'none'}"
+                f"body '{body}' has no collision geometry, so its contact points cannot be "
+                f"taken from it; bodies with collision geometry: "
+                f"{', '.join(self.bodies_with_collision) or 'none'}"
             )
         # Reference posture: neutral, base upright at the origin.
         q0 = pin.neutral(self.model)
         data = self.model.createData()
         pin.framesForwardKinematics(self.model, data, q0)
         R = data.oMf[self.frame_id(body)].rotation
-        points = np.vstack([lowest_points(s, R) for s in shapes])
+
+        def mesh_file(uri: str) -> Path:
+            return self.packages.resolve(uri, self.urdf_path)
+
+        points = np.vstack([lowest_points(s, R, mesh_file) for s in shapes])
         cps = ContactPointSet(body, body, points)
         self._contact_sets[body] = cps
         return cps
+
+    def contact_point_set(
+        self,
+        body: str,
+        points: Sequence[Sequence[float]] | NDArray[np.float64] | None = None,
+        sole: Sole | None = None,
+    ) -> ContactPointSet:
+        """A contact's points on ``body``: ``points`` (k, 3) as given (m, body frame), else
+        the corners of ``sole``, else :meth:`contact_points`."""
+        if body not in self.body_names:
+            raise ModelError(unknown_name("body", body, self.body_names))
+        if points is not None:
+            return ContactPointSet(body, body, np.asarray(points, dtype=float).reshape(-1, 3))
+        if sole is not None:
+            return ContactPointSet(body, body, sole.points())
+        return self.contact_points(body)

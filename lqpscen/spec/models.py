@@ -325,6 +325,18 @@ class World(SpecModel):
 # --------------------------------------------------------------------------- contacts
 
 
+class Sole(SpecModel):
+    """A rectangular sole in the body frame: ``length`` along the body's x axis, ``width``
+    along its y, centred at ``offset``, in the plane normal to the body's z axis; its
+    four corners are the contact points."""
+
+    length: float = Field(gt=0, description="side along the body's x axis (m)")
+    width: float = Field(gt=0, description="side along the body's y axis (m)")
+    offset: Vec3 = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="centre in the body frame (m)"
+    )
+
+
 class Contact(SpecModel):
     """Point contacts of a robot body with its surroundings (paper eqs. 5–6):
     each point has zero acceleration and a force in an n-facet linearised
@@ -334,7 +346,11 @@ class Contact(SpecModel):
     points: list[Vec3] | None = Field(
         default=None,
         min_length=1,
-        description="contact points in the body frame (m); omitted: the body's collision geometry",
+        description="contact points in the body frame (m); omitted: the sole, else the "
+        "robot profile's sole, else the body's collision geometry (box, sphere, cylinder, mesh)",
+    )
+    sole: Sole | None = Field(
+        default=None, description="a rectangular sole whose corners are the contact points"
     )
     friction: float = Field(default=0.8, gt=0, description="Coulomb friction coefficient μ (-)")
     facets: int = Field(default=4, ge=3, description="facets of the linearised friction cone (-)")
@@ -343,6 +359,12 @@ class Contact(SpecModel):
         description="contact normal in the world frame (-), pointing into the robot",
     )
     active: bool = Field(default=True, description="active at t = 0")
+
+    @model_validator(mode="after")
+    def _points_or_sole(self) -> Contact:
+        if self.points is not None and self.sole is not None:
+            raise ValueError("give either 'points' or 'sole', not both")
+        return self
 
 
 # --------------------------------------------------------------------------- references

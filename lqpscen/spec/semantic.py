@@ -198,10 +198,12 @@ class _Checker:
             if self.robot is not None:
                 if c.body not in self.robot.bodies:
                     self.err((*key, "body"), unknown_name("body", c.body, self.robot.bodies))
-                elif c.points is None:
+                elif c.points is None and c.sole is None:
                     problem = self.robot.contact_problem(c.body)
                     if problem is not None:
-                        self.err((*key, "body"), f"{problem}; or list the contact's 'points'")
+                        self.err(
+                            (*key, "body"), f"{problem}; or give the contact's 'points' or 'sole'"
+                        )
             if math.sqrt(sum(x * x for x in c.normal)) < 1e-9:
                 self.err((*key, "normal"), "the contact normal must not be zero")
 

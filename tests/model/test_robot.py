@@ -118,13 +118,13 @@ def test_contact_points_of_the_foot_are_its_sole_box(icub: Robot) -> None:
     np.testing.assert_allclose(np.abs(cps.points[:, 2]), 0.0145, atol=1e-12)
 
 
-def test_contact_points_refused_for_mesh_and_missing_geometry(icub: Robot) -> None:
-    with pytest.raises(ModelError, match=r"body 'l_hand' has only mesh.*l_foot, r_foot"):
-        icub.contact_points("l_hand")
+def test_contact_points_refused_without_geometry(icub: Robot) -> None:
     with pytest.raises(
-        ModelError, match=r"body 'l_sole' has no collision geometry.*l_foot, r_foot"
+        ModelError, match=r"body 'l_sole' has no collision geometry.*l_foot, r_hip_1"
     ):
         icub.contact_points("l_sole")
+    with pytest.raises(ModelError, match=r"unknown body 'l_fot' \(did you mean 'l_foot'"):
+        icub.contact_points("l_fot")
 
 
 def test_state_from_posture(icub: Robot) -> None:

@@ -5,14 +5,18 @@ each; 90 kg) and ``talos.srdf`` (the ``half_sitting`` state, the self-collision 
 to ignore). Limits: the URDF's efforts and velocities are PAL's ratings (the arms'
 continuous ones, below the peak values of ``talos_full_v2.urdf``), so none is
 replaced. Feet: the ankle links ``leg_left_6_link`` / ``leg_right_6_link`` collide
-with a mesh; the sole frames ``left_sole_link`` / ``right_sole_link`` sit 0.107 m
-below the ankle, on the sole's plane.
+with a mesh whose bottom is flat to 1 mm over 0.195 × 0.117 m, 0.1074 m below the ankle
+(its edges are rounded up by ~2 mm); the profile's soles are that rectangle, measured
+on ``ankle_X_collision.stl`` as :func:`lqpscen.model.geometry.support_rectangle` finds
+it (the mesh is not symmetric: the outer side is wider). The sole frames
+``left_sole_link`` / ``right_sole_link`` sit 0.107 m below the ankle.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from lqpscen.model.geometry import Sole
 from lqpscen.model.profiles.base import FootProfile, RobotProfile, installed_file
 
 _ROOT = "example-robot-data/robots/talos_data"
@@ -38,5 +42,9 @@ PROFILE = RobotProfile(
     feet={
         "left": FootProfile("leg_left_6_link", "left_sole_link"),
         "right": FootProfile("leg_right_6_link", "right_sole_link"),
+    },
+    soles={
+        "leg_left_6_link": Sole(0.195, 0.117, (-0.0055, 0.0034, -0.1074)),
+        "leg_right_6_link": Sole(0.195, 0.117, (-0.0055, -0.0034, -0.1074)),
     },
 )
