@@ -26,7 +26,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 from lqpscen import spec  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
 from lqpscen.walk import FootPose, convex_hull  # noqa: E402
-from lqpscen.walk.behaviour import WalkSpec, build_plan  # noqa: E402
+from lqpscen.walk.behaviour import WalkSpec, build_plan, profile_foot_frame  # noqa: E402
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -51,10 +51,14 @@ def draw(run_dir: Path, out: Path) -> Path:
     on = np.flatnonzero(trace.array(f"task/{walk_name}/weight") > 0)
     k0 = int(on[0]) if on.size else 0
     feet = {"left": walk.feet.left, "right": walk.feet.right}
+    # a foot without a frame walks on its robot profile's sole frame
+    frames = {
+        f: fs.frame or profile_foot_frame(scenario.robot.builtin, f) for f, fs in feet.items()
+    }
 
     # the plan's ZMP reference, rebuilt from the soles at the walk's activation
     sole = {
-        f: np.array([trace.array(f"frame/{fs.frame}/{a}")[k0] for a in "xyz"])
+        f: np.array([trace.array(f"frame/{frames[f]}/{a}")[k0] for a in "xyz"])
         for f, fs in feet.items()
     }
     lateral = sole["left"][:2] - sole["right"][:2]

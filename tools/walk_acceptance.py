@@ -42,7 +42,7 @@ from lqpscen import spec
 from lqpscen.compile.setup import load_robot
 from lqpscen.spec import models as sm
 from lqpscen.trace.reader import Trace
-from lqpscen.walk.behaviour import WalkSpec
+from lqpscen.walk.behaviour import WalkSpec, profile_foot_frame
 from lqpscen.walk.support import convex_hull, signed_distance
 
 FloatArray = NDArray[np.float64]
@@ -78,12 +78,16 @@ def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005
     t = trace.time
     dt = float(np.median(np.diff(t)))
     feet = {"left": walk.feet.left, "right": walk.feet.right}
+    # a foot without a frame walks on its robot profile's sole frame
+    frames = {
+        f: fs.frame or profile_foot_frame(scenario.robot.builtin, f) for f, fs in feet.items()
+    }
     out: dict[str, Any] = {"run": str(run_dir), "duration": float(t[-1] + dt)}
 
     # base distance along the heading of the feet at the start, and final speed
     base = np.stack([trace.array(f"base/{a}") for a in "xyz"], axis=1)
     heading = np.array([1.0, 0.0])
-    p0 = {f: np.array([trace.array(f"frame/{fs.frame}/{a}")[0] for a in "xy"]) for f, fs in
+    p0 = {f: np.array([trace.array(f"frame/{frames[f]}/{a}")[0] for a in "xy"]) for f, fs in
           feet.items()}  # fmt: skip
     lateral = p0["left"] - p0["right"]
     if np.linalg.norm(lateral) > 1e-6:
@@ -140,7 +144,7 @@ def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005
     slip: dict[str, float] = {}
     swings: list[dict[str, float | str]] = []
     for foot, fs in feet.items():
-        sole = np.stack([trace.array(f"frame/{fs.frame}/{a}") for a in "xyz"], axis=1)
+        sole = np.stack([trace.array(f"frame/{frames[foot]}/{a}") for a in "xyz"], axis=1)
         active = trace.array(f"contact/{fs.contact}/active") > 0.5
         worst_slip = 0.0
         for a, b in _runs(active):

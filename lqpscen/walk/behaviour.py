@@ -11,7 +11,8 @@ Language (``kind = "walk"``)::
     start = 0.5                               # s after activation
     stiffness = 50                            # the CoM task's Kp (1/s²)
     swing = { height = 0.03, level = 0, weight = 1.0, stiffness = 200 }
-    feet = { left = { frame = "l_sole", contact = "left_foot" }, right = { ... } }
+    feet = { left = { frame = "l_sole", contact = "left_foot" }, right = { ... } }  # frames:
+                                              # the robot profile's when omitted
 
 A :class:`WalkBehaviour` turns a :class:`WalkSpec` into what the program evaluates
 every control step:
@@ -21,8 +22,9 @@ every control step:
   at ``t_a + start``; each step is ``double_support`` with both feet down, then a
   swing of ``step_duration − double_support``; after the last touch-down a final
   double support brings the ZMP back between the feet and a settle phase lets the
-  CoM stop. Each foot's ZMP point is the centre of its contact points (the sole box:
-  the iCub's ``l_sole``/``r_sole`` frames sit 2.65 cm behind it and 0.5 cm inside it).
+  CoM stop. Each foot's ZMP point is the centre of its contact points, measured in its
+  sole frame (the iCub's ``l_sole``/``r_sole`` frames sit 2.65 cm behind the centre of
+  its sole box and 0.5 cm inside it).
 
 - **the CoM task** (:attr:`WalkBehaviour.task`, the walk's own slot). The cart-table model of
   Kajita et al. (2003), ``p = c − (z_c/g) c̈`` per horizontal axis, driven by the
@@ -147,7 +149,11 @@ class PreviewSettings(SpecModel):
 class FootSpec(SpecModel):
     """A foot: its sole frame and the contact that carries it."""
 
-    frame: str = Field(description="sole frame")
+    frame: str | None = Field(
+        default=None,
+        description="sole frame; omitted: the robot profile's (icub: l_sole / r_sole, "
+        "talos: left_sole_link / right_sole_link, g1: the ankle roll links)",
+    )
     contact: str = Field(description="name of the contact of this foot")
 
 
@@ -155,13 +161,33 @@ class Feet(SpecModel):
     """Both feet."""
 
     left: FootSpec = Field(
-        default_factory=lambda: FootSpec(frame="l_sole", contact="left_foot"),
-        description="left foot (default: frame l_sole, contact left_foot)",
+        default_factory=lambda: FootSpec(contact="left_foot"),
+        description="left foot (default: the profile's left sole frame, contact left_foot)",
     )
     right: FootSpec = Field(
-        default_factory=lambda: FootSpec(frame="r_sole", contact="right_foot"),
-        description="right foot (default: frame r_sole, contact right_foot)",
+        default_factory=lambda: FootSpec(contact="right_foot"),
+        description="right foot (default: the profile's right sole frame, contact right_foot)",
     )
+
+
+def profile_foot_frame(model: str | None, side: Foot) -> str | None:
+    """The sole frame of foot ``side`` in robot profile ``model``'s (None: a plain URDF,
+    or a profile without feet)."""
+    if model is None:
+        return None
+    from lqpscen.model.profiles import robot_profile
+
+    foot = robot_profile(model).feet.get(side)
+    return None if foot is None else foot.frame
+
+
+def _no_foot_frame(side: str, model: str | None) -> str:
+    why = (
+        f"robot model '{model}' names no walk feet"
+        if model is not None
+        else "a robot given by robot.urdf has no profile to take it from"
+    )
+    return f"the {side} foot's sole frame is not given and {why}: set feet.{side}.frame"
 
 
 class SwingSettings(SpecModel):
@@ -377,13 +403,17 @@ class WalkBehaviour(Behaviour):
         self.contact: dict[Foot, str] = {}
         for foot in FEET:
             fs = feet[foot]
-            self.robot.frame_id(fs.frame)
+            profile = self.robot.profile
+            frame = fs.frame or profile_foot_frame(profile.name if profile else None, foot)
+            if frame is None:
+                raise CompileError(f"task '{name}': " + _no_foot_frame(foot, None))
+            self.robot.frame_id(frame)
             if fs.contact not in ctx.contacts:
                 raise CompileError(
                     f"task '{name}': {foot} foot "
                     + unknown_name("contact", fs.contact, ctx.contacts)
                 )
-            self.sole[foot] = fs.frame
+            self.sole[foot] = frame
             self.contact[foot] = fs.contact
         self.frames = (self.sole["left"], self.sole["right"])
         self.sole_centre = self._sole_centre(ctx)
@@ -629,9 +659,14 @@ class _ComReference:
 
 
 def _check(spec: WalkSpec, key: Key, checks: Checks) -> None:
-    for side in ("left", "right"):
+    model = checks.scenario.robot.builtin
+    for side in FEET:
         foot = getattr(spec.feet, side)
-        checks.frame((*key, "feet", side, "frame"), foot.frame)
+        frame = foot.frame or profile_foot_frame(model, side)
+        if frame is None:
+            checks.err((*key, "feet", side, "frame"), _no_foot_frame(side, model))
+        else:
+            checks.frame((*key, "feet", side, "frame"), frame)
         checks.contact((*key, "feet", side, "contact"), foot.contact)
     if spec.footsteps is not None:
         last = 0.0
