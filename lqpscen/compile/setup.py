@@ -100,20 +100,25 @@ def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
         path = Path(spec.urdf).expanduser()
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
-        return Robot.from_urdf(
+        robot = Robot.from_urdf(
             path,
             floating_base=floating,
             limit_overrides=overrides,
             objects=objects,
             packages=packages,
         )
-    return Robot.builtin(
-        spec.builtin or DEFAULT_ROBOT_MODEL,
-        floating_base=floating,
-        limit_overrides=overrides,
-        objects=objects,
-        packages=packages,
-    )
+    else:
+        robot = Robot.builtin(
+            spec.builtin or DEFAULT_ROBOT_MODEL,
+            floating_base=floating,
+            limit_overrides=overrides,
+            objects=objects,
+            packages=packages,
+        )
+    if not floating and spec.initial_base != sm.InitialBase():
+        # a fixed base is welded where initial_base says (on_ground does not apply)
+        robot.place_fixed_base(spec.initial_base.position, rpy_to_matrix(*spec.initial_base.rpy))
+    return robot
 
 
 def contact_point_set(robot: Robot, contact: sm.Contact) -> ContactPointSet:
@@ -133,7 +138,8 @@ def quat_xyzw(R: FloatArray) -> FloatArray:
 
 
 def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
-    """The state at t = 0: the posture, and the base as ``robot.initial_base`` says.
+    """The state at t = 0: the posture, and the base as ``robot.initial_base`` says (a
+    fixed base was placed there by :func:`load_robot`).
 
     ``on_ground``: the posture is stood on the bodies of the initially active
     contacts (soles made flat), turned by ``rpy`` about the world z axis through
@@ -143,7 +149,7 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     """
     spec = scenario.robot
     base = spec.initial_base
-    posture = dict(spec.initial_posture)
+    posture = robot.posture(spec.initial_posture)
     if not robot.floating_base:
         return robot.state_from_posture(posture)
     R_cmd = rpy_to_matrix(*base.rpy)

@@ -1,6 +1,9 @@
 """The physical failure checks of a run: the robot fell, or a kept contact carries nothing.
 
-- **fall**: a floating base lower than :attr:`RunOptions.fall_height` above the ground;
+- **fall**: a floating base lower than a threshold above the ground
+  (:func:`fall_threshold`: :attr:`RunOptions.fall_height`, else the scenario's
+  ``simulation.fall_height``, else :data:`FALL_FRACTION` of the base's height at t = 0,
+  so that a tall robot's fall is seen as early as a small one's);
 - **contact lost**: a contact the step command says must carry load
   (:attr:`lqpscen.tasks.ContactCommand.carries_load`: active, not being released,
   at its nominal force weight) on whose body the simulator measures less than
@@ -17,6 +20,7 @@ for forces the surface cannot give.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Mapping
 
@@ -27,10 +31,32 @@ from lqpscen.control.result import Failure, RunOptions
 from lqpscen.model import State
 from lqpscen.tasks import ContactCommand
 
+#: Without a threshold given, a floating base lower than this fraction of its initial
+#: height above the ground has fallen (the iCub's base starts at 0.61 m, TALOS's at 1.02 m).
+FALL_FRACTION = 0.5
+#: The threshold (m) when neither a height nor the initial state is known.
+DEFAULT_FALL_HEIGHT = 0.25
+
 #: A contact whose points move more than this (m, horizontally) ...
 SLIP_DISTANCE = 0.005
 #: ... within this time (s) while it carries load is sliding.
 SLIP_WINDOW = 0.5
+
+
+def fall_threshold(
+    options: RunOptions, scenario_height: float | None, initial_height: float | None
+) -> float:
+    """The base height (m above the ground) below which the robot has fallen: the run's
+    option, else the scenario's ``simulation.fall_height``, else :data:`FALL_FRACTION` of
+    ``initial_height`` (the base's height above the ground at t = 0), else
+    :data:`DEFAULT_FALL_HEIGHT`."""
+    if options.fall_height is not None:
+        return options.fall_height
+    if scenario_height is not None:
+        return scenario_height
+    if initial_height is not None and initial_height > 0:
+        return FALL_FRACTION * initial_height
+    return DEFAULT_FALL_HEIGHT
 
 
 class FailureChecks:
@@ -45,8 +71,13 @@ class FailureChecks:
         bodies: Mapping[str, str],
         frictions: Mapping[str, float] | None = None,
         ground_friction: float | None = None,
+        fall_height: float | None = None,
     ) -> None:
         self.options = options
+        #: the base height (m above the ground) below which the robot has fallen
+        self.fall_height = (
+            fall_height if fall_height is not None else fall_threshold(options, None, None)
+        )
         self.floating_base = floating_base
         self.ground = ground_height
         #: contact name → the URDF body it is on
@@ -68,13 +99,14 @@ class FailureChecks:
         """The failure at ``t``, if any: ``contacts`` the step's contact commands,
         ``contact_fz`` the normal force the simulator measures on each contact (N)."""
         opts = self.options
-        height = float(state.q[2]) - self.ground
-        if self.floating_base and height < opts.fall_height:
+        # a fixed base cannot fall (and its q has no base coordinates)
+        height = float(state.q[2]) - self.ground if self.floating_base else math.inf
+        if height < self.fall_height:
             return Failure(
                 "fall",
                 t,
                 f"the robot fell: base height {height:.3f} m above the ground "
-                f"at t={t:.3f} s (threshold {opts.fall_height} m)",
+                f"at t={t:.3f} s (threshold {self.fall_height:.3g} m)",
             )
         for name, cmd in contacts.items():
             if not cmd.carries_load or contact_fz.get(name, 0.0) >= opts.contact_lost_force:

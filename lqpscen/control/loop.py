@@ -10,7 +10,7 @@ Each control step (period ``controller.dt``):
 5. hold τ over ``controller.dt / simulation.dt`` simulator steps.
 
 The run ends at the scenario's duration, or early on a failure: the robot
-falls (base below :attr:`RunOptions.fall_height` or a kept contact carries no
+falls (base below :func:`~lqpscen.control.failures.fall_threshold` or a kept contact carries no
 force for :attr:`RunOptions.contact_lost_time`, :mod:`lqpscen.control.failures`),
 a QP is not solved for more than :attr:`RunOptions.max_held_steps` consecutive
 steps (the last good torques are held meanwhile), a number is not finite, the
@@ -31,11 +31,11 @@ from numpy.typing import NDArray
 
 from lqpscen.compile.command import SimAction, StepCommand
 from lqpscen.compile.program import Program
-from lqpscen.control.failures import FailureChecks
+from lqpscen.control.failures import FailureChecks, fall_threshold
 from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.control.signals import StopRequest, stop_on_signals
 from lqpscen.errors import DivergenceError, SolverError
-from lqpscen.maths.rotations import quat_to_matrix
+from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.qp.controller import Controller, Solution
 from lqpscen.sim.protocol import Simulator
@@ -89,6 +89,10 @@ class ControlLoop:
         self.recorder = TraceRecorder(schema, self.writer)
         self._body_of_contact = {n: c.body for n, c in program.contacts.items()}
         self._ground = program.scenario.simulation.ground.height
+        placed = self.robot.fixed_base_placement  # a fixed base's pose, in the trace's base/*
+        self._fixed_base = (
+            None if placed is None else (placed.translation.copy(), matrix_to_quat(placed.rotation))
+        )
         self.checks = FailureChecks(
             self.options,
             floating_base=self.robot.floating_base,
@@ -99,6 +103,13 @@ class ControlLoop:
                 program.scenario.simulation.ground.friction
                 if program.scenario.simulation.ground.enabled
                 else None
+            ),
+            fall_height=fall_threshold(
+                self.options,
+                program.scenario.simulation.fall_height,
+                float(program.initial_state.q[2]) - self._ground
+                if self.robot.floating_base
+                else None,
             ),
         )
 
@@ -311,7 +322,7 @@ class ControlLoop:
             q=robot.joint_positions(state),
             v=robot.joint_velocities(state),
             tau=tau,
-            base=(state.q[:3], state.q[3:7]) if robot.floating_base else None,
+            base=(state.q[:3], state.q[3:7]) if robot.floating_base else self._fixed_base,
             com=robot.com(),
             zmp=zmp,
             task_error=task_error,

@@ -36,14 +36,16 @@ FAILURE_EXIT_CODES: dict[str, int] = {
 @dataclass(frozen=True)
 class RunOptions:
     """Limits of a run. ``duration`` cuts the scenario short (s); ``fall_height``:
-    the run fails when the base is lower than this above the ground (m);
+    the run fails when the base is lower than this above the ground (m; None: the
+    scenario's ``simulation.fall_height``, else a fraction of the base's initial height,
+    :func:`lqpscen.control.failures.fall_threshold`);
     ``contact_lost_time``: an active contact whose body the simulator sees carry
     less than ``contact_lost_force`` (N) for this long (s) means the robot fell
     or tipped; ``max_held_steps``: consecutive unsolved steps during which the
     last good torques are held before the run stops."""
 
     duration: float | None = None
-    fall_height: float = 0.25
+    fall_height: float | None = None
     contact_lost_time: float = 0.02
     contact_lost_force: float = 1.0
     max_held_steps: int = 5

@@ -157,6 +157,9 @@ def run_scenario(
             ),
             joint_names=robot.joint_names,
             package_dirs=robot.package_dirs,
+            base_pose=None
+            if robot.fixed_base_placement is None
+            else robot.fixed_base_placement.homogeneous,
         )
         try:
             source = scenario.source

@@ -130,6 +130,9 @@ class Robot:
         self.nq_robot: int = model.nq
         self.nv_robot: int = model.nv
         n_joints_robot = model.njoints
+        self._n_joints_robot = n_joints_robot
+        #: a fixed base's pose in the world (:meth:`place_fixed_base`; None: the origin)
+        self.fixed_base_placement: pin.SE3 | None = None
         #: the free objects appended to the model, by name (their joints come last)
         self.objects: dict[str, ObjectJoint] = {}
         for body in objects:
@@ -310,6 +313,30 @@ class Robot:
             packages=packages,
         )
 
+    def place_fixed_base(self, position: Sequence[float], rotation: NDArray[np.float64]) -> None:
+        """Weld a fixed base's root link at ``position`` (m) and ``rotation`` (3, 3) in the
+        world instead of the origin: the robot's joints and frames attached to the world
+        move with it (objects do not). Once; raises ModelError for a floating base."""
+        if self.floating_base:
+            raise ModelError(
+                "only a fixed base is placed; a floating base starts where its state says"
+            )
+        if self.fixed_base_placement is not None:
+            raise ModelError("the fixed base is already placed")
+        M = pin.SE3(np.asarray(rotation, dtype=float), np.asarray(position, dtype=float))
+        model = self.model
+        for j in range(1, self._n_joints_robot):
+            if model.parents[j] == 0:
+                model.jointPlacements[j] = M * model.jointPlacements[j]
+        for i in range(1, len(model.frames)):  # frame 0 is the world itself
+            frame = model.frames[i]
+            if frame.parentJoint == 0:
+                frame.placement = M * frame.placement
+                model.frames[i] = frame
+        self.fixed_base_placement = M
+        self._contact_sets.clear()
+        self._updated = False
+
     # ------------------------------------------------------------------ names
     def joint_index(self, name: str) -> int:
         """Index of actuated joint ``name`` in ``joint_names`` (and in τ, S's rows)."""
@@ -382,6 +409,16 @@ class Robot:
                 raise ModelError(f"base {exc}") from exc
             state.q[:3] = p
         return state
+
+    def posture(self, posture: Mapping[str, float] | str) -> dict[str, float]:
+        """Joint positions (rad) by joint: ``posture`` itself, or the named state of the
+        profile's SRDF (its 1-DoF joints); raises ModelError for an unknown state or a
+        robot without an SRDF."""
+        if not isinstance(posture, str):
+            return dict(posture)
+        if self.srdf is None:
+            raise ModelError(f"posture '{posture}' names an SRDF state, but the robot has no SRDF")
+        return self.srdf.posture(posture, self.joint_names)
 
     def standing_state(
         self,

@@ -118,7 +118,8 @@ class DartSimulator:
     root link welded to the world; ``objects``: the world objects; ``settings``: time
     step, gravity, ground. ``joint_names``: the controller's actuated-joint order
     (default: the URDF loader's, which is Pinocchio's); ``package_dirs``: the directory
-    of each ``package://`` package (default: :func:`default_package_dirs`).
+    of each ``package://`` package (default: :func:`default_package_dirs`); ``base_pose``:
+    a fixed base's 4×4 pose in the world (default: the origin).
     """
 
     def __init__(
@@ -130,6 +131,7 @@ class DartSimulator:
         settings: SimSettings | None = None,
         joint_names: Sequence[str] | None = None,
         package_dirs: Mapping[str, Path] | None = None,
+        base_pose: NDArray[np.float64] | None = None,
     ) -> None:
         self._settings = settings if settings is not None else SimSettings()
         self._floating = floating_base
@@ -155,6 +157,10 @@ class DartSimulator:
         self._world.setDeactivationOptions(deactivation)
 
         self._robot = self._load_robot(Path(urdf), package_dirs)
+        if base_pose is not None and not floating_base:  # the root link welded there
+            pose = dart.math.Isometry3()
+            pose.set_matrix(np.asarray(base_pose, dtype=np.float64))
+            self._robot.getRootJoint().setTransformFromParentBodyNode(pose)
         self._world.addSkeleton(self._robot)
         self._nv = self._robot.getNumDofs()
         self._nbase = 6 if floating_base else 0
@@ -648,6 +654,13 @@ def _without_visuals(urdf: Path) -> str:
     for link in root.iter("link"):
         for visual in link.findall("visual"):
             link.remove(visual)
+        # a zero mass (TALOS's camera frames) makes DART warn per link; the negligible
+        # inertia of links without <inertial> is the same for the dynamics
+        mass, inertia = link.find("inertial/mass"), link.find("inertial/inertia")
+        if mass is not None and float(mass.get("value") or 0.0) <= 0.0:
+            mass.set("value", repr(_NEGLIGIBLE_MASS))
+            for axis in ("ixx", "iyy", "izz") if inertia is not None else ():
+                inertia.set(axis, repr(_NEGLIGIBLE_MOMENT))  # type: ignore[union-attr]
     return ET.tostring(root, encoding="unicode")
 
 

@@ -93,7 +93,7 @@ class InitialBase(SpecModel):
     With ``on_ground`` (the default) only x, y of ``position`` are used: the robot is
     lowered until its lowest initially active contact point touches the ground. For
     the iCub, whose root_link x axis points backwards, ``rpy = [0, 0, 3.14159]`` makes
-    it face the world's +x."""
+    it face the world's +x. A fixed base is welded at ``position`` and ``rpy``."""
 
     position: Vec3 = Field(
         default_factory=lambda: [0.0, 0.0, 0.0], description="base origin in the world (m)"
@@ -125,6 +125,19 @@ class JointLimits(SpecModel):
         return self
 
 
+def _posture_tag(v: Any) -> str:
+    return "ref=state" if isinstance(v, str) else "ref=joints"
+
+
+#: Joint positions by joint (rad), or the name of an SRDF state: a string is a state,
+#: anything else must be a table (so a wrong value gets one error, the table's). The
+#: tags use the reference prefix, which the loader strips from error locations.
+InitialPosture = Annotated[
+    Annotated[dict[str, float], Tag("ref=joints")] | Annotated[str, Tag("ref=state")],
+    Discriminator(_posture_tag),
+]
+
+
 class RobotSpec(SpecModel):
     """The controlled robot: a built-in model or a URDF, its base and initial state."""
 
@@ -149,8 +162,10 @@ class RobotSpec(SpecModel):
     base: Literal["floating", "fixed"] = Field(
         default="floating", description="free-flyer or fixed base"
     )
-    initial_posture: dict[str, float] = Field(
-        default_factory=dict, description="initial joint positions by joint name (rad); others 0"
+    initial_posture: InitialPosture = Field(  # type: ignore[valid-type]
+        default_factory=dict,
+        description="initial joint positions by joint name (rad), others 0; or the name of "
+        "a state of the robot profile's SRDF (talos: 'half_sitting')",
     )
     initial_base: InitialBase = Field(
         default_factory=lambda: InitialBase(), description="initial placement of the base"
@@ -250,6 +265,12 @@ class SimulationSpec(SpecModel):
     )
     gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="gravity (m/s²)")
     ground: Ground = Field(default_factory=Ground, description="ground plane")
+    fall_height: float | None = Field(
+        default=None,
+        gt=0,
+        description="the run fails when the floating base is lower than this above the "
+        "ground (m); omitted: half the base's initial height",
+    )
 
 
 # --------------------------------------------------------------------------- world

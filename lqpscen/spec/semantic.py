@@ -155,14 +155,38 @@ class _Checker:
         for j, lim in r.limits.items():
             if self.joint(("robot", "limits", j), j) and lim.position is not None:
                 limits[j] = (lim.position[0], lim.position[1])
-        for j, q in r.initial_posture.items():
-            if self.joint(("robot", "initial_posture", j), j) and j in limits:
-                lo, hi = limits[j]
-                if not lo <= q <= hi:
-                    self.err(
-                        ("robot", "initial_posture", j),
-                        f"{q:g} rad is outside the position limits [{lo:.4g}, {hi:.4g}] of '{j}'",
-                    )
+        posture = r.initial_posture
+        if isinstance(posture, str):
+            key: Key = ("robot", "initial_posture")
+            srdf = getattr(self.robot.robot, "srdf", None)
+            if srdf is None:
+                self.err(
+                    key,
+                    f"'{posture}' would be a state of the robot's SRDF, but it has none (only "
+                    "robot profiles with an SRDF do); give joint positions (rad by joint)",
+                )
+                return
+            if posture not in srdf.states:
+                valid = ", ".join(srdf.states) or "none"
+                self.err(key, f"{unknown_name('SRDF state', posture, srdf.states)}; valid: {valid}")
+                return
+            for j, q in srdf.posture(posture, self.robot.joints).items():
+                self._posture_in_limits(key, j, q, limits, f" (SRDF state '{posture}')")
+            return
+        for j, q in posture.items():
+            if self.joint(("robot", "initial_posture", j), j):
+                self._posture_in_limits(("robot", "initial_posture", j), j, q, limits)
+
+    def _posture_in_limits(
+        self, key: Key, j: str, q: float, limits: dict[str, tuple[float, float]], what: str = ""
+    ) -> None:
+        if j in limits:
+            lo, hi = limits[j]
+            if not lo <= q <= hi:
+                self.err(
+                    key,
+                    f"{q:g} rad is outside the position limits [{lo:.4g}, {hi:.4g}] of '{j}'{what}",
+                )
 
     def check_timing(self) -> None:
         c, sim = self.s.controller.dt, self.s.simulation.dt

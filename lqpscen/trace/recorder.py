@@ -196,8 +196,9 @@ class TraceRecorder:
         """Write every column of the row but ``step_ms`` (see :meth:`commit`).
 
         ``time`` (s); ``q``, ``v``, ``tau`` (na,) in schema joint order; ``com`` (3,);
-        ``base`` ``(position (3,), quaternion (x, y, z, w))`` of a floating base,
-        None for a fixed one (recorded as :data:`FIXED_BASE_POSE`); ``zmp`` (2,) or
+        ``base`` ``(position (3,), quaternion (x, y, z, w))`` of a floating base or of
+        a fixed one placed away from the origin, None for a fixed one at the origin
+        (recorded as :data:`FIXED_BASE_POSE`); ``zmp`` (2,) or
         None (NaN). Per schema task (nt,): ``task_error`` the error's norm, NaN for a
         task not evaluated this step, ``task_weight``, ``task_level``. ``frames``
         (nf, 3) positions. ``objects``: per schema object ``(position (3,), rotation)``,

@@ -1,0 +1,149 @@
+"""The robots beside the iCub: TALOS and the Unitree G1 stand in-process, a fixed base
+is placed where ``initial_base`` says (in the controller's model and in DART), a fall is
+judged against the robot's own height, and a walk takes its feet from the profile."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqpscen import api
+from lqpscen.compile.setup import load_robot
+from lqpscen.control.failures import DEFAULT_FALL_HEIGHT, FALL_FRACTION, fall_threshold
+from lqpscen.control.result import RunOptions
+from lqpscen.control.run import compile_scenario, run_scenario
+from lqpscen.maths.rotations import rpy_to_matrix
+from lqpscen.trace.reader import Trace
+
+from .conftest import ROOT, SCENARIOS  # type: ignore[import-not-found]
+
+
+@pytest.mark.parametrize(("name", "height"), [("talos_stand", 1.02), ("g1_stand", 0.78)])
+def test_stands_without_falling(name: str, height: float, tmp_path: Path) -> None:
+    scenario = api.validate(SCENARIOS / f"{name}.toml")
+    out = run_scenario(
+        scenario,
+        tmp_path / "run",
+        options=RunOptions(duration=1.0),
+        recording=False,
+        plots=False,
+    )
+    assert out.result.status == "ok", out.result.failure
+    trace = Trace.load(out.trace)
+    com = np.stack([trace.array(f"com/{a}") for a in "xy"], axis=1)
+    assert np.linalg.norm(com - com[0], axis=1).max() < 5e-3
+    z = trace.array("base/z")
+    assert z[0] == pytest.approx(height, abs=0.01) and z.min() > z[0] - 0.01
+    robot = compile_scenario(scenario).robot
+    fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
+    assert np.median(fz[len(fz) // 2 :]) == pytest.approx(robot.total_mass * 9.81, rel=0.05)
+
+
+def test_the_fall_threshold_follows_the_robot() -> None:
+    assert fall_threshold(RunOptions(), None, 1.02) == pytest.approx(FALL_FRACTION * 1.02)
+    assert fall_threshold(RunOptions(), 0.4, 1.02) == 0.4  # simulation.fall_height
+    assert fall_threshold(RunOptions(fall_height=0.3), 0.4, 1.02) == 0.3  # the run's option
+    assert fall_threshold(RunOptions(), None, None) == DEFAULT_FALL_HEIGHT
+
+
+FIXED = """
+[scenario]
+name = "arm"
+duration = 0.2
+
+[robot]
+urdf = "{urdf}"
+base = "fixed"
+initial_base = {{ position = [0.5, -0.2, 0.8], rpy = [0.0, 0.0, 1.0] }}
+initial_posture = {{ elbow = 0.5 }}
+
+[simulation]
+ground = {{ enabled = false }}
+
+[tasks.hold]
+kind = "posture"
+stiffness = 10.0
+"""
+
+
+def test_a_fixed_base_is_placed_by_initial_base(tmp_path: Path) -> None:
+    from lqpscen.sim.dartsim import DartSimulator
+
+    urdf = ROOT / "tests" / "spec" / "valid" / "arm.urdf"
+    path = tmp_path / "arm.toml"
+    path.write_text(FIXED.format(urdf=urdf))
+    scenario = api.validate(path)
+    placed = load_robot(scenario)
+    plain = load_robot(api.validate_text(FIXED.replace("initial_base", "# ").format(urdf=urdf)))
+    state = placed.state_from_posture({"elbow": 0.5})
+    placed.update(state)
+    plain.update(state)
+    R, p = rpy_to_matrix(0.0, 0.0, 1.0), np.array([0.5, -0.2, 0.8])
+    for frame in ("base", "tip"):
+        expected = R @ plain.frame_pose(frame).translation + p
+        assert np.allclose(placed.frame_pose(frame).translation, expected, atol=1e-12)
+    M = placed.fixed_base_placement
+    assert M is not None
+    sim = DartSimulator(
+        placed.urdf_path,
+        floating_base=False,
+        joint_names=placed.joint_names,
+        base_pose=M.homogeneous,
+    )
+    sim.reset(state)
+    tip = sim._robot.getBodyNode("lower").getWorldTransform().translation()
+    assert np.allclose(tip, placed.frame_pose("lower").translation, atol=1e-9)
+    out = run_scenario(scenario, tmp_path / "run", recording=True, plots=False)
+    assert out.result.status == "ok", out.result.failure
+    assert out.result.outputs["recording"] == "written"
+    trace = Trace.load(out.trace)
+    # the trace's base/* columns hold the fixed base's pose, so the recording draws it there
+    assert trace.array("base/x")[0] == pytest.approx(0.5)
+    from lqpscen.viz.recording.kinematics import link_poses
+
+    pos, _ = link_poses(trace, placed.urdf_path, ["lower"])
+    assert np.allclose(pos[0, 0], placed.frame_pose("lower").translation, atol=1e-6), pos[0, 0]
+
+
+WALK = """
+[scenario]
+name = "w"
+duration = 6.0
+
+[robot]
+model = "{model}"
+
+[contacts.left_foot]
+body = "{left}"
+
+[contacts.right_foot]
+body = "{right}"
+
+[tasks.walk]
+kind = "walk"
+generator = {{ steps = 2, stride = 0.1 }}
+"""
+
+
+@pytest.mark.parametrize(
+    ("model", "left", "right", "frames"),
+    [
+        ("talos", "leg_left_6_link", "leg_right_6_link", ("left_sole_link", "right_sole_link")),
+        (
+            "g1",
+            "left_ankle_roll_link",
+            "right_ankle_roll_link",
+            ("left_ankle_roll_link", "right_ankle_roll_link"),
+        ),
+        ("icub", "l_foot", "r_foot", ("l_sole", "r_sole")),
+    ],
+)
+def test_walk_feet_come_from_the_profile(
+    model: str, left: str, right: str, frames: tuple[str, str]
+) -> None:
+    scenario = api.validate_text(WALK.format(model=model, left=left, right=right))
+    program = compile_scenario(scenario)
+    (walk,) = program.behaviours.values()
+    assert walk.frames == frames  # type: ignore[attr-defined]
