@@ -109,3 +109,21 @@ def did_you_mean(name: str, choices: Iterable[str], n: int = 3) -> str:
 def unknown_name(kind: str, name: str, choices: Iterable[str]) -> str:
     """Message for an unknown name: ``unknown frame 'l_hnd' (did you mean 'l_hand'?)``."""
     return f"unknown {kind} '{name}'{did_you_mean(name, choices)}"
+
+
+def valid_names(name: str, choices: Iterable[str], limit: int = 40, closest: int = 10) -> str:
+    """``valid: a, b, c`` — every choice when there are at most ``limit`` (in their order,
+    sorted when unordered), else the ``closest`` most like ``name`` and how many there are."""
+    ordered = sorted(choices) if isinstance(choices, set | frozenset) else list(choices)
+    names = list(dict.fromkeys(ordered))
+    if len(names) <= limit:
+        return f"valid: {', '.join(names) or 'none'}"
+    ranked = sorted(names, key=lambda c: (-difflib.SequenceMatcher(None, name, c).ratio(), c))
+    return f"closest of {len(names)} valid: {', '.join(ranked[:closest])}"
+
+
+def unknown_listed(kind: str, name: str, choices: Iterable[str]) -> str:
+    """:func:`unknown_name` followed by :func:`valid_names`, for names picked on a robot
+    (joints, frames, bodies): ``unknown joint 'l_kne' (did you mean 'l_knee'?); valid: …``."""
+    names = choices if isinstance(choices, set | frozenset) else list(choices)
+    return f"{unknown_name(kind, name, names)}; {valid_names(name, names)}"

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from lqpscen.errors import GeometryError, ModelError, unknown_name
+from lqpscen.errors import GeometryError, ModelError, unknown_listed, unknown_name
 from lqpscen.maths.rotations import matrix_to_quat, normalize_quat, rotvec_to_quat
 from lqpscen.model.geometry import (
     CollisionShape,
@@ -343,7 +343,7 @@ class Robot:
         try:
             return self._joint_index[name]
         except KeyError:
-            raise ModelError(unknown_name("joint", name, self.joint_names)) from None
+            raise ModelError(unknown_listed("joint", name, self.joint_names)) from None
 
     def joint_indices(self, names: Sequence[str]) -> NDArray[np.intp]:
         """Indices of several joints in ``joint_names``."""
@@ -354,7 +354,7 @@ class Robot:
         try:
             return self._frame_ids[name]
         except KeyError:
-            raise ModelError(unknown_name("frame", name, self.frame_names)) from None
+            raise ModelError(unknown_listed("frame", name, self.frame_names)) from None
 
     # ------------------------------------------------------------------ states
     def neutral(self) -> State:
@@ -729,7 +729,7 @@ class Robot:
         if body in self._contact_sets:
             return self._contact_sets[body]
         if body not in self.body_names:
-            raise ModelError(unknown_name("body", body, self.body_names))
+            raise ModelError(unknown_listed("body", body, self.body_names))
         if self.profile is not None and body in self.profile.soles:
             cps = ContactPointSet(body, body, self.profile.soles[body].points())
             self._contact_sets[body] = cps
@@ -764,7 +764,7 @@ class Robot:
         """A contact's points on ``body``: ``points`` (k, 3) as given (m, body frame), else
         the corners of ``sole``, else :meth:`contact_points`."""
         if body not in self.body_names:
-            raise ModelError(unknown_name("body", body, self.body_names))
+            raise ModelError(unknown_listed("body", body, self.body_names))
         if points is not None:
             return ContactPointSet(body, body, np.asarray(points, dtype=float).reshape(-1, 3))
         if sole is not None:

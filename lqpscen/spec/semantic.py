@@ -22,7 +22,7 @@ from typing import Any
 
 from pydantic import TypeAdapter, ValidationError
 
-from lqpscen.errors import Diagnostic, SpecError, did_you_mean, unknown_name
+from lqpscen.errors import Diagnostic, SpecError, did_you_mean, unknown_listed, unknown_name
 from lqpscen.spec import models as m
 from lqpscen.spec.kinds import task_kind
 from lqpscen.spec.loader import _message, _raw_path, dotted
@@ -91,13 +91,13 @@ class _Checker:
 
     def joint(self, key: Key, name: str) -> bool:
         if self.robot is not None and name not in self.robot.joints:
-            self.err(key, unknown_name("joint", name, self.robot.joints))
+            self.err(key, unknown_listed("joint", name, self.robot.joints))
             return False
         return True
 
     def frame(self, key: Key, name: str) -> bool:
         if self.robot is not None and name not in self.robot.frames:
-            self.err(key, unknown_name("frame", name, self.robot.frames))
+            self.err(key, unknown_listed("frame", name, self.robot.frames))
             return False
         return True
 
@@ -221,7 +221,7 @@ class _Checker:
                 self.err(key, f"name '{name}' is used by a task and a contact", at_key=True)
             if self.robot is not None:
                 if c.body not in self.robot.bodies:
-                    self.err((*key, "body"), unknown_name("body", c.body, self.robot.bodies))
+                    self.err((*key, "body"), unknown_listed("body", c.body, self.robot.bodies))
                 elif c.points is None and c.sole is None:
                     problem = self.robot.contact_problem(c.body)
                     if problem is not None:
