@@ -23,9 +23,11 @@ from lqpscen.maths.rotations import (
     rotation_z,
     rpy_to_matrix,
 )
-from lqpscen.model import LimitOverride, Robot, State
+from lqpscen.model import ContactPointSet, LimitOverride, Packages, Robot, State
+from lqpscen.model.geometry import Sole
 from lqpscen.model.objects import ObjectBody
 from lqpscen.spec import models as sm
+from lqpscen.spec.robots import DEFAULT_ROBOT_MODEL
 
 if TYPE_CHECKING:
     from lqpscen.sim.world import Box, Cylinder, Sphere
@@ -93,14 +95,41 @@ def load_robot(scenario: sm.Scenario, base_dir: Path | None = None) -> Robot:
         for joint, lim in spec.limits.items()
     }
     floating = spec.base == "floating"
+    packages = Packages.from_spec(spec.packages, base_dir)
     if spec.urdf is not None:
-        path = Path(spec.urdf)
+        path = Path(spec.urdf).expanduser()
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
-        return Robot.from_urdf(
-            path, floating_base=floating, limit_overrides=overrides, objects=objects
+        robot = Robot.from_urdf(
+            path,
+            floating_base=floating,
+            limit_overrides=overrides,
+            objects=objects,
+            packages=packages,
         )
-    return Robot.icub(floating_base=floating, limit_overrides=overrides, objects=objects)
+    else:
+        robot = Robot.builtin(
+            spec.builtin or DEFAULT_ROBOT_MODEL,
+            floating_base=floating,
+            limit_overrides=overrides,
+            objects=objects,
+            packages=packages,
+        )
+    if not floating and spec.initial_base != sm.InitialBase():
+        # a fixed base is welded where initial_base says (on_ground does not apply)
+        robot.place_fixed_base(spec.initial_base.position, rpy_to_matrix(*spec.initial_base.rpy))
+    return robot
+
+
+def contact_point_set(robot: Robot, contact: sm.Contact) -> ContactPointSet:
+    """A contact's points on its body: listed, the corners of its sole, or from the robot
+    (its profile's sole or the body's collision geometry, :meth:`Robot.contact_points`)."""
+    sole = contact.sole
+    return robot.contact_point_set(
+        contact.body,
+        contact.points,
+        None if sole is None else Sole(sole.length, sole.width, tuple(sole.offset)),  # type: ignore[arg-type]
+    )
 
 
 def quat_xyzw(R: FloatArray) -> FloatArray:
@@ -109,7 +138,8 @@ def quat_xyzw(R: FloatArray) -> FloatArray:
 
 
 def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
-    """The state at t = 0: the posture, and the base as ``robot.initial_base`` says.
+    """The state at t = 0: the posture, and the base as ``robot.initial_base`` says (a
+    fixed base was placed there by :func:`load_robot`).
 
     ``on_ground``: the posture is stood on the bodies of the initially active
     contacts (soles made flat), turned by ``rpy`` about the world z axis through
@@ -119,7 +149,7 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     """
     spec = scenario.robot
     base = spec.initial_base
-    posture = dict(spec.initial_posture)
+    posture = robot.posture(spec.initial_posture)
     if not robot.floating_base:
         return robot.state_from_posture(posture)
     R_cmd = rpy_to_matrix(*base.rpy)
@@ -132,9 +162,9 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
             "robot.initial_base.on_ground needs at least one initially active contact "
             "(the bodies the robot stands on)"
         )
-    # the soles are made flat from the contacts whose points come from the collision
-    # geometry; contacts that list their own points only take part in the lowering
-    feet = tuple(dict.fromkeys(c.body for c in active if c.points is None))
+    # the soles are made flat from the contacts whose points come from a sole or the
+    # collision geometry; contacts that list their own points only take part in the lowering
+    feet = [contact_point_set(robot, c) for c in active if c.points is None]
     if feet:
         state = robot.standing_state(posture, feet=feet, ground_height=ground)
     else:
@@ -150,12 +180,7 @@ def initial_state(scenario: sm.Scenario, robot: Robot) -> State:
     turned = State(q, state.v.copy())
     # re-lower: the turn about z keeps heights, but be exact about the lowest point
     robot.update(turned)
-    point_sets = [
-        (c.body, np.asarray(c.points, dtype=float))
-        if c.points is not None
-        else (robot.contact_points(c.body).frame, robot.contact_points(c.body).points)
-        for c in active
-    ]
+    point_sets = [(cps.frame, cps.points) for cps in (contact_point_set(robot, c) for c in active)]
     lowest = min(
         float(np.min(robot.points_kinematics(frame, pts).positions[:, 2]))
         for frame, pts in point_sets

@@ -16,23 +16,29 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import ClassVar, NamedTuple
+from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from lqpscen.errors import GeometryError, ModelError, unknown_name
+from lqpscen.errors import GeometryError, ModelError, unknown_listed, unknown_name
 from lqpscen.maths.rotations import matrix_to_quat, normalize_quat, rotvec_to_quat
 from lqpscen.model.geometry import (
     CollisionShape,
     ContactPointSet,
+    Sole,
     lowest_points,
     read_collision_shapes,
 )
 from lqpscen.model.limits import JointLimits, LimitOverride, apply_overrides, limits_from_arrays
 from lqpscen.model.objects import ObjectBody, ObjectJoint, append_object
+from lqpscen.model.packages import Packages
 from lqpscen.model.state import State
+
+if TYPE_CHECKING:
+    from lqpscen.model.profiles.base import RobotProfile
+    from lqpscen.model.srdf import Srdf
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _NO_OVERRIDES: Mapping[str, LimitOverride] = {}
@@ -106,13 +112,27 @@ class Robot:
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
         profile_name: str = "robot profile",
         objects: Sequence[ObjectBody] = (),
+        profile: RobotProfile | None = None,
+        packages: Packages | None = None,
     ) -> None:
         self.urdf_path = Path(urdf_path)
+        #: the built-in profile the robot comes from (None for a plain URDF)
+        self.profile: RobotProfile | None = profile
+        #: where its package:// meshes are found (:mod:`lqpscen.model.packages`)
+        self.packages: Packages = packages if packages is not None else Packages()
+        #: package name → directory, for every package the URDF's meshes use; a mesh
+        #: that cannot be found fails here (PackageError), when the scenario is validated
+        self.package_dirs: dict[str, Path] = self.packages.check_urdf(self.urdf_path)
+        #: the profile's SRDF (named states, disabled self-collision pairs), or None
+        self.srdf: Srdf | None = profile.read_srdf() if profile is not None else None
         self.model = model
         self.floating_base = floating_base
         self.nq_robot: int = model.nq
         self.nv_robot: int = model.nv
         n_joints_robot = model.njoints
+        self._n_joints_robot = n_joints_robot
+        #: a fixed base's pose in the world (:meth:`place_fixed_base`; None: the origin)
+        self.fixed_base_placement: pin.SE3 | None = None
         #: the free objects appended to the model, by name (their joints come last)
         self.objects: dict[str, ObjectJoint] = {}
         for body in objects:
@@ -202,10 +222,48 @@ class Robot:
         floating_base: bool = True,
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
         objects: Sequence[ObjectBody] = (),
+        packages: Packages | None = None,
     ) -> Robot:
         """Load ``urdf`` with a free-flyer (or fixed) base; limits from the URDF + overrides;
-        ``objects`` appended as free bodies (:mod:`lqpscen.model.objects`)."""
-        return cls._load(Path(urdf), floating_base, _NO_OVERRIDES, limit_overrides, "URDF", objects)
+        ``objects`` appended as free bodies (:mod:`lqpscen.model.objects`); ``packages``
+        where its ``package://`` meshes are (default: the environment's and the installed
+        robot descriptions)."""
+        return cls._load(
+            Path(urdf),
+            floating_base,
+            _NO_OVERRIDES,
+            limit_overrides,
+            "URDF",
+            objects,
+            packages=packages,
+        )
+
+    @classmethod
+    def builtin(
+        cls,
+        name: str,
+        *,
+        floating_base: bool = True,
+        limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
+        objects: Sequence[ObjectBody] = (),
+        packages: Packages | None = None,
+    ) -> Robot:
+        """A built-in robot (:mod:`lqpscen.model.profiles`: ``icub``, ``talos``, ``g1``):
+        its URDF with the profile's limits, then ``limit_overrides``; ``objects`` appended
+        as free bodies (:mod:`lqpscen.model.objects`)."""
+        from lqpscen.model.profiles import robot_profile
+
+        profile = robot_profile(name)
+        return cls._load(
+            profile.urdf(),
+            floating_base,
+            profile.limits,
+            limit_overrides,
+            profile.label,
+            objects,
+            profile=profile,
+            packages=packages,
+        )
 
     @classmethod
     def icub(
@@ -215,17 +273,10 @@ class Robot:
         limit_overrides: Mapping[str, LimitOverride] = _NO_OVERRIDES,
         objects: Sequence[ObjectBody] = (),
     ) -> Robot:
-        """iCubGazeboV2_5 from icub-models with the built-in limits of ``lqpscen.model.icub``;
-        ``objects`` appended as free bodies (:mod:`lqpscen.model.objects`)."""
-        from lqpscen.model.icub import ICUB_LIMITS, icub_urdf_path
-
-        return cls._load(
-            icub_urdf_path(),
-            floating_base,
-            ICUB_LIMITS,
-            limit_overrides,
-            "built-in iCub profile",
-            objects,
+        """iCubGazeboV2_5 from icub-models with the built-in limits of
+        ``lqpscen.model.profiles.icub`` (``Robot.builtin("icub")``)."""
+        return cls.builtin(
+            "icub", floating_base=floating_base, limit_overrides=limit_overrides, objects=objects
         )
 
     @classmethod
@@ -233,10 +284,13 @@ class Robot:
         cls,
         urdf: Path,
         floating_base: bool,
-        profile: Mapping[str, LimitOverride],
+        profile_limits: Mapping[str, LimitOverride],
         overrides: Mapping[str, LimitOverride],
         profile_name: str,
         objects: Sequence[ObjectBody] = (),
+        *,
+        profile: RobotProfile | None = None,
+        packages: Packages | None = None,
     ) -> Robot:
         if not urdf.is_file():
             raise ModelError(f"URDF file not found: '{urdf}'")
@@ -251,11 +305,37 @@ class Robot:
             urdf,
             model,
             floating_base=floating_base,
-            limits_profile=profile,
+            limits_profile=profile_limits,
             limit_overrides=overrides,
             profile_name=profile_name,
             objects=objects,
+            profile=profile,
+            packages=packages,
         )
+
+    def place_fixed_base(self, position: Sequence[float], rotation: NDArray[np.float64]) -> None:
+        """Weld a fixed base's root link at ``position`` (m) and ``rotation`` (3, 3) in the
+        world instead of the origin: the robot's joints and frames attached to the world
+        move with it (objects do not). Once; raises ModelError for a floating base."""
+        if self.floating_base:
+            raise ModelError(
+                "only a fixed base is placed; a floating base starts where its state says"
+            )
+        if self.fixed_base_placement is not None:
+            raise ModelError("the fixed base is already placed")
+        M = pin.SE3(np.asarray(rotation, dtype=float), np.asarray(position, dtype=float))
+        model = self.model
+        for j in range(1, self._n_joints_robot):
+            if model.parents[j] == 0:
+                model.jointPlacements[j] = M * model.jointPlacements[j]
+        for i in range(1, len(model.frames)):  # frame 0 is the world itself
+            frame = model.frames[i]
+            if frame.parentJoint == 0:
+                frame.placement = M * frame.placement
+                model.frames[i] = frame
+        self.fixed_base_placement = M
+        self._contact_sets.clear()
+        self._updated = False
 
     # ------------------------------------------------------------------ names
     def joint_index(self, name: str) -> int:
@@ -263,7 +343,7 @@ class Robot:
         try:
             return self._joint_index[name]
         except KeyError:
-            raise ModelError(unknown_name("joint", name, self.joint_names)) from None
+            raise ModelError(unknown_listed("joint", name, self.joint_names)) from None
 
     def joint_indices(self, names: Sequence[str]) -> NDArray[np.intp]:
         """Indices of several joints in ``joint_names``."""
@@ -274,7 +354,7 @@ class Robot:
         try:
             return self._frame_ids[name]
         except KeyError:
-            raise ModelError(unknown_name("frame", name, self.frame_names)) from None
+            raise ModelError(unknown_listed("frame", name, self.frame_names)) from None
 
     # ------------------------------------------------------------------ states
     def neutral(self) -> State:
@@ -330,15 +410,26 @@ class Robot:
             state.q[:3] = p
         return state
 
+    def posture(self, posture: Mapping[str, float] | str) -> dict[str, float]:
+        """Joint positions (rad) by joint: ``posture`` itself, or the named state of the
+        profile's SRDF (its 1-DoF joints); raises ModelError for an unknown state or a
+        robot without an SRDF."""
+        if not isinstance(posture, str):
+            return dict(posture)
+        if self.srdf is None:
+            raise ModelError(f"posture '{posture}' names an SRDF state, but the robot has no SRDF")
+        return self.srdf.posture(posture, self.joint_names)
+
     def standing_state(
         self,
         joints: Mapping[str, float],
-        feet: Sequence[str] = ("l_foot", "r_foot"),
+        feet: Sequence[str | ContactPointSet] = ("l_foot", "r_foot"),
         ground_height: float = 0.0,
     ) -> State:
         """A state at rest with the feet's lowest contact points on the ground.
 
-        The base orientation is the smallest rotation that makes the average
+        ``feet``: bodies (their :meth:`contact_points`) or contact point sets. The
+        base orientation is the smallest rotation that makes the average
         sole normal vertical (so the soles are flat when the posture keeps them
         parallel); the base is then raised so the lowest contact point of
         ``feet`` is at ``ground_height`` (m). The base stays at x = y = 0.
@@ -348,7 +439,7 @@ class Robot:
         if not feet:
             raise ModelError("standing_state needs at least one foot body")
         state = self.state_from_posture(joints)
-        sets = [self.contact_points(f) for f in feet]
+        sets = [self.contact_points(f) if isinstance(f, str) else f for f in feet]
 
         normals = []
         for cps, world in zip(sets, self._world_points(state, sets), strict=True):
@@ -631,34 +722,51 @@ class Robot:
 
     # ------------------------------------------------------------------ contact geometry
     def contact_points(self, body: str) -> ContactPointSet:
-        """Contact points of ``body`` from its URDF collision geometry (box corners of
-        the face lowest at the neutral upright posture, or a sphere's lowest point)."""
+        """Contact points of ``body``: its robot profile's sole when the profile gives
+        one, else from its URDF collision geometry (:mod:`lqpscen.model.geometry`: box
+        corners of the face lowest at the neutral upright posture, a sphere's lowest
+        point, a cylinder's, the support rectangle of a mesh's lowest vertices)."""
         if body in self._contact_sets:
             return self._contact_sets[body]
         if body not in self.body_names:
-            raise ModelError(unknown_name("body", body, self.body_names))
-        usable = [
-            b
-            for b in self.bodies_with_collision
-            if any(s.kind in ("box", "sphere") for s in self._shapes[b])
-        ]
-        shapes = [s for s in self._shapes.get(body, []) if s.kind in ("box", "sphere")]
+            raise ModelError(unknown_listed("body", body, self.body_names))
+        if self.profile is not None and body in self.profile.soles:
+            cps = ContactPointSet(body, body, self.profile.soles[body].points())
+            self._contact_sets[body] = cps
+            return cps
+        shapes = self._shapes.get(body, [])
         if not shapes:
-            has = (
-                "has only mesh/cylinder collision geometry"
-                if body in self._shapes
-                else "has no collision geometry"
-            )
             raise ModelError(
-                f"body '{body}' {has}, so its contact points cannot be taken from it; "
-                f"bodies with box/sphere collision geometry: {', '.join(usable) or 'none'}"
+                f"body '{body}' has no collision geometry, so its contact points cannot be "
+                f"taken from it; bodies with collision geometry: "
+                f"{', '.join(self.bodies_with_collision) or 'none'}"
             )
         # Reference posture: neutral, base upright at the origin.
         q0 = pin.neutral(self.model)
         data = self.model.createData()
         pin.framesForwardKinematics(self.model, data, q0)
         R = data.oMf[self.frame_id(body)].rotation
-        points = np.vstack([lowest_points(s, R) for s in shapes])
+
+        def mesh_file(uri: str) -> Path:
+            return self.packages.resolve(uri, self.urdf_path)
+
+        points = np.vstack([lowest_points(s, R, mesh_file) for s in shapes])
         cps = ContactPointSet(body, body, points)
         self._contact_sets[body] = cps
         return cps
+
+    def contact_point_set(
+        self,
+        body: str,
+        points: Sequence[Sequence[float]] | NDArray[np.float64] | None = None,
+        sole: Sole | None = None,
+    ) -> ContactPointSet:
+        """A contact's points on ``body``: ``points`` (k, 3) as given (m, body frame), else
+        the corners of ``sole``, else :meth:`contact_points`."""
+        if body not in self.body_names:
+            raise ModelError(unknown_listed("body", body, self.body_names))
+        if points is not None:
+            return ContactPointSet(body, body, np.asarray(points, dtype=float).reshape(-1, 3))
+        if sole is not None:
+            return ContactPointSet(body, body, sole.points())
+        return self.contact_points(body)

@@ -68,6 +68,7 @@ from numpy.typing import NDArray
 
 from lqpscen.errors import DivergenceError, ModelError, SimulationError, unknown_name
 from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix, quat_to_rotvec
+from lqpscen.model.packages import Packages
 from lqpscen.model.state import State
 from lqpscen.sim.mapping import dart_to_pin, pin_to_dart
 from lqpscen.sim.world import (
@@ -97,8 +98,12 @@ _GRASP_ERROR_REDUCTION = 0.2
 _MAX_START_PENETRATION = 0.005  # m; deeper overlaps at reset are refused
 
 
-def default_package_dirs() -> dict[str, Path]:
-    """``package://`` roots for the built-in models: ``iCub`` → icub-models' share dir."""
+def default_package_dirs(urdf: Path | None = None) -> dict[str, Path]:
+    """The directory of each package ``urdf``'s meshes use, found as the controller's model
+    finds them (:mod:`lqpscen.model.packages`: ROS_PACKAGE_PATH, AMENT_PREFIX_PATH, the
+    installed robot descriptions); without a URDF, icub-models' ``iCub``."""
+    if urdf is not None:
+        return Packages().check_urdf(urdf)
     try:
         import icub_models
     except ImportError:  # the iCub models are optional for other URDFs
@@ -121,8 +126,9 @@ class DartSimulator:
     ``urdf``: the robot's URDF; ``floating_base``: a free-floating root (FreeJoint) or a
     root link welded to the world; ``objects``: the world objects; ``settings``: time
     step, gravity, ground. ``joint_names``: the controller's actuated-joint order
-    (default: the URDF loader's, which is Pinocchio's); ``package_dirs``: roots for
-    ``package://`` URIs (default: the iCub models).
+    (default: the URDF loader's, which is Pinocchio's); ``package_dirs``: the directory
+    of each ``package://`` package (default: :func:`default_package_dirs`); ``base_pose``:
+    a fixed base's 4×4 pose in the world (default: the origin).
     """
 
     def __init__(
@@ -134,6 +140,7 @@ class DartSimulator:
         settings: SimSettings | None = None,
         joint_names: Sequence[str] | None = None,
         package_dirs: Mapping[str, Path] | None = None,
+        base_pose: NDArray[np.float64] | None = None,
     ) -> None:
         self._settings = settings if settings is not None else SimSettings()
         self._floating = floating_base
@@ -161,6 +168,10 @@ class DartSimulator:
         self._world.setDeactivationOptions(deactivation)
 
         self._robot = self._load_robot(Path(urdf), package_dirs)
+        if base_pose is not None and not floating_base:  # the root link welded there
+            pose = dart.math.Isometry3()
+            pose.set_matrix(np.asarray(base_pose, dtype=np.float64))
+            self._robot.getRootJoint().setTransformFromParentBodyNode(pose)
         self._world.addSkeleton(self._robot)
         self._nv = self._robot.getNumDofs()
         self._nbase = 6 if floating_base else 0
@@ -201,7 +212,7 @@ class DartSimulator:
         if not urdf.is_file():
             raise ModelError(f"URDF '{urdf}' does not exist or is not a file")
         loader = dart.utils.DartLoader()
-        dirs = default_package_dirs() if package_dirs is None else dict(package_dirs)
+        dirs = default_package_dirs(urdf) if package_dirs is None else dict(package_dirs)
         for package, root in dirs.items():
             loader.addPackageDirectory(package, str(root))
         options = loader.getOptions()
@@ -658,6 +669,13 @@ def _without_visuals(urdf: Path) -> str:
     for link in root.iter("link"):
         for visual in link.findall("visual"):
             link.remove(visual)
+        # a zero mass (TALOS's camera frames) makes DART warn per link; the negligible
+        # inertia of links without <inertial> is the same for the dynamics
+        mass, inertia = link.find("inertial/mass"), link.find("inertial/inertia")
+        if mass is not None and float(mass.get("value") or 0.0) <= 0.0:
+            mass.set("value", repr(_NEGLIGIBLE_MASS))
+            for axis in ("ixx", "iyy", "izz") if inertia is not None else ():
+                inertia.set(axis, repr(_NEGLIGIBLE_MOMENT))  # type: ignore[union-attr]
     return ET.tostring(root, encoding="unicode")
 
 

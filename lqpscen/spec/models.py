@@ -109,7 +109,7 @@ class InitialBase(SpecModel):
     With ``on_ground`` (the default) only x, y of ``position`` are used: the robot is
     lowered until its lowest initially active contact point touches the ground. For
     the iCub, whose root_link x axis points backwards, ``rpy = [0, 0, 3.14159]`` makes
-    it face the world's +x."""
+    it face the world's +x. A fixed base is welded at ``position`` and ``rpy``."""
 
     position: Vec3 = Field(
         default_factory=lambda: [0.0, 0.0, 0.0], description="base origin in the world (m)"
@@ -141,22 +141,47 @@ class JointLimits(SpecModel):
         return self
 
 
+def _posture_tag(v: Any) -> str:
+    return "ref=state" if isinstance(v, str) else "ref=joints"
+
+
+#: Joint positions by joint (rad), or the name of an SRDF state: a string is a state,
+#: anything else must be a table (so a wrong value gets one error, the table's). The
+#: tags use the reference prefix, which the loader strips from error locations.
+InitialPosture = Annotated[
+    Annotated[dict[str, float], Tag("ref=joints")] | Annotated[str, Tag("ref=state")],
+    Discriminator(_posture_tag),
+]
+
+
 class RobotSpec(SpecModel):
     """The controlled robot: a built-in model or a URDF, its base and initial state."""
 
-    model: Literal["icub"] | None = Field(
+    # RobotModelName: the Literal of the registered robot profiles (lqpscen.spec.robots),
+    # completed by lqpscen.spec.kinds.ensure_language
+    model_config = ConfigDict(**SpecModel.model_config, defer_build=True)
+
+    model: RobotModelName | None = Field(  # type: ignore[name-defined]  # noqa: F821
         default=None,
-        description="built-in model: 'icub' = icub-models iCubGazeboV2_5 with realistic "
-        "limits (the default when neither model nor urdf is given)",
+        description="built-in model (a robot profile: URDF, SRDF, realistic limits, feet; "
+        "docs/robots.md); 'icub' when neither model nor urdf is given",
     )
     urdf: str | None = Field(
         default=None, description="path to a URDF, relative to the scenario file"
     )
+    packages: dict[str, str] = Field(
+        default_factory=dict,
+        description="package:// roots: package name → its directory, relative to the "
+        "scenario file (searched before ROS_PACKAGE_PATH, AMENT_PREFIX_PATH and the "
+        "installed robot descriptions)",
+    )
     base: Literal["floating", "fixed"] = Field(
         default="floating", description="free-flyer or fixed base"
     )
-    initial_posture: dict[str, float] = Field(
-        default_factory=dict, description="initial joint positions by joint name (rad); others 0"
+    initial_posture: InitialPosture = Field(  # type: ignore[valid-type]
+        default_factory=dict,
+        description="initial joint positions by joint name (rad), others 0; or the name of "
+        "a state of the robot profile's SRDF (talos: 'half_sitting')",
     )
     initial_base: InitialBase = Field(
         default_factory=lambda: InitialBase(), description="initial placement of the base"
@@ -308,6 +333,12 @@ class SimulationSpec(SpecModel):
             "through the robot's collision meshes)"
         ),
     )
+    fall_height: float | None = Field(
+        default=None,
+        gt=0,
+        description="the run fails when the floating base is lower than this above the "
+        "ground (m); omitted: half the base's initial height",
+    )
 
 
 # --------------------------------------------------------------------------- world
@@ -383,6 +414,18 @@ class World(SpecModel):
 # --------------------------------------------------------------------------- contacts
 
 
+class Sole(SpecModel):
+    """A rectangular sole in the body frame: ``length`` along the body's x axis, ``width``
+    along its y, centred at ``offset``, in the plane normal to the body's z axis; its
+    four corners are the contact points."""
+
+    length: float = Field(gt=0, description="side along the body's x axis (m)")
+    width: float = Field(gt=0, description="side along the body's y axis (m)")
+    offset: Vec3 = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="centre in the body frame (m)"
+    )
+
+
 class Contact(SpecModel):
     """Point contacts of a robot body with its surroundings (paper eqs. 5–6):
     each point has zero acceleration and a force in an n-facet linearised
@@ -393,7 +436,11 @@ class Contact(SpecModel):
         default=None,
         min_length=1,
         max_length=MAX_CONTACT_POINTS,
-        description="contact points in the body frame (m); omitted: the body's collision geometry",
+        description="contact points in the body frame (m); omitted: the sole, else the "
+        "robot profile's sole, else the body's collision geometry (box, sphere, cylinder, mesh)",
+    )
+    sole: Sole | None = Field(
+        default=None, description="a rectangular sole whose corners are the contact points"
     )
     friction: float = Field(default=0.8, gt=0, description="Coulomb friction coefficient μ (-)")
     facets: int = Field(
@@ -404,6 +451,12 @@ class Contact(SpecModel):
         description="contact normal in the world frame (-), pointing into the robot",
     )
     active: bool = Field(default=True, description="active at t = 0")
+
+    @model_validator(mode="after")
+    def _points_or_sole(self) -> Contact:
+        if self.points is not None and self.sole is not None:
+            raise ValueError("give either 'points' or 'sole', not both")
+        return self
 
 
 # --------------------------------------------------------------------------- references

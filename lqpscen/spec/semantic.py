@@ -23,7 +23,7 @@ from typing import Any
 
 from pydantic import TypeAdapter, ValidationError
 
-from lqpscen.errors import Diagnostic, SpecError, did_you_mean, unknown_name
+from lqpscen.errors import Diagnostic, SpecError, did_you_mean, unknown_listed, unknown_name
 from lqpscen.spec import models as m
 from lqpscen.spec.kinds import task_kind
 from lqpscen.spec.limits import MAX_STEPS_ENV, MIN_SIMULATION_DT_ENV, Limits
@@ -96,13 +96,13 @@ class _Checker:
 
     def joint(self, key: Key, name: str) -> bool:
         if self.robot is not None and name not in self.robot.joints:
-            self.err(key, unknown_name("joint", name, self.robot.joints))
+            self.err(key, unknown_listed("joint", name, self.robot.joints))
             return False
         return True
 
     def frame(self, key: Key, name: str) -> bool:
         if self.robot is not None and name not in self.robot.frames:
-            self.err(key, unknown_name("frame", name, self.robot.frames))
+            self.err(key, unknown_listed("frame", name, self.robot.frames))
             return False
         return True
 
@@ -160,14 +160,38 @@ class _Checker:
         for j, lim in r.limits.items():
             if self.joint(("robot", "limits", j), j) and lim.position is not None:
                 limits[j] = (lim.position[0], lim.position[1])
-        for j, q in r.initial_posture.items():
-            if self.joint(("robot", "initial_posture", j), j) and j in limits:
-                lo, hi = limits[j]
-                if not lo <= q <= hi:
-                    self.err(
-                        ("robot", "initial_posture", j),
-                        f"{q:g} rad is outside the position limits [{lo:.4g}, {hi:.4g}] of '{j}'",
-                    )
+        posture = r.initial_posture
+        if isinstance(posture, str):
+            key: Key = ("robot", "initial_posture")
+            srdf = getattr(self.robot.robot, "srdf", None)
+            if srdf is None:
+                self.err(
+                    key,
+                    f"'{posture}' would be a state of the robot's SRDF, but it has none (only "
+                    "robot profiles with an SRDF do); give joint positions (rad by joint)",
+                )
+                return
+            if posture not in srdf.states:
+                valid = ", ".join(srdf.states) or "none"
+                self.err(key, f"{unknown_name('SRDF state', posture, srdf.states)}; valid: {valid}")
+                return
+            for j, q in srdf.posture(posture, self.robot.joints).items():
+                self._posture_in_limits(key, j, q, limits, f" (SRDF state '{posture}')")
+            return
+        for j, q in posture.items():
+            if self.joint(("robot", "initial_posture", j), j):
+                self._posture_in_limits(("robot", "initial_posture", j), j, q, limits)
+
+    def _posture_in_limits(
+        self, key: Key, j: str, q: float, limits: dict[str, tuple[float, float]], what: str = ""
+    ) -> None:
+        if j in limits:
+            lo, hi = limits[j]
+            if not lo <= q <= hi:
+                self.err(
+                    key,
+                    f"{q:g} rad is outside the position limits [{lo:.4g}, {hi:.4g}] of '{j}'{what}",
+                )
 
     def check_timing(self) -> None:
         c, sim = self.s.controller.dt, self.s.simulation.dt
@@ -221,11 +245,13 @@ class _Checker:
                 self.err(key, f"name '{name}' is used by a task and a contact", at_key=True)
             if self.robot is not None:
                 if c.body not in self.robot.bodies:
-                    self.err((*key, "body"), unknown_name("body", c.body, self.robot.bodies))
-                elif c.points is None:
+                    self.err((*key, "body"), unknown_listed("body", c.body, self.robot.bodies))
+                elif c.points is None and c.sole is None:
                     problem = self.robot.contact_problem(c.body)
                     if problem is not None:
-                        self.err((*key, "body"), f"{problem}; or list the contact's 'points'")
+                        self.err(
+                            (*key, "body"), f"{problem}; or give the contact's 'points' or 'sole'"
+                        )
             if math.sqrt(sum(x * x for x in c.normal)) < 1e-9:
                 self.err((*key, "normal"), "the contact normal must not be zero")
 
@@ -500,16 +526,26 @@ class _Checker:
 
 
 def check(
-    scenario: m.Scenario, robot: RobotNames | str, limits: Limits | None = None
+    scenario: m.Scenario,
+    robot: RobotNames | str,
+    limits: Limits | None = None,
+    key: Key | None = None,
 ) -> list[Diagnostic]:
     """Every semantic diagnostic of a structurally valid scenario against ``robot`` — the
     names on its robot, or why the robot could not be loaded (then that is the only
-    diagnostic, located at ``robot.urdf`` or ``robot``). ``limits``: the resource
-    bounds (default: from the environment)."""
+    diagnostic, located at ``key``, by default ``robot.urdf``, ``robot.model`` or
+    ``robot``). ``limits``: the resource bounds (default: from the environment)."""
     if isinstance(robot, str):
         path = scenario.source.path if scenario.source is not None else "<scenario>"
         doc = scenario._document
-        key: Key = ("robot", "urdf") if scenario.robot.urdf is not None else ("robot",)
+        if key is None:
+            key = (
+                ("robot", "urdf")
+                if scenario.robot.urdf is not None
+                else ("robot", "model")
+                if scenario.robot.model is not None
+                else ("robot",)
+            )
         line, col = (0, 0)
         if isinstance(doc, Document):
             line, col = doc.positions.value(key)
@@ -520,10 +556,14 @@ def check(
 
 
 def validate_scenario(
-    scenario: m.Scenario, robot: RobotNames | str, limits: Limits | None = None
+    scenario: m.Scenario,
+    robot: RobotNames | str,
+    limits: Limits | None = None,
+    key: Key | None = None,
 ) -> m.Scenario:
-    """Raise SpecError with every semantic diagnostic, or return the scenario."""
-    found = check(scenario, robot, limits)
+    """Raise SpecError with every semantic diagnostic, or return the scenario (``limits``
+    and ``key``: see :func:`check`)."""
+    found = check(scenario, robot, limits, key)
     if found:
         raise SpecError(found)
     return scenario
