@@ -32,7 +32,6 @@ code, so the layering of ``docs/architecture.md`` (the language below the tasks)
 
 from __future__ import annotations
 
-import importlib
 import threading
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -41,6 +40,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Protocol, Union
 from pydantic import Discriminator, Tag
 
 from lqpscen.errors import CompileError, LqpscenError, unknown_name
+from lqpscen.spec.plugins import import_plugins
 
 if TYPE_CHECKING:
     from lqpscen.spec.models import TaskSpec
@@ -160,18 +160,7 @@ def _load() -> None:
         if _loaded:
             return
         _loaded = True  # set first: kind modules import the language while they load
-        for package in BUILTIN_KIND_PACKAGES:
-            importlib.import_module(package)
-        from importlib.metadata import entry_points
-
-        for ep in entry_points(group=ENTRY_POINT_GROUP):
-            try:
-                ep.load()
-            except Exception as exc:  # a broken plugin must say which one it is
-                raise LqpscenError(
-                    f"entry point '{ep.name}' ({ep.value}) of group '{ENTRY_POINT_GROUP}' "
-                    f"failed to load: {exc}"
-                ) from exc
+        import_plugins(BUILTIN_KIND_PACKAGES, ENTRY_POINT_GROUP)
 
 
 def task_kinds() -> Mapping[str, TaskKind]:

@@ -13,13 +13,13 @@ No module of the language imports a profile in code.
 
 from __future__ import annotations
 
-import importlib
 import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from lqpscen.errors import LqpscenError, ModelError, unknown_name
+from lqpscen.spec.plugins import import_plugins
 
 #: The package whose import registers the built-in robot profiles.
 BUILTIN_ROBOT_PACKAGE = "lqpscen.model.profiles"
@@ -61,17 +61,7 @@ def _load() -> None:
         if _loaded:
             return
         _loaded = True
-        importlib.import_module(BUILTIN_ROBOT_PACKAGE)
-        from importlib.metadata import entry_points
-
-        for ep in entry_points(group=ROBOT_ENTRY_POINT_GROUP):
-            try:
-                ep.load()
-            except Exception as exc:  # a broken plugin must say which one it is
-                raise LqpscenError(
-                    f"entry point '{ep.name}' ({ep.value}) of group "
-                    f"'{ROBOT_ENTRY_POINT_GROUP}' failed to load: {exc}"
-                ) from exc
+        import_plugins([BUILTIN_ROBOT_PACKAGE], ROBOT_ENTRY_POINT_GROUP)
 
 
 def robot_models() -> Mapping[str, RobotModel]:
