@@ -147,3 +147,26 @@ def test_walk_feet_come_from_the_profile(
     program = compile_scenario(scenario)
     (walk,) = program.behaviours.values()
     assert walk.frames == frames  # type: ignore[attr-defined]
+
+
+def test_panda_reach_runs_its_shoulder_onto_the_limit(tmp_path: Path) -> None:
+    """A fixed-base arm: the tool point reaches behind the base while panda_joint2 leans
+    back onto its lower limit (eq. 3) and stays within it; the reach still converges."""
+    scenario = api.validate(SCENARIOS / "panda_reach.toml")
+    out = run_scenario(
+        scenario,
+        tmp_path / "run",
+        options=RunOptions(duration=1.5),  # the reach's own duration; the limit is hit at ~1 s
+        recording=False,
+        plots=False,
+    )
+    assert out.result.status == "ok", out.result.failure
+    trace = Trace.load(out.trace)
+    limits = compile_scenario(scenario).robot.limits
+    for i, joint in enumerate(limits.names):
+        q = trace.array(f"q/{joint}")
+        assert q.min() > limits.q_min[i] - 1e-4 and q.max() < limits.q_max[i] + 1e-4, joint
+    i = limits.names.index("panda_joint2")
+    assert trace.array("q/panda_joint2").min() == pytest.approx(limits.q_min[i], abs=1e-3)
+    tcp = np.array([trace.array(f"frame/panda_hand_tcp/{a}")[-1] for a in "xyz"])
+    assert np.linalg.norm(tcp - [-0.30, 0.05, 0.49]) < 5e-3

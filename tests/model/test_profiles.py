@@ -11,11 +11,11 @@ from lqpscen.model import Robot, robot_profile
 from lqpscen.spec.robots import robot_models
 
 # name → (actuated joints, mass in kg)
-EXPECTED = {"icub": (32, 33.1), "talos": (32, 90.3), "g1": (29, 33.3)}
+EXPECTED = {"icub": (32, 33.1), "talos": (32, 90.3), "g1": (29, 33.3), "panda": (9, 17.5)}
 
 
 def test_the_builtin_profiles_are_registered() -> None:
-    assert list(robot_models()) == ["icub", "talos", "g1"]
+    assert list(robot_models()) == ["icub", "talos", "g1", "panda"]
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
@@ -25,8 +25,7 @@ def test_profile_loads_with_its_feet(name: str) -> None:
     assert robot.na == na
     assert robot.total_mass == pytest.approx(mass, abs=0.1)
     assert robot.profile is robot_profile(name)
-    for side in ("left", "right"):
-        foot = robot.profile.feet[side]
+    for foot in robot.profile.feet.values():  # a fixed-base arm has none
         assert foot.body in robot.body_names
         assert foot.frame in robot.frame_names
     # every mesh of the URDF was found (the simulator and the recording get these)
@@ -49,7 +48,8 @@ def test_talos_srdf_half_sitting_and_disabled_pairs() -> None:
 def test_unknown_profile_lists_the_valid_ones() -> None:
     with pytest.raises(
         ModelError,
-        match=r"unknown robot model 'tallos' \(did you mean 'talos'\?\); valid: icub, talos, g1",
+        match=r"unknown robot model 'tallos' \(did you mean 'talos'\?\); "
+        r"valid: icub, talos, g1, panda",
     ):
         Robot.builtin("tallos")
 
@@ -61,6 +61,6 @@ def test_robot_model_is_a_literal_of_the_profiles() -> None:
     with pytest.raises(SpecError) as info:
         validate_text(text.format("tallos"))
     assert (
-        "robot.model: unknown value 'tallos' (did you mean 'talos'?); valid: icub, talos, g1"
-        in (str(info.value))
+        "robot.model: unknown value 'tallos' (did you mean 'talos'?); "
+        "valid: icub, talos, g1, panda" in (str(info.value))
     )
