@@ -172,6 +172,8 @@ def run_scenario(
                     "scenario": scenario.scenario.name,
                     "robot": scenario.robot.builtin or str(scenario.robot.urdf),
                     "urdf": str(robot.urdf_path),
+                    # the recording scales its force arrows by the robot's weight
+                    "robot_mass": repr(robot.total_mass),
                     "joints": json.dumps(list(robot.joint_names)),
                     "dt": repr(program.settings.dt),
                     "mode": program.mode,

@@ -55,7 +55,7 @@ Metadata (Parquet schema metadata)
                        ``version/<dist>``, ``piqp_instruction_set``, ``cpu_flags``,
                        ``threads/<VAR>``, ``threadpoolctl``, ``platform``, ``python``)
                        and by the caller (``robot``, ``urdf``, ``joints`` as a JSON list,
-                       ``dt``, optionally ``objects``: JSON ``{name: {"shape": "box",
+                       ``dt``, ``robot_mass`` (kg, the model's total mass), optionally ``objects``: JSON ``{name: {"shape": "box",
                        "size": [sx, sy, sz]} | {"shape": "sphere", "radius": r} |
                        {"shape": "cylinder", "radius": r, "length": l}}`` and ``closures``:
                        JSON ``{closure: frame}`` (where its force is drawn) for the recording)

@@ -38,8 +38,10 @@ def synthetic_writer(
     frames: Sequence[str] = ("l_hand",),
     robot: str = "icub",
     q_amplitude: float = 0.2,
+    robot_mass: float | None = None,
 ) -> TraceWriter:
-    """A :class:`TraceWriter` filled with ``steps`` rows and one event at half time."""
+    """A :class:`TraceWriter` filled with ``steps`` rows and one event at half time;
+    ``robot_mass`` (kg), when given, is recorded in the metadata as a run records it."""
     rng = np.random.default_rng(seed)
     schema = TraceSchema(
         joints=tuple(joints),
@@ -57,6 +59,7 @@ def synthetic_writer(
             "joints": json.dumps(list(joints)),
             "dt": repr(dt),
             "objects": json.dumps({o: {"shape": "box", "size": [0.2, 0.2, 0.2]} for o in objects}),
+            **({} if robot_mass is None else {"robot_mass": repr(robot_mass)}),
         },
     )
     writer = TraceWriter(schema.columns, meta)

@@ -162,7 +162,10 @@ def test_panda_reach_runs_its_shoulder_onto_the_limit(tmp_path: Path) -> None:
     )
     assert out.result.status == "ok", out.result.failure
     trace = Trace.load(out.trace)
-    limits = compile_scenario(scenario).robot.limits
+    robot = compile_scenario(scenario).robot
+    # the recording scales its force arrows by this
+    assert float(trace.metadata["robot_mass"]) == pytest.approx(robot.total_mass)
+    limits = robot.limits
     for i, joint in enumerate(limits.names):
         q = trace.array(f"q/{joint}")
         assert q.min() > limits.q_min[i] - 1e-4 and q.max() < limits.q_max[i] + 1e-4, joint

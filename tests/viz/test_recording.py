@@ -14,7 +14,13 @@ import pytest
 from lqpscen.errors import ModelError, TraceError
 from lqpscen.trace import Trace, compare
 from lqpscen.trace.synthetic import synthetic_trace
-from lqpscen.viz.recording import FORCE_SCALE, write_diff_recording, write_recording
+from lqpscen.viz.recording import (
+    FORCE_SCALE,
+    WEIGHT_ARROW,
+    force_scale,
+    write_diff_recording,
+    write_recording,
+)
 from lqpscen.viz.recording.urdf import parse_visuals, resolve_uri
 
 pin = pytest.importorskip("pinocchio")
@@ -201,3 +207,23 @@ def test_closure_forces_are_arrows_at_their_frame(tmp_path: Path) -> None:
     np.testing.assert_allclose(origins.reshape(-1, 3), hand, rtol=1e-6)
     np.testing.assert_allclose(vectors.reshape(-1, 3), FORCE_SCALE * force, rtol=1e-6, atol=1e-9)
     assert "/plots/closure/grasp/z" in chunks
+
+
+def test_force_scale_follows_the_recorded_robot_mass() -> None:
+    heavy = synthetic_trace(steps=5, robot_mass=90.3)
+    assert force_scale(heavy) == pytest.approx(WEIGHT_ARROW / (90.3 * 9.81))
+    # without it (or with a value that is no mass) the iCub's scale stays
+    assert force_scale(synthetic_trace(steps=5)) == FORCE_SCALE
+    for bad in ("heavy", "nan", "-3", "0"):
+        meta = {**heavy.metadata, "robot_mass": bad}
+        assert force_scale(Trace({c: heavy.array(c) for c in heavy.columns}, meta)) == FORCE_SCALE
+
+
+def test_contact_arrows_draw_the_robot_weight_at_a_fixed_length(tmp_path: Path) -> None:
+    """A 90 kg robot's foot force is drawn at the scale of its own weight: a force equal
+    to the weight would be WEIGHT_ARROW long, as the iCub's is."""
+    trace = synthetic_trace(steps=20, robot_mass=90.3)
+    path = write_recording(trace, tmp_path / "heavy.rrd", None)
+    _, vec = _column(_chunks(path)["/world/contacts/left_foot/qp_force"], "vectors")
+    f = np.stack([trace.array(f"qp_force/left_foot/{a}") for a in "xyz"], axis=1)
+    np.testing.assert_allclose(vec.reshape(-1, 3), WEIGHT_ARROW / (90.3 * 9.81) * f, rtol=1e-6)

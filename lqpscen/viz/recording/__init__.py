@@ -12,7 +12,9 @@ Entity tree (``sim_time`` timeline, seconds)::
     world/support_polygon             LineStrips3D per step: convex hull of active contact points
     world/contacts/<name>/points      Points3D per step (active contacts only)
     world/contacts/<name>/sim_force   Arrows3D per step at the points' centroid
-    world/contacts/<name>/qp_force    (:data:`FORCE_SCALE` m per N)
+    world/contacts/<name>/qp_force    (:func:`force_scale` m per N: the robot's weight,
+                                      from the ``robot_mass`` metadata, is
+                                      :data:`WEIGHT_ARROW` m long)
     world/closures/<name>             Arrows3D per step: closure force at the frame named
                                       by the ``closures`` metadata (JSON ``{closure: frame}``)
     plots/tau/<joint>                 Scalars (N·m)
@@ -29,7 +31,15 @@ URDF), :mod:`~lqpscen.viz.recording.kinematics` (link poses from the trace),
 (the entities above), :mod:`~lqpscen.viz.recording.write` (the file).
 """
 
-from lqpscen.viz.recording._rerun import FORCE_SCALE, TIMELINE
+from lqpscen.viz.recording._rerun import FORCE_SCALE, TIMELINE, WEIGHT_ARROW, force_scale
 from lqpscen.viz.recording.write import log_trace, write_diff_recording, write_recording
 
-__all__ = ["FORCE_SCALE", "TIMELINE", "log_trace", "write_diff_recording", "write_recording"]
+__all__ = [
+    "FORCE_SCALE",
+    "TIMELINE",
+    "WEIGHT_ARROW",
+    "force_scale",
+    "log_trace",
+    "write_diff_recording",
+    "write_recording",
+]

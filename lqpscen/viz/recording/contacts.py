@@ -2,7 +2,8 @@
 
 world/contacts/<name>/points      Points3D per step (active contacts only)
 world/contacts/<name>/sim_force   Arrows3D per step at the points' centroid: the
-world/contacts/<name>/qp_force    simulator's and the QP's force (FORCE_SCALE m per N)
+world/contacts/<name>/qp_force    simulator's and the QP's force (force_scale(trace) m per N:
+                                  the robot's weight is WEIGHT_ARROW m long)
 world/support_polygon             LineStrips3D per step: convex hull of the active
                                   points (all contacts), on the ground below them
 """
@@ -19,7 +20,7 @@ from numpy.typing import NDArray
 from lqpscen.maths.hull import convex_hull_indices
 from lqpscen.trace.columns import contact_points_of
 from lqpscen.trace.reader import Trace
-from lqpscen.viz.recording._rerun import FORCE_SCALE, time_index
+from lqpscen.viz.recording._rerun import force_scale, time_index
 
 _SIM_COLOR = (230, 80, 40, 255)
 _QP_COLOR = (40, 140, 230, 255)
@@ -76,6 +77,7 @@ def log_contacts(
 ) -> None:
     """Each contact's points and forces, and the support polygon at height ``ground``."""
     index = time_index(trace)
+    scale = force_scale(trace)
     for name, pts in contacts.points.items():
         act = contacts.active[name]
         lengths = np.where(act, pts.shape[1], 0)
@@ -103,9 +105,9 @@ def log_contacts(
             rec.send_columns(
                 f"{prefix}world/contacts/{name}/{kind}",
                 indexes=index,
-                columns=rr.Arrows3D.columns(
-                    origins=centroid[ok], vectors=FORCE_SCALE * f[ok]
-                ).partition(ok.astype(int)),
+                columns=rr.Arrows3D.columns(origins=centroid[ok], vectors=scale * f[ok]).partition(
+                    ok.astype(int)
+                ),
             )
     _log_support_polygon(rec, prefix, contacts, ground, index)
 

@@ -17,7 +17,7 @@ import rerun as rr
 
 from lqpscen.trace.columns import names_with
 from lqpscen.trace.reader import Trace
-from lqpscen.viz.recording._rerun import FORCE_SCALE, shape, time_index
+from lqpscen.viz.recording._rerun import force_scale, shape, time_index
 from lqpscen.viz.recording.contacts import contacts_of, ground_heights, log_contacts
 
 
@@ -107,6 +107,7 @@ def _log_closures(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
         return
     if not isinstance(where, dict):
         return
+    scale = force_scale(trace)
     for name, frame in where.items():
         force_cols = [f"closure/{name}/{a}" for a in "xyz"]
         point_cols = [f"frame/{frame}/{a}" for a in "xyz"]
@@ -120,7 +121,7 @@ def _log_closures(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
         rec.send_columns(
             path,
             indexes=time_index(trace),
-            columns=rr.Arrows3D.columns(origins=p[ok], vectors=FORCE_SCALE * f[ok]).partition(
+            columns=rr.Arrows3D.columns(origins=p[ok], vectors=scale * f[ok]).partition(
                 ok.astype(int)
             ),
         )
