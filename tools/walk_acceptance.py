@@ -1,7 +1,7 @@
 """Acceptance figures of the walk (paper §5.3, ``scenarios/walk.toml``) from a run
 directory, as JSON.
 
-    uv run python tools/walk_acceptance.py RUN_DIR [--from T] [--margin M]
+    uv run python tools/walk_acceptance.py RUN_DIR [--from T] [--margin M] [--distance D]
 
 Everything is measured on the simulator's state as the trace records it:
 
@@ -22,9 +22,13 @@ Everything is measured on the simulator's state as the trace records it:
   limits, rad, with the joint;
 - ``real_time_factor`` from ``summary.json``.
 
-``pass`` holds each criterion (forward 0.5 ± 0.05 m, stops below 1 cm/s, no fall, ZMP
+``pass`` holds each criterion (forward as planned ± 0.05 m, stops below 1 cm/s, no fall, ZMP
 inside ≥ 99 % of steps, slip < 1 cm, swings clear the ground, joint limits within
-1e-3 rad, real-time factor ≥ 0.5); ``ok`` is their conjunction.
+1e-3 rad, real-time factor ≥ 0.5); ``ok`` is their conjunction. The planned distance
+(``forward_goal``) is the walk's own: ``(steps − 1) × stride`` for a generator (its last
+step brings the trailing foot alongside), and for explicit footsteps the advance of the
+feet's midpoint from the start to each foot's last footprint along the heading;
+``--distance`` gives it instead.
 """
 
 from __future__ import annotations
@@ -67,8 +71,30 @@ def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
 
 
-def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005) -> dict[str, Any]:
-    """Every acceptance figure of the walk, measured on the trace of ``run_dir``."""
+def planned_distance(walk: WalkSpec, start: dict[str, FloatArray], heading: FloatArray) -> float:
+    """How far the walk's plan moves the robot along ``heading`` (m): ``(steps − 1) ×
+    stride`` for a generator; for footsteps, the midpoint of each foot's last footprint
+    (a foot that never steps stays at ``start``, its sole frame [x, y] at t = 0) minus
+    the midpoint of ``start``."""
+    if walk.generator is not None:
+        return (walk.generator.steps - 1) * walk.generator.stride
+    end = dict(start)
+    for fs in walk.footsteps or ():
+        end[fs.foot] = np.asarray(fs.position, dtype=float)
+    mid = 0.5 * (end["left"] + end["right"]) - 0.5 * (start["left"] + start["right"])
+    return float(mid @ heading)
+
+
+def acceptance(
+    run_dir: Path,
+    t_from: float | None = None,
+    margin: float = 0.005,
+    distance: float | None = None,
+    tolerance: float = 0.05,
+) -> dict[str, Any]:
+    """Every acceptance figure of the walk, measured on the trace of ``run_dir``; the
+    forward distance is judged against ``distance`` (m; default: the walk's plan)
+    within ``tolerance`` (m)."""
     trace = Trace.load(run_dir)
     prov = trace.provenance
     name = prov.get("scenario_path") or "walk.toml"
@@ -98,6 +124,13 @@ def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005
         w = trace.array(f"task/{walk_name}/weight")
         on = np.flatnonzero(w > 0)
         t_from = float(t[on[0]]) if on.size else float(t[0])
+    out["forward_goal"] = {
+        "distance": planned_distance(walk, p0, heading) if distance is None else distance,
+        "tolerance": tolerance,
+        "from": "argument"
+        if distance is not None
+        else ("generator" if walk.generator else "footsteps"),
+    }
     k0 = int(np.searchsorted(t, t_from - 1e-9))
     out["walk_from"] = t_from
     out["base_forward"] = float((base[-1, :2] - base[k0, :2]) @ heading)
@@ -187,7 +220,8 @@ def acceptance(run_dir: Path, t_from: float | None = None, margin: float = 0.005
         out["real_time_factor"] = s.get("real_time_factor")
         out["wall_time"] = s.get("wall_time")
     passed = {
-        "forward_0.5_pm_0.05": abs(out["base_forward"] - 0.5) <= 0.05,
+        "forward_as_planned": abs(out["base_forward"] - out["forward_goal"]["distance"])
+        <= tolerance,
         "stops_below_1cm_s": out["final_base_speed"] < 0.01,
         "no_fall": out.get("status", "ok") == "ok",
         "zmp_inside_99pc": out["zmp_inside"] >= 0.99,
@@ -209,8 +243,18 @@ def main(argv: list[str] | None = None) -> int:
         "--from", dest="t_from", type=float, default=None, help="ZMP check from (s)"
     )
     parser.add_argument("--margin", type=float, default=0.005, help="ZMP margin (m)")
+    parser.add_argument(
+        "--distance",
+        type=float,
+        default=None,
+        help="forward distance to pass (m); default: the walk's plan",
+    )
+    parser.add_argument(
+        "--tolerance", type=float, default=0.05, help="tolerance on the distance (m)"
+    )
     args = parser.parse_args(argv)
-    print(json.dumps(acceptance(args.run_dir, args.t_from, args.margin), indent=2))
+    figures = acceptance(args.run_dir, args.t_from, args.margin, args.distance, args.tolerance)
+    print(json.dumps(figures, indent=2))
     return 0
 
 

@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from lqpscen import spec
+from lqpscen import api, spec
 from lqpscen.cli import main
 from lqpscen.trace.reader import Trace
 from lqpscen.walk import FootPose
-from lqpscen.walk.behaviour import WalkSpec, build_plan
+from lqpscen.walk.behaviour import FootstepSpec, WalkSpec, build_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 WALK_FLAT = ROOT / "scenarios" / "walk_flat.toml"
@@ -114,3 +114,28 @@ def test_the_com_moves_forward_with_the_steps(run: Path) -> None:
     # the left foot made one stride, the right two by now: the CoM follows
     assert com[-1] - com[0] > 0.8 * stride
     assert right[-1] - right[0] == pytest.approx(2 * stride, abs=0.01)
+
+
+def test_the_acceptance_distance_comes_from_the_walk_plan() -> None:
+    planned = _acceptance_module().planned_distance
+    start = {"left": np.array([0.0, 0.07]), "right": np.array([0.0, -0.07])}
+    heading = np.array([1.0, 0.0])
+    walks = {
+        name: next(t for t in api.validate(ROOT / "scenarios" / name).tasks.values()
+                   if isinstance(t, WalkSpec))
+        for name in ("walk.toml", "walk_flat.toml")
+    }  # fmt: skip
+    # the iCub's walks both go 0.5 m: 4 × 0.125 and 5 × 0.1 (the last step closes)
+    assert planned(walks["walk.toml"], start, heading) == pytest.approx(0.5)
+    assert planned(walks["walk_flat.toml"], start, heading) == pytest.approx(0.5)
+    footsteps = walks["walk_flat.toml"].model_copy(
+        update={
+            "generator": None,
+            "footsteps": [
+                FootstepSpec(foot="left", position=[0.15, 0.07]),
+                FootstepSpec(foot="right", position=[0.3, -0.07]),
+                FootstepSpec(foot="left", position=[0.3, 0.07]),
+            ],
+        }
+    )
+    assert planned(footsteps, start, heading) == pytest.approx(0.3)
