@@ -139,13 +139,14 @@ class Packages:
     @classmethod
     def from_spec(cls, packages: Mapping[str, str], base_dir: Path | None) -> Packages:
         """From the scenario's ``robot.packages``: paths relative to ``base_dir`` (the
-        scenario file's directory), ``~`` expanded."""
+        scenario file's directory), ``~`` expanded, made absolute (DART reads a relative
+        package directory as a URI's host and finds no mesh)."""
         explicit: dict[str, Path] = {}
         for name, d in packages.items():
             p = Path(d).expanduser()
             if not p.is_absolute() and base_dir is not None:
                 p = base_dir / p
-            explicit[name] = p
+            explicit[name] = p.absolute()
         return cls(explicit)
 
     @property

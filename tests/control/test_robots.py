@@ -4,6 +4,7 @@ judged against the robot's own height, and a walk takes its feet from the profil
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -173,3 +174,37 @@ def test_panda_reach_runs_its_shoulder_onto_the_limit(tmp_path: Path) -> None:
     assert trace.array("q/panda_joint2").min() == pytest.approx(limits.q_min[i], abs=1e-3)
     tcp = np.array([trace.array(f"frame/panda_hand_tcp/{a}")[-1] for a in "xyz"])
     assert np.linalg.norm(tcp - [-0.30, 0.05, 0.49]) < 5e-3
+
+
+def test_a_stock_urdf_with_package_meshes_runs_after_setting_only_robot_packages(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """TALOS's URDF as a ROS package would ship it, its meshes under
+    ``package://my_talos/...`` — a package no search root knows: validate names the
+    missing package, and ``robot.packages = { my_talos = "my_talos" }`` (relative to the
+    scenario, run from its directory) is all it takes to run."""
+    import re
+
+    from lqpscen.cli import main
+    from lqpscen.model.profiles.talos import talos_urdf_path
+
+    urdf = talos_urdf_path()
+    data = urdf.parent.parent  # talos_data: robots/, meshes/, srdf/
+    (tmp_path / "my_talos").symlink_to(data, target_is_directory=True)
+    text = urdf.read_text()
+    stock = re.sub(r"package://[^/]+/robots/talos_data/", "package://my_talos/", text)
+    assert "package://my_talos/meshes/" in stock
+    (tmp_path / "talos.urdf").write_text(stock)
+    scenario = (ROOT / "scenarios" / "talos_stand.toml").read_text()
+    scenario = scenario.replace('model = "talos"', 'urdf = "talos.urdf"')
+    scenario = re.sub(r'initial_posture = "half_sitting".*\n', "", scenario)
+    (tmp_path / "without.toml").write_text(scenario)
+    with_packages = scenario.replace(
+        'urdf = "talos.urdf"', 'urdf = "talos.urdf"\npackages = { my_talos = "my_talos" }'
+    )
+    (tmp_path / "stand.toml").write_text(with_packages)
+    monkeypatch.chdir(tmp_path)
+    assert main(["validate", "without.toml"]) == 1
+    out = ["--out", "run", "--duration", "0.2", "-q", "--no-recording", "--no-plots"]
+    assert main(["run", "stand.toml", *out]) == 0
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] == "ok"
