@@ -152,7 +152,39 @@ class _Checker:
         self.check_events()
         return self.found
 
+    def check_ignored_base_keys(self) -> None:
+        """Keys of ``robot.initial_base`` that the configuration would silently ignore."""
+        r = self.s.robot
+        base = r.initial_base
+        key: Key = ("robot", "initial_base")
+        if r.base == "fixed":
+            if "on_ground" in base.model_fields_set:
+                self.err(
+                    (*key, "on_ground"),
+                    "a fixed base is welded where position and rpy put it; on_ground applies "
+                    "to a floating base: remove it",
+                    at_key=True,
+                )
+            return
+        if not base.on_ground:
+            return
+        if base.position[2] != 0.0:
+            self.err(
+                (*key, "position"),
+                f"with on_ground = true the height is computed (the active contacts touch the "
+                f"ground), so z = {base.position[2]:g} m would be ignored: set it to 0 or "
+                "on_ground = false",
+            )
+        if base.rpy[0] != 0.0 or base.rpy[1] != 0.0:
+            self.err(
+                (*key, "rpy"),
+                f"with on_ground = true the robot stands on its contacts and only the yaw is "
+                f"used, so roll {base.rpy[0]:g} and pitch {base.rpy[1]:g} rad would be "
+                "ignored: set them to 0 or on_ground = false",
+            )
+
     def check_robot(self) -> None:
+        self.check_ignored_base_keys()
         r = self.s.robot
         if self.robot is None:
             return
