@@ -16,6 +16,7 @@ import numpy as np
 
 from lqpscen.compile.command import FiredEvent
 from lqpscen.compile.program import Program
+from lqpscen.errors import CompileError
 from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.qp.controller import Controller, Solution
 from lqpscen.solve import QP
@@ -96,24 +97,18 @@ def snapshot(program: Program, t: float) -> Snapshot:
         robot, program.contact_specs, program.closure_specs, settings=program.settings
     )
     command = program.command(t, tuple(fired))
-    by_level: dict[int, list[TaskLine]] = {}
-    for name, status in command.tasks.items():
-        slot = program.tasks[name]
-        if status.term is None or status.weight <= 0.0:
-            continue
-        level = 0 if program.mode == "weighted" else status.level
-        by_level.setdefault(level, []).append(
-            TaskLine(
-                name,
-                slot.kind,
-                status.level,
-                status.weight,
-                slot.task.kp,
-                int(status.term.J.shape[0]),
-                float(np.linalg.norm(status.term.error)),
-            )
-        )
-    lines = [by_level[k] for k in sorted(by_level)] if any(command.levels) else []
+
+    def line(name: str) -> TaskLine:
+        status, slot = command.tasks[name], program.tasks[name]
+        term = status.term
+        if term is None:  # pragma: no cover - the levels hold evaluated tasks only
+            raise CompileError(f"task '{name}' is in a level but was not evaluated")
+        rows, err = int(term.J.shape[0]), float(np.linalg.norm(term.error))
+        return TaskLine(name, slot.kind, status.level, status.weight, slot.task.kp, rows, err)
+
+    # the levels the command holds, in its order (the task names go into each QP's meta)
+    lines = [[line(n) for n in level] for level in command.level_names]
+    lines = lines if any(command.levels) else []
     names = [list(n) for n in command.level_names] if lines else None
     solution = controller.solve(
         state,

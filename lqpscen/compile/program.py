@@ -281,7 +281,9 @@ class Program:
             tasks=status,
             contacts=self._contact_commands(t, driven),
             closures={
-                n: ClosureState(c.active, None if c.offset_a is None else c.offset_a.copy())
+                n: ClosureState(
+                    c.active, c.offset_a
+                )  # a grasp assigns a new array, never edits one
                 for n, c in self.closures.items()
             },
             events=events,

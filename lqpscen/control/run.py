@@ -99,12 +99,6 @@ def object_shapes(scenario: sm.Scenario) -> dict[str, dict[str, object]]:
 RECORDING_TIMEOUT = 120.0
 
 
-def default_run_dir(scenario: sm.Scenario, root: Path = Path("runs")) -> Path:
-    """A fresh default run directory for ``scenario`` (created, so never shared)."""
-    with RunDirectory.create(None, scenario.scenario.name, root=root) as run:
-        return run.path
-
-
 def estimate_output_bytes(n_steps: int, n_columns: int) -> int:
     """The room a run's trace needs while it is written (journal and Parquet, 8 bytes a
     value) plus its recording (about as large again)."""
