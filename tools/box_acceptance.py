@@ -3,8 +3,10 @@
     uv run python tools/box_acceptance.py RUN_A RUN_SWITCH [--window 0.1] [--json-only]
 
 ``RUN_A`` is a run of ``scenarios/box.toml`` (weights interpolated), ``RUN_SWITCH`` one of
-``scenarios/box_switch.toml`` (level switch / weight steps at the same instants). Prints
-one JSON document; every figure is measured on the simulator's state in the traces:
+``scenarios/box_switch.toml`` (the same importance change as a step of the weights, in the
+middle of box.toml's ramp after the lift) or of ``scenarios/box_levels.toml`` (a switch of
+strict levels there). Prints one JSON document; every figure is measured on the
+simulator's state in the traces:
 
 * ``box``: final position error (m) against the target place and tilt (deg) of the box
   in RUN_A; whether it rests on its support after the release (speed over the last
@@ -14,11 +16,13 @@ one JSON document; every figure is measured on the simulator's state in the trac
   put down on the table it was taken from) in z;
 * ``robot``: run status, lowest base height, feet slip (largest horizontal displacement
   of any contact point of a foot from where it was at t = 0, m);
-* ``torque_continuity``: lift and put-down instants (the events that grasp and
-  release), the windows of ``--window`` s around them, and for the torso and arm
-  joints the largest step-to-step torque change |τ[k+1] − τ[k]| (N·m) of RUN_A outside
-  the windows against RUN_SWITCH inside them (``ratio`` ≥ 5 required), with the other
-  two combinations for context;
+* ``torque_continuity``: the transition after the lift (``tools/fig6_box.py``): the
+  largest torque step |τ[k] − τ[k−1]| (N·m, any joint) of each run inside RUN_A's weight
+  ramp that starts at the lift, the lift's own jump left out, and their ``ratio``
+  (RUN_SWITCH / RUN_A ≥ ``fig6_box.RATIO_GOAL`` required: both runs change the same
+  thing there, one smoothly, one at once); for context, lift and put-down instants
+  (the events that grasp and release) and, for the torso and arm joints, the largest
+  step inside and outside the windows of ``--window`` s around them;
 * ``joint_limits``: the largest excursion beyond any joint's position limits (rad; ≤ 0
   means inside) in each run;
 * ``real_time_factor`` of each run (``summary.json``).
@@ -40,6 +44,9 @@ from lqpscen import api
 from lqpscen.compile.setup import load_robot
 from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.trace.reader import Trace
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling tool fig6_box
+import fig6_box  # noqa: E402
 
 FloatArray = NDArray[np.float64]
 ARM_OR_TORSO = ("torso", "shoulder", "elbow", "wrist")
@@ -193,7 +200,14 @@ def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> 
     # where the steps are largest, for the report
     da = np.abs(np.diff(tau_a, axis=0))
     k_a = int(np.argmax(np.where((~in_a[1:] & ~in_a[:-1])[:, None], da, -1.0).max(axis=1)))
+    transition = fig6_box.measure({"smooth": ta, "switch": ts})
+    ratio = transition["ratios"]["switch/smooth"]
     out["torque_continuity"] = {
+        "transition_window_s": transition["window_s"],
+        "box_max_step_in_transition_Nm": transition["runs"]["smooth"],
+        "switch_max_step_in_transition_Nm": transition["runs"]["switch"],
+        "ratio": ratio,
+        "ratio_goal": fig6_box.RATIO_GOAL,
         "joints": joints,
         "lift_s": lift,
         "put_down_s": put,
@@ -206,10 +220,9 @@ def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> 
             "joint": joints[int(np.argmax(da[k_a]))],
         },
         "switch_max_step_inside_windows_Nm": s_in,
-        "ratio": s_in / a_out if a_out > 0 else math.inf,
         "box_max_step_inside_windows_Nm": _max_step(tau_a, in_a),
         "switch_max_step_outside_windows_Nm": _max_step(tau_s, ~in_s),
-        "ok": bool(a_out > 0 and s_in / a_out >= 5.0),
+        "ok": bool(ratio >= fig6_box.RATIO_GOAL),
     }
     out["joint_limits"] = {
         "max_excursion_rad": {
