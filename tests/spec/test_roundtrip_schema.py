@@ -51,7 +51,11 @@ def test_dispatch_of_references() -> None:
     kinds = {
         n: type(t.position).__name__ for n, t in s.tasks.items() if getattr(t, "position", None)
     }
-    assert kinds == {"grab_left": "TrajectoryPosition", "grab_right": "TrajectoryPosition"}
+    assert kinds == {
+        "grab_left": "TrajectoryPosition",
+        "grab_right": "TrajectoryPosition",
+        "torso": "FixedJoint",
+    }
     f = load(HERE / "valid" / "features.toml")
     assert type(f.tasks["follow"].position).__name__ == "AttachedPosition"  # type: ignore[union-attr]
     assert type(f.tasks["wave"].position).__name__ == "WaypointsPosition"  # type: ignore[union-attr]
