@@ -16,6 +16,10 @@ simulator's state in the traces:
   put down on the table it was taken from) in z;
 * ``robot``: run status, lowest base height, feet slip (largest horizontal displacement
   of any contact point of a foot from where it was at t = 0, m);
+* ``bend``: how far the robot bent to reach the box (paper §4.3): the chest frame's
+  rotation from its orientation at t = 0 (upright), as a rotation vector in world axes
+  (rad), at the lift in RUN_A — its y component (forward pitch for a robot facing +x or
+  −x) and its norm; ``ok`` when the norm is at least ``BEND_GOAL``;
 * ``torque_continuity``: the transition after the lift (``tools/fig6_box.py``): the
   largest torque step |τ[k] − τ[k−1]| (N·m, any joint) of each run inside RUN_A's weight
   ramp that starts at the lift, the lift's own jump left out, and their ``ratio``
@@ -42,7 +46,8 @@ from numpy.typing import NDArray
 
 from lqpscen import api
 from lqpscen.compile.setup import load_robot
-from lqpscen.maths.rotations import quat_to_matrix
+from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix, quat_to_rotvec
+from lqpscen.model.state import State
 from lqpscen.trace.reader import Trace
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling tool fig6_box
@@ -50,6 +55,8 @@ import fig6_box  # noqa: E402
 
 FloatArray = NDArray[np.float64]
 ARM_OR_TORSO = ("torso", "shoulder", "elbow", "wrist")
+#: the chest must have turned at least this far from upright at the grasp (rad)
+BEND_GOAL = 0.35
 
 
 def _events(trace: Trace) -> tuple[float | None, float | None]:
@@ -117,6 +124,26 @@ def _joint_excursion(trace: Trace, robot: Any) -> float:
     return worst
 
 
+def _chest_rotation(trace: Trace, robot: Any, t: float) -> FloatArray:
+    """The chest's rotation from its orientation at t = 0, a rotation vector in world
+    axes (rad), at the first row at or after ``t``."""
+    base = ("x", "y", "z", "qx", "qy", "qz", "qw")
+
+    def chest(k: int) -> FloatArray:
+        q = np.concatenate(
+            [
+                [trace.array(f"base/{c}")[k] for c in base],
+                [trace.array(f"q/{j}")[k] for j in robot.joint_names],
+            ]
+        )
+        robot.update(State(q, np.zeros(robot.nv_robot)))
+        return np.asarray(robot.frame_pose("chest").rotation)
+
+    k = min(int(np.searchsorted(trace.time, t - 1e-9)), len(trace) - 1)
+    R = chest(k) @ chest(0).T
+    return np.asarray(quat_to_rotvec(matrix_to_quat(R)), dtype=np.float64)
+
+
 def _feet_slip(trace: Trace) -> float:
     slip = 0.0
     for col in trace.columns:
@@ -182,6 +209,16 @@ def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> 
         "ok": bool(sa.get("status") == "ok" and slip_a < 0.005),
     }
 
+    rotation = _chest_rotation(ta, robot, lift) if lift is not None else None
+    out["bend"] = {
+        "at_s": lift,
+        "chest_rotation_rad": None if rotation is None else rotation.tolist(),
+        "chest_pitch_rad": None if rotation is None else float(rotation[1]),
+        "chest_angle_rad": None if rotation is None else float(np.linalg.norm(rotation)),
+        "goal_rad": BEND_GOAL,
+        "ok": bool(rotation is not None and np.linalg.norm(rotation) >= BEND_GOAL),
+    }
+
     # torque continuity
     joints = [j for j in robot.joint_names if any(k in j for k in ARM_OR_TORSO)]
     tau_a = np.stack([ta.array(f"tau/{j}") for j in joints], axis=1)
@@ -235,7 +272,9 @@ def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> 
         "box": sa.get("real_time_factor"),
         "switch": ss.get("real_time_factor"),
     }
-    out["ok"] = all(out[k]["ok"] for k in ("box", "robot", "torque_continuity", "joint_limits"))
+    out["ok"] = all(
+        out[k]["ok"] for k in ("box", "robot", "bend", "torque_continuity", "joint_limits")
+    )
     return out
 
 
