@@ -109,3 +109,33 @@ def test_the_robot_neither_falls_nor_slips(box_run: Path) -> None:
     fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
     robot_mass = Robot.icub().total_mass
     assert np.median(fz[-100:]) == pytest.approx((robot_mass + MASS) * G, rel=0.05)
+
+
+def test_the_robot_bends_to_reach_the_box(box_run: Path) -> None:
+    """Paper §4.3: the box is low and far, so the robot bends its back to grasp it (the
+    chest turned at least 0.35 rad forward from upright at the grasp, the back-upright
+    weight being low), and straightens up once the weights have slid back."""
+    from lqpscen.compile.setup import load_robot
+    from lqpscen.maths.rotations import matrix_to_quat, quat_to_rotvec
+    from lqpscen.model.state import State
+
+    trace = Trace.load(box_run)
+    robot = load_robot(SCENARIO)
+    base = [trace.array(f"base/{c}") for c in ("x", "y", "z", "qx", "qy", "qz", "qw")]
+    joints = [trace.array(f"q/{j}") for j in robot.joint_names]
+
+    def chest(k: int) -> np.ndarray:
+        q = np.array([c[k] for c in base] + [c[k] for c in joints])
+        robot.update(State(q, np.zeros(robot.nv_robot)))
+        return np.asarray(robot.frame_pose("chest").rotation)
+
+    upright = chest(0)
+
+    def lean(t: float) -> np.ndarray:
+        k = int(np.searchsorted(trace.time, t - 1e-9))
+        return quat_to_rotvec(matrix_to_quat(chest(k) @ upright.T))
+
+    at_grasp = lean(_grasp_time(trace))
+    assert at_grasp[1] >= 0.35  # forward, about the world y axis (the robot faces +x)
+    assert abs(at_grasp[0]) < 0.05 and abs(at_grasp[2]) < 0.05  # neither sideways nor turned
+    assert np.linalg.norm(lean(trace.time[-1])) < 0.5 * at_grasp[1]  # straightening up
