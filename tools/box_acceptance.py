@@ -237,12 +237,16 @@ def measure(run_a: Path, run_s: Path, window: float = 0.1, obj: str = "box") -> 
     # where the steps are largest, for the report
     da = np.abs(np.diff(tau_a, axis=0))
     k_a = int(np.argmax(np.where((~in_a[1:] & ~in_a[:-1])[:, None], da, -1.0).max(axis=1)))
-    transition = fig6_box.measure({"smooth": ta, "switch": ts})
-    ratio = transition["ratios"]["switch/smooth"]
+    try:
+        transition = fig6_box.measure({"smooth": ta, "switch": ts})
+    except ValueError as exc:  # no ramp at the lift, or the runs lift at different times
+        transition = {"error": str(exc), "window_s": None, "runs": {}, "ratios": {}}
+    ratio = transition["ratios"].get("switch/smooth", 0.0)
     out["torque_continuity"] = {
         "transition_window_s": transition["window_s"],
-        "box_max_step_in_transition_Nm": transition["runs"]["smooth"],
-        "switch_max_step_in_transition_Nm": transition["runs"]["switch"],
+        "transition_error": transition.get("error"),
+        "box_max_step_in_transition_Nm": transition["runs"].get("smooth"),
+        "switch_max_step_in_transition_Nm": transition["runs"].get("switch"),
         "ratio": ratio,
         "ratio_goal": fig6_box.RATIO_GOAL,
         "joints": joints,

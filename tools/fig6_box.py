@@ -8,7 +8,8 @@ the more important task by weights sliding over a ramp), ``RUN_SWITCH`` of
 of that ramp) and ``RUN_LEVELS`` of ``scenarios/box_levels.toml`` (the back upright moved
 into a strict level above the hands at that instant, §4.2). One column per run: the torso
 joints' torques (N·m), their velocities (rad/s) and the task weights over time; the lift
-and put-down instants (the events that grasp and release) are red lines, the windows
+and put-down instants (the events that grasp and release) are red lines, level switches
+(``set_level``) dashed purple ones, the windows
 where some task weight is changing (read from the traces' ``task/<name>/weight``
 columns) are shaded, and the compared transition window is outlined.
 
@@ -79,6 +80,15 @@ def key_instants(trace: Trace) -> list[tuple[float, str]]:
         elif "release " in actions:
             out.append((float(e["time"]), "put down"))
     return out
+
+
+def level_switches(trace: Trace) -> list[float]:
+    """Times of the events that move a task to another level (``set_level``)."""
+    return [
+        float(e["time"])
+        for e in trace.events
+        if any(str(a).startswith("level ") for a in e.get("actions", []))
+    ]
 
 
 def largest_step(
@@ -193,6 +203,8 @@ def draw(traces: dict[str, Trace], out: Path, window: tuple[float, float] | None
                 ax.axvspan(a, max(b, a + 0.04), color="tab:orange", alpha=0.25, linewidth=0)
             if window is not None:
                 ax.axvspan(*window, fill=False, edgecolor="tab:blue", linewidth=1.0)
+            for ti in level_switches(trace):
+                ax.axvline(ti, color="tab:purple", linestyle="--", linewidth=1.0)
             for ti, label in instants:
                 ax.axvline(ti, color="tab:red", linewidth=1.0)
                 ax.annotate(
@@ -211,7 +223,7 @@ def draw(traces: dict[str, Trace], out: Path, window: tuple[float, float] | None
         wax.legend(fontsize=8, loc="lower right")
     fig.suptitle(
         "Box experiment (paper Fig. 6): torso torques and velocities; red = lift / put down, "
-        "shaded = weight transitions, outlined = compared transition window"
+        "shaded = weight transitions, dashed = level switches, outlined = compared window"
     )
     return save_png(fig, out)
 
