@@ -12,6 +12,7 @@ Every error is a :class:`lqpscen.errors.LqpscenError`; a scenario's are
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from lqpscen.errors import ModelError
 from lqpscen.spec import Scenario, dumps, load, loads, to_data
@@ -54,11 +55,52 @@ def validate_text(
     return check(loads(text, path_name, fmt), limits)
 
 
+def run_scenario_of(run_dir: str | Path, file: str | Path | None = None) -> Scenario:
+    """The scenario a run directory was made from: ``file`` if given, else the text the
+    run's trace keeps in its provenance (validated again, at the path it was run from)."""
+    from lqpscen.errors import TraceError
+    from lqpscen.trace.reader import Trace
+
+    if file is not None:
+        return validate(file)
+    path = Path(run_dir) / "trace.parquet"
+    if not path.exists():
+        raise TraceError(f"{run_dir}: no trace.parquet: not a run directory")
+    meta = Trace.load(path).provenance
+    text = meta.get("scenario_text")
+    if not text:
+        raise TraceError(f"{path}: the trace keeps no scenario text; give the scenario file")
+    name = meta.get("scenario_path", "<run>")
+    fmt: Format = "yaml" if name.endswith((".yaml", ".yml")) else "toml"
+    return validate_text(text, name, fmt)
+
+
+def replay(run_dir: str | Path, at: float, file: str | Path | None = None) -> Any:
+    """Replay the step of a run at ``at`` (s): the program and the controller rebuilt as
+    they were and the step re-solved (:mod:`lqpscen.control.replay`); ``file`` the
+    scenario (default: the one the run kept)."""
+    from lqpscen.control.replay import replay_run
+
+    return replay_run(run_scenario_of(run_dir, file), Path(run_dir), at)
+
+
+def explain(
+    run_dir: str | Path, at: float | None = None, task: str | None = None
+) -> dict[str, Any]:
+    """Why a run's step failed, or why a task falls short (:mod:`lqpscen.control.explain`)."""
+    from lqpscen.control.explain import explain_run
+
+    return explain_run(Path(run_dir), at, task, scenario_of=lambda: run_scenario_of(run_dir))
+
+
 __all__ = [
     "Limits",
     "Scenario",
     "check",
     "dumps",
+    "explain",
+    "replay",
+    "run_scenario_of",
     "load",
     "loads",
     "to_data",

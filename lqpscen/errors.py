@@ -69,6 +69,9 @@ class SolverError(LqpscenError):
         super().__init__(message)
         self.status = status
         self.problem = problem
+        #: every level's QP of the step, the failing one last (the levels above it
+        #: solved), when the solver was given a whole step
+        self.levels: list[object] = [] if problem is None else [problem]
 
 
 class SimulationError(LqpscenError):

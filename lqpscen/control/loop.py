@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from lqpscen.compile.command import SimAction, StepCommand
 from lqpscen.compile.program import Program
 from lqpscen.control.failures import FailureChecks, fall_threshold
+from lqpscen.control.keep import MAX_KEPT, KeptFailure, StepInputs, keep_failure
 from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.control.signals import StopRequest, stop_on_signals
 from lqpscen.errors import DivergenceError, SolverError
@@ -87,6 +88,9 @@ class ControlLoop:
         schema = trace_schema(program)
         self.writer = writer_factory(list(schema.columns))
         self.recorder = TraceRecorder(schema, self.writer)
+        #: what replay needs of every step, and the failing steps (lqpscen.control.keep)
+        self.inputs = StepInputs(schema.objects, tuple(program.contacts))
+        self.kept: list[KeptFailure] = []
         self._body_of_contact = {n: c.body for n, c in program.contacts.items()}
         self._ground = program.scenario.simulation.ground.height
         placed = self.robot.fixed_base_placement  # a fixed base's pose, in the trace's base/*
@@ -161,6 +165,7 @@ class ControlLoop:
                         break
                     contacts = self.sim.contacts()
                     observation = self._observe(contacts)
+                    self.inputs.add(t, state, observation)
                     command = program.step(t, state, observation)
                     for ev in command.events:
                         self.writer.add_event(ev.time, ev.name, list(ev.actions))
@@ -180,6 +185,12 @@ class ControlLoop:
                         last_tau, held = tau, 0
                     except SolverError as exc:
                         held += 1
+                        kept = keep_failure(exc, self.controller, state, command, result.events)
+                        # the first ones, and always the latest (the one a run stops on)
+                        if len(self.kept) < MAX_KEPT:
+                            self.kept.append(kept)
+                        else:
+                            self.kept[-1] = kept
                         # PIQP's own code (1-6) when it has one; -2 "held last torques" else
                         status = C.PIQP_STATUS_CODE.get(f"PIQP_{exc.status.upper()}", -2)
                         if held > opts.max_held_steps:

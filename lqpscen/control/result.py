@@ -85,6 +85,8 @@ class RunResult:
     #: the trace's torque-continuity figures (:mod:`lqpscen.trace.continuity`), set once
     #: the trace is written; None without a trace
     continuity: dict[str, Any] | None = None
+    #: the failing steps kept under ``failures/`` (:mod:`lqpscen.control.keep`)
+    failures: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def real_time_factor(self) -> float:
@@ -103,10 +105,17 @@ class RunResult:
                 "p95": float(np.percentile(np.asarray(xs), 95)),
             }
 
-        return {
+        failure = None if self.failure is None else self.failure.as_dict()
+        if failure is not None and self.failure is not None and self.failure.kind == "solver":
+            # the diagnosis of the first of the unsolved steps the run stopped on: its top
+            # three culprits
+            last = [f for f in self.failures if f.get("culprits")]
+            if last:
+                failure["culprits"] = [c["message"] for c in last[-1]["culprits"][:3]]
+        out = {
             "scenario": self.scenario,
             "status": self.status,
-            "failure": None if self.failure is None else self.failure.as_dict(),
+            "failure": failure,
             "sim_time": self.sim_time,
             "wall_time": self.wall_time,
             "real_time_factor": self.real_time_factor,
@@ -118,6 +127,9 @@ class RunResult:
             "outputs": dict(self.outputs),
             "continuity": self.continuity,
         }
+        if self.failures:
+            out["failures"] = self.failures
+        return out
 
 
 def write_summary(result: RunResult, path: Path) -> None:

@@ -229,6 +229,7 @@ def write_run_directory(
             return RunOutput(result, out_dir, trace_path, summary_path, None, [], result.outputs)
         if result.traceback is not None:
             write_text_atomically(out_dir / "traceback.txt", result.traceback)
+        write_replay_files(loop, result, out_dir)
         trace = Trace.load(trace_path)
         result.continuity = continuity_of(trace).to_dict()
         write_summary(result, summary_path)
@@ -266,6 +267,29 @@ def write_run_directory(
         result.outputs = outputs
         write_summary(result, summary_path)
     return RunOutput(result, out_dir, trace_path, summary_path, rec_path, plot_files, outputs)
+
+
+def write_replay_files(loop: ControlLoop, result: RunResult, out_dir: Path) -> None:
+    """``inputs.npz`` (replay of any step) and ``failures/<time>/`` (the failing steps,
+    each diagnosed: :mod:`lqpscen.control.keep`, :mod:`lqpscen.solve.diagnose`)."""
+    from lqpscen.control.keep import INPUTS_FILE, write_failures
+    from lqpscen.solve.diagnose import diagnose
+
+    loop.inputs.write(out_dir / INPUTS_FILE)
+    dt = loop.program.settings.dt
+    streak = loop.kept[-1:]  # the unsolved steps the run stopped on: diagnose the first
+    while streak and len(streak) < len(loop.kept):
+        before = loop.kept[-len(streak) - 1]
+        if abs(streak[0].time - before.time - dt) > 0.5 * dt:
+            break
+        streak.insert(0, before)
+    for kept in streak[:1]:
+        if kept.qps and "rows" in kept.qps[-1].meta:
+            try:
+                kept.culprits = [c.as_dict() for c in diagnose(kept.qps[-1]).culprits[:3]]
+            except LqpscenError as exc:  # the diagnosis is a help; the run's files stand
+                kept.culprits = [{"message": f"no diagnosis: {exc}"}]
+    result.failures = write_failures(loop.kept, out_dir, dt)
 
 
 def write_recording_bounded(

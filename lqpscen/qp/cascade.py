@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lapack
 
-from lqpscen.errors import CompileError
+from lqpscen.errors import CompileError, SolverError
 from lqpscen.qp.assembly import (
     Level,
     LevelsResult,
@@ -67,7 +67,12 @@ def solve_cascade(
             level_meta["tasks"] = task_meta(names[k], level)
         last = k + 1 == len(levels)
         qp = level_qp(cons, reg, tasks, A, b, name, level_meta, mode="hierarchical", last=last)
-        res = solver(name).solve(qp)
+        try:
+            res = solver(name).solve(qp)
+        except SolverError as exc:
+            # the levels above, solved, with the one that failed: kept with the step
+            exc.levels = [*qps, qp]
+            raise
         solve_s += res.solve_time
         x = res.x
         reports.append(report(qp, res, tasks, cons.nv))

@@ -181,6 +181,11 @@ class Controller:
         """The persistent solver of each level (read-only use: setup counts)."""
         return dict(self._solvers)
 
+    @property
+    def layout(self) -> Layout | None:
+        """The layout of the last step solved (None before the first)."""
+        return self._layout
+
     def build(
         self,
         state: Any,

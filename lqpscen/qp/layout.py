@@ -218,6 +218,11 @@ class Layout:
             TorqueMap(T, t0), self.workspace.force_map,
         )  # fmt: skip
 
+    @property
+    def bounded_torques(self) -> NDArray[np.intp]:
+        """The joints (τ order) whose torque-bound rows open ``G``, in that order."""
+        return self._bounded
+
     def force_diagonal(self, weights: tuple[float, ...], alpha: float) -> FloatArray:
         """``2 αf w_i`` for every force variable (the Hessian's diagonal of
         ``αf Σ w_i ‖f_i‖²``), ``weights`` one per force term; cached while they are
