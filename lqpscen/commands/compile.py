@@ -22,10 +22,19 @@ def compile_command(
     save: Annotated[
         Path | None, typer.Option("--save", help="write each level's QP to DIR/level<k>.npz")
     ] = None,
+    from_run: Annotated[
+        Path | None,
+        typer.Option(
+            "--from",
+            help="a run directory of FILE: evaluate at the state the run recorded at T "
+            "(the step replayed: events, contacts, grasps, weights as they were)",
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
 ) -> int:
-    """Print each level at the initial state and time T: its tasks with their current
-    weights and errors, the active contacts and constraints, the QP's size and status."""
+    """Print each level at the initial state (or, with --from, at the run's state) and
+    time T: its tasks with their current weights and errors, the active contacts and
+    constraints, the QP's size and status."""
     from rich.console import Console
     from rich.table import Table
 
@@ -36,8 +45,21 @@ def compile_command(
     options.time_point(at)
     scenario = api.validate(file)
     options.time_point(at, scenario.scenario.duration)
-    program = compile_scenario(scenario)
-    snap = snapshot(program, at)
+    if from_run is not None:
+        from lqpscen.compile.inspect import describe
+        from lqpscen.errors import SolverError
+
+        rp = api.replay(from_run, at, file)
+        if rp.solution is None:
+            raise SolverError(
+                f"{from_run}: the step at t = {rp.time:g} s was not solved: {rp.error} "
+                f"(lqpscen explain {from_run} --at {rp.time:g})",
+                status="replayed",
+            )
+        snap = describe(rp.program, rp.time, rp.command, rp.solution, rp.events)
+        at = rp.time
+    else:
+        snap = snapshot(compile_scenario(scenario), at)
     saved = save_qps(snap, save) if save is not None else []
     if as_json:
         out = snap.as_dict()

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from lqpscen.compile.command import FiredEvent
+from lqpscen.compile.command import FiredEvent, StepCommand
 from lqpscen.compile.program import Program
 from lqpscen.errors import CompileError
 from lqpscen.maths.rotations import rpy_to_matrix
@@ -97,6 +97,29 @@ def snapshot(program: Program, t: float) -> Snapshot:
         robot, program.contact_specs, program.closure_specs, settings=program.settings
     )
     command = program.command(t, tuple(fired))
+    # the task names go into each QP's meta
+    names = [list(n) for n in command.level_names] if any(command.levels) else None
+    solution = controller.solve(
+        state,
+        command.levels,
+        command.contact_states,
+        command.closures,
+        names=names,
+        meta={"t": t},
+    )
+    return describe(program, t, command, solution, fired)
+
+
+def describe(
+    program: Program,
+    t: float,
+    command: StepCommand,
+    solution: Solution,
+    fired: list[FiredEvent],
+) -> Snapshot:
+    """The snapshot of a step already solved: ``command`` the program's at ``t``,
+    ``solution`` its controller's, ``fired`` the events fired up to it (``lqpscen
+    compile --at T --from RUN`` describes a replayed step of a run this way)."""
 
     def line(name: str) -> TaskLine:
         status, slot = command.tasks[name], program.tasks[name]
@@ -106,18 +129,8 @@ def snapshot(program: Program, t: float) -> Snapshot:
         rows, err = int(term.J.shape[0]), float(np.linalg.norm(term.error))
         return TaskLine(name, slot.kind, status.level, status.weight, slot.task.kp, rows, err)
 
-    # the levels the command holds, in its order (the task names go into each QP's meta)
     lines = [[line(n) for n in level] for level in command.level_names]
     lines = lines if any(command.levels) else []
-    names = [list(n) for n in command.level_names] if lines else None
-    solution = controller.solve(
-        state,
-        command.levels,
-        command.contact_states,
-        command.closures,
-        names=names,
-        meta={"t": t},
-    )
     s = program.settings
     constraints = ["equation of motion (eq. 1, base rows)"]
     if s.torque_limits:

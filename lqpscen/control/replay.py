@@ -16,6 +16,7 @@ Cost: one controller step per step replayed (about a millisecond), no simulation
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,11 +54,16 @@ class Replay:
 
 
 def replay_run(
-    scenario: sm.Scenario, run_dir: Path, t: float, program: Program | None = None
+    scenario: sm.Scenario,
+    run_dir: Path,
+    t: float,
+    program: Program | None = None,
+    on_step: Callable[[int, Solution | None], None] | None = None,
 ) -> Replay:
     """Replay the step of ``run_dir`` at time ``t`` (s) for the run's ``scenario``
     (module docstring). ``program``: a freshly compiled program of it (else compiled
-    here)."""
+    here); ``on_step(i, solution)`` is called after each step replayed (None: its QP
+    was not solved)."""
     from lqpscen.control.run import compile_scenario
 
     run_dir = Path(run_dir)
@@ -86,6 +92,8 @@ def replay_run(
             error = None
         except SolverError as exc:  # as in the loop: the solvers' state is what it left
             solution, error = None, exc
+        if on_step is not None:
+            on_step(i, solution)
     return Replay(
         program,
         controller,
