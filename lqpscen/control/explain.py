@@ -20,17 +20,18 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import piqp
 
 from lqpscen.control.keep import FAILURES_DIR
 from lqpscen.errors import LqpscenError, TraceError, unknown_name
-from lqpscen.qp.rows import name_rows
 from lqpscen.solve import QP
 from lqpscen.solve.diagnose import diagnose
-from lqpscen.spec import models as sm
+
+if TYPE_CHECKING:
+    from lqpscen.spec import models as sm
 
 #: a row is active when within this of its bound (relative to 1 + |bound|)
 ACTIVE_TOL = 1e-6
@@ -82,6 +83,7 @@ def explain_run(
     if at is None:
         raise TraceError("--task needs --at T: the time of the step to explain")
     from lqpscen.control.replay import replay_run
+    from lqpscen.qp.rows import name_rows
 
     rp = replay_run(scenario_of(), run_dir, at)
     if rp.error is not None:
@@ -173,6 +175,8 @@ def _task(rp: Any, task: str) -> dict[str, Any]:
     status = command.tasks[task]
     if status.term is None or status.weight <= 0:
         raise TraceError(f"task '{task}' is not active at t = {rp.time:g} s")
+    from lqpscen.qp.rows import name_rows
+
     qps = list(rp.solution.qps)
     name_rows(rp.controller, rp.state, qps)
     nv = rp.controller.robot.nv

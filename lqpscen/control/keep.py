@@ -28,18 +28,19 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lqpscen.compile.command import FiredEvent, StepCommand
 from lqpscen.errors import SolverError, TraceError
-from lqpscen.model import State
-from lqpscen.qp.rows import name_rows
 from lqpscen.solve import QP
-from lqpscen.tasks import Observation
 from lqpscen.trace.durable import write_atomically
+
+if TYPE_CHECKING:  # at run time only where used: `lqpscen explain` starts fast
+    from lqpscen.compile.command import FiredEvent, StepCommand
+    from lqpscen.model import State
+    from lqpscen.tasks import Observation
 
 FloatArray = NDArray[np.float64]
 
@@ -138,9 +139,13 @@ class RecordedInputs:
         return len(self.time)
 
     def state(self, i: int) -> State:
+        from lqpscen.model import State
+
         return State(self.q[i].copy(), self.v[i].copy())
 
     def observation(self, i: int) -> Observation:
+        from lqpscen.tasks import Observation
+
         objects = {}
         for name, block in self.objects.items():
             row = block[i]
@@ -212,6 +217,8 @@ def keep_failure(
     events: list[FiredEvent],
 ) -> KeptFailure:
     """The failing step of ``exc`` with its QPs named (``meta["rows"]``)."""
+    from lqpscen.qp.rows import name_rows
+
     qps = [q for q in exc.levels if isinstance(q, QP)]
     for qp, names in zip(qps, command.level_names, strict=False):
         qp.meta["task_names"] = list(names)
