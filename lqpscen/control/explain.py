@@ -26,7 +26,7 @@ import numpy as np
 import piqp
 
 from lqpscen.control.keep import FAILURES_DIR
-from lqpscen.errors import LqpscenError, TraceError, unknown_name
+from lqpscen.errors import LqpscenError, TraceError, unknown_name, valid_names
 from lqpscen.solve import QP
 from lqpscen.solve.diagnose import diagnose
 
@@ -82,10 +82,19 @@ def explain_run(
             )
     if at is None:
         raise TraceError("--task needs --at T: the time of the step to explain")
+    if task is None and _solved_at(run_dir, at):
+        raise TraceError(
+            f"the step at t = {at:g} s was solved; give --task NAME to see why a task falls short"
+        )
     from lqpscen.control.replay import replay_run
+    from lqpscen.control.run import compile_scenario
     from lqpscen.qp.rows import name_rows
 
-    rp = replay_run(scenario_of(), run_dir, at)
+    program = compile_scenario(scenario_of())
+    if task is not None and task not in program.tasks:
+        names = list(program.tasks)
+        raise TraceError(f"{unknown_name('task', task, names)}; {valid_names(task, names)}")
+    rp = replay_run(program.scenario, run_dir, at, program=program)
     if rp.error is not None:
         qps = [q for q in rp.error.levels if isinstance(q, QP)]
         name_rows(rp.controller, rp.state, qps)
@@ -96,6 +105,20 @@ def explain_run(
             f"falls short (tasks: {', '.join(rp.command.tasks)})"
         )
     return _task(rp, task)
+
+
+def _solved_at(run_dir: Path, at: float) -> bool:
+    """Whether the trace records the step at ``at`` as solved (``solver/status`` 0)."""
+    from lqpscen.trace.reader import Trace
+
+    path = run_dir / "trace.parquet"
+    if not path.exists():
+        return False
+    trace = Trace.load(path)
+    if "solver/status" not in trace or not len(trace):
+        return False
+    i = int(np.argmin(np.abs(trace.time - at)))
+    return bool(trace.array("solver/status")[i] == 0)
 
 
 def _failure(t: float, qps: list[QP], source: str) -> dict[str, Any]:
@@ -171,7 +194,8 @@ def _released(qp: QP, g: dict[str, Any]) -> QP:
 def _task(rp: Any, task: str) -> dict[str, Any]:
     command = rp.command
     if task not in command.tasks:
-        raise TraceError(f"{unknown_name('task', task, list(command.tasks))}")
+        names = list(command.tasks)
+        raise TraceError(f"{unknown_name('task', task, names)}; {valid_names(task, names)}")
     status = command.tasks[task]
     if status.term is None or status.weight <= 0:
         raise TraceError(f"task '{task}' is not active at t = {rp.time:g} s")
@@ -224,7 +248,9 @@ def _task(rp: Any, task: str) -> dict[str, Any]:
             holds.append(
                 {"name": a["name"], "multiplier": a["multiplier"], "cost_drop": base - task_cost(z)}
             )
-        holds.sort(key=lambda h: -h["cost_drop"])
+        # equal drops (releasing any one lets the task reach its reference): the larger
+        # multiplier, the dearer constraint, first
+        holds.sort(key=lambda h: (-float(f"{h['cost_drop']:.6g}"), -h["multiplier"]))
         others = {n: c for n, c in levels[k]["tasks"].items() if n != task}
         out["focus"] = {
             "level": qp.name,

@@ -378,7 +378,7 @@ def test_a_recording_that_cannot_be_written_ends_cleanly_keeping_trace_and_summa
     assert "recording failed" in proc.stderr and "trace and summary.json are kept" in proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["outputs"]["recording"].startswith("failed")
-    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trace.parquet"]
+    assert sorted(p.name for p in out.iterdir()) == ["inputs.npz", "summary.json", "trace.parquet"]
     assert len(Trace.load(out).time) == summary["steps"] == 50
 
 
