@@ -18,21 +18,37 @@ from lqpscen.trace.reader import Trace
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.parametrize(
-    ("name", "duration"),
-    [("stand", 0.04), ("box", 0.06), ("walk_flat", 0.06)],
-)
-def test_replayed_torques_match_the_recorded_ones(
-    tmp_path: Path, name: str, duration: float
-) -> None:
-    scenario = api.validate(ROOT / "scenarios" / f"{name}.toml")
-    out = run_scenario(
-        scenario,
-        tmp_path / "run",
-        options=RunOptions(duration=duration),
-        recording=False,
-        plots=False,
-    )
+DURATION = {"stand": 0.04, "box": 0.06, "walk_flat": 0.06}
+
+
+class _Runs(dict):  # type: ignore[type-arg]
+    """Short runs of the bundled scenarios, each made when first asked for."""
+
+    def __init__(self, factory: pytest.TempPathFactory) -> None:
+        super().__init__()
+        self.factory = factory
+
+    def __missing__(self, name: str) -> object:
+        scenario = api.validate(ROOT / "scenarios" / f"{name}.toml")
+        out = run_scenario(
+            scenario,
+            self.factory.mktemp(name) / "run",
+            options=RunOptions(duration=DURATION[name]),
+            recording=False,
+            plots=False,
+        )
+        self[name] = (scenario, out)
+        return self[name]
+
+
+@pytest.fixture(scope="module")
+def short_runs(tmp_path_factory: pytest.TempPathFactory) -> _Runs:
+    return _Runs(tmp_path_factory)
+
+
+@pytest.mark.parametrize("name", list(DURATION))
+def test_replayed_torques_match_the_recorded_ones(short_runs: _Runs, name: str) -> None:
+    scenario, out = short_runs[name]
     trace = Trace.load(out.trace)
     joints = trace.joints
     recorded = np.stack([trace.array(f"tau/{j}") for j in joints], axis=1)
@@ -63,12 +79,35 @@ def test_replayed_torques_match_the_recorded_ones(
     assert np.max(np.abs(rp_mid.solution.tau - recorded[len(trace) // 2])) <= 1e-9
 
 
-def test_a_time_outside_the_run_is_refused(tmp_path: Path) -> None:
+def test_a_time_outside_the_run_is_refused(short_runs: _Runs) -> None:
     from lqpscen.errors import TraceError
 
-    scenario = api.validate(ROOT / "scenarios" / "stand.toml")
-    out = run_scenario(
-        scenario, tmp_path / "run", options=RunOptions(duration=0.01), recording=False, plots=False
-    )
+    scenario, out = short_runs["stand"]
     with pytest.raises(TraceError, match="no step of the run at t = 3"):
         replay_run(scenario, out.directory, 3.0)
+
+
+def test_compile_from_a_run_shows_the_levels_at_the_recorded_state(
+    short_runs: _Runs,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import json
+
+    from lqpscen.cli import main
+
+    path = ROOT / "scenarios" / "stand.toml"
+    _, out = short_runs["stand"]
+    trace = Trace.load(out.trace)
+    k = 10
+    t = float(trace.time[k])
+    assert (
+        main(["compile", str(path), "--at", repr(t), "--from", str(out.directory), "--json"]) == 0
+    )
+    snap = json.loads(capsys.readouterr().out)
+    errors = {line["name"]: line["error"] for level in snap["levels"] for line in level["tasks"]}
+    # the task errors the run recorded at that step, not those of the initial state
+    for name in ("balance", "chest_upright", "posture"):
+        assert errors[name] == pytest.approx(
+            trace.array(f"task/{name}/error")[k], rel=1e-12, abs=1e-15
+        )
+    assert errors["posture"] != pytest.approx(trace.array("task/posture/error")[0], rel=1e-6)
