@@ -142,15 +142,24 @@ def _limit_groups(
     cols = np.arange(robot.nv)[actuated]
     groups: list[dict[str, Any]] = []
     kinds: list[tuple[str, Any, float, str, Any]] = []
+    # where eq. 3 and eq. 4 leave no v̇ the QP keeps eq. 4 alone (joint_limits.combine):
+    # so does the naming, or it would diagnose a conflict the QP does not have
+    keep = np.ones(len(joints), dtype=bool)
     if term.position is not None:
         h = term.position.horizon
-        kinds.append(("position", term.position.bounds(q, v), 0.5 * h * h, "rad", 0.1))
+        pb = term.position.bounds(q, v)
+        if term.velocity is not None:
+            vb = term.velocity.bounds(v)
+            keep = np.maximum(pb.lo, vb.lo) <= np.minimum(pb.hi, vb.hi)
+        kinds.append(("position", pb, 0.5 * h * h, "rad", 0.1))
     if term.velocity is not None:
         vel = term.velocity
         kinds.append(("velocity", vel.bounds(v), vel.dt, "rad/s", np.maximum(vel.v_max, 0.1)))
     for kind, b, to_unit, unit, scale in kinds:
         eq_no = 3 if kind == "position" else 4
         for i, name in enumerate(joints):
+            if kind == "position" and not keep[i]:
+                continue
             groups.append(
                 {
                     "name": f"{name} {kind} limit (eq. {eq_no})",
