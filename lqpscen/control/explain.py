@@ -97,7 +97,7 @@ def explain_run(
     rp = replay_run(program.scenario, run_dir, at, program=program)
     if rp.error is not None:
         qps = [q for q in rp.error.levels if isinstance(q, QP)]
-        name_rows(rp.controller, rp.state, qps)
+        name_rows(rp.controller, rp.state, qps, rp.command.level_names)
         return _failure(rp.time, qps, "replayed")
     if task is None:
         raise TraceError(
@@ -202,7 +202,7 @@ def _task(rp: Any, task: str) -> dict[str, Any]:
     from lqpscen.qp.rows import name_rows
 
     qps = list(rp.solution.qps)
-    name_rows(rp.controller, rp.state, qps)
+    name_rows(rp.controller, rp.state, qps, command.level_names)
     nv = rp.controller.robot.nv
     levels = []
     task_level = None

@@ -16,7 +16,7 @@ object ``{"format", "objects", "contacts"}``.
 each level's QP (the levels above the failing one solved, the failing one last, their
 rows named by :mod:`lqpscen.qp.rows`), the state and the program's state; they are
 written with the run directory (:func:`write_failures`), each file atomically:
-``level<k>.npz`` (:meth:`lqpscen.solve.QP.save`), ``state.npz`` (``q``, ``v``) and
+``level<k>.npz`` (:meth:`lqpscen.solve.QP.save`'s format), ``state.npz`` (``q``, ``v``) and
 ``program.json`` (time, level names, fired events, contacts, grasps, tasks' weights,
 levels and errors, the solver's message). A step that solves costs nothing.
 """
@@ -224,7 +224,7 @@ def keep_failure(
         qp.meta["task_names"] = list(names)
         qp.meta["time"] = command.time
     if qps and controller.layout is not None:
-        name_rows(controller, state, qps)
+        name_rows(controller, state, qps, command.level_names)
     level = qps[-1].name if qps else "?"
     return KeptFailure(
         command.time, level, exc.status, str(exc), qps, state.copy(), program_state(command, events)
@@ -245,9 +245,7 @@ def write_failures(kept: list[KeptFailure], run_dir: Path, dt: float) -> list[di
         d = run_dir / FAILURES_DIR / failure_dir_name(f.time, dt)
         files = []
         for k, qp in enumerate(f.qps):
-            buf = io.BytesIO()
-            _save_qp(qp, buf)
-            files.append(_write(d / f"level{k}.npz", buf.getvalue()).name)
+            files.append(write_atomically(d / f"level{k}.npz", qp.write).name)
         buf = io.BytesIO()
         np.savez(buf, q=f.state.q, v=f.state.v)
         _write(d / "state.npz", buf.getvalue())
@@ -268,15 +266,6 @@ def write_failures(kept: list[KeptFailure], run_dir: Path, dt: float) -> list[di
 
 def _write(path: Path, data: bytes) -> Path:
     return write_atomically(path, lambda fh: fh.write(data))
-
-
-def _save_qp(qp: QP, fh: io.BytesIO) -> None:
-    """:meth:`QP.save` into a buffer (so that the file itself is written atomically)."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = qp.save(Path(tmp) / "qp.npz")
-        fh.write(path.read_bytes())
 
 
 __all__ = [

@@ -49,9 +49,16 @@ from lqpscen.solve import QP
 G0 = 9.81
 
 
-def row_groups(controller: Any, state: Any, qps: Sequence[QP]) -> list[list[dict[str, Any]]]:
+def row_groups(
+    controller: Any,
+    state: Any,
+    qps: Sequence[QP],
+    level_names: Sequence[Sequence[str]] | None = None,
+) -> list[list[dict[str, Any]]]:
     """The row groups of each of ``qps`` (a step's levels, in order, all built on the
-    controller's current layout at ``state``); see the module docstring."""
+    controller's current layout at ``state``); see the module docstring.
+    ``level_names``: the tasks of each level (the step command's), which name the task
+    equalities a level passes to the next (else the names in the QPs' ``meta``)."""
     layout = controller.layout
     if layout is None:
         raise CompileError("no step was solved yet: the QP's rows have no layout to name")
@@ -117,7 +124,11 @@ def row_groups(controller: Any, state: Any, qps: Sequence[QP]) -> list[list[dict
             stop = qps[j + 1].n_eq
             if stop > start:
                 meta = qps[j].meta
-                names = meta.get("task_names") or [t["name"] for t in meta.get("tasks", [])]
+                names = (
+                    list(level_names[j])
+                    if level_names is not None and j < len(level_names)
+                    else [t["name"] for t in meta.get("tasks", [])]
+                )
                 label = f"level {j} tasks" + (f" ({', '.join(names)})" if names else "")
                 level.append(
                     {
@@ -177,9 +188,14 @@ def _limit_groups(
     return groups
 
 
-def name_rows(controller: Any, state: Any, qps: Sequence[QP]) -> None:
+def name_rows(
+    controller: Any,
+    state: Any,
+    qps: Sequence[QP],
+    level_names: Sequence[Sequence[str]] | None = None,
+) -> None:
     """Write :func:`row_groups` into each QP's ``meta["rows"]``."""
-    for qp, groups in zip(qps, row_groups(controller, state, qps), strict=True):
+    for qp, groups in zip(qps, row_groups(controller, state, qps, level_names), strict=True):
         qp.meta["rows"] = groups
 
 

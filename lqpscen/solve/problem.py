@@ -19,7 +19,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -152,12 +152,20 @@ class QP:
         path = Path(path)
         if path.suffix != ".npz":  # numpy would append it silently
             path = path.with_name(path.name + ".npz")
-        arrays = {key: np.asarray(getattr(self, key)) for key in _ARRAYS}
+        np.savez(path, **self._arrays())  # type: ignore[arg-type]
+        return path
+
+    def write(self, file: BinaryIO) -> None:
+        """Write the problem to an open binary ``file``, as :meth:`save` does (for a
+        caller that writes the file atomically)."""
+        np.savez(file, **self._arrays())  # type: ignore[arg-type]
+
+    def _arrays(self) -> dict[str, Any]:
+        arrays: dict[str, Any] = {key: np.asarray(getattr(self, key)) for key in _ARRAYS}
         blocks = {name: [s.start, s.stop] for name, s in self.blocks.items()}
         header = json.dumps({"blocks": blocks, "meta": self.meta}, default=_json_default)
         arrays["header"] = np.array(header)
-        np.savez(path, **arrays)  # type: ignore[arg-type]
-        return path
+        return arrays
 
     @classmethod
     def load(cls, path: str | Path) -> QP:

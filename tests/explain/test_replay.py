@@ -111,3 +111,38 @@ def test_compile_from_a_run_shows_the_levels_at_the_recorded_state(
             trace.array(f"task/{name}/error")[k], rel=1e-12, abs=1e-15
         )
     assert errors["posture"] != pytest.approx(trace.array("task/posture/error")[0], rel=1e-6)
+
+
+def test_the_named_rows_tile_each_level_and_mean_what_they_say(short_runs: _Runs) -> None:
+    from lqpscen.qp.rows import name_rows
+
+    scenario, out = short_runs["stand"]
+    trace = Trace.load(out.trace)
+    rp = replay_run(scenario, out.directory, float(trace.time[-1]))
+    solution = rp.solution
+    assert solution is not None
+    qps = list(solution.qps)
+    name_rows(rp.controller, rp.state, qps, rp.command.level_names)
+    joints = list(rp.program.robot.joint_names)
+    for k, qp in enumerate(qps):
+        groups = qp.meta["rows"]
+        for section, size in (("eq", qp.n_eq), ("in", qp.n_in)):
+            covered = sorted(
+                r for g in groups if g["section"] == section for r in range(*g["rows"])
+            )
+            assert covered == list(range(size)), (k, section)
+        # τ of each bounded joint through its row: the solution's torque
+        torque = [g for g in groups if g["kind"] == "torque"]
+        assert [g["joint"] for g in torque] == joints
+        for g in torque:
+            tau = qp.G[g["rows"][0]] @ solution.x + g["offset"]
+            assert tau == pytest.approx(solution.tau[joints.index(g["joint"])], abs=1e-9)
+        # the joint-limit groups bracket the solution's v̇ (it is feasible)
+        for g in groups:
+            if g["section"] == "bound":
+                j = g["rows"][0]
+                assert g["lo"] - 1e-9 <= solution.x[j] <= g["hi"] + 1e-9
+        names = [g["name"] for g in groups]
+        assert "equation of motion (unactuated rows)" in names
+        assert "contact left_foot: friction cone" in names
+        assert ("level 0 tasks (balance)" in names) == (k == 1)
