@@ -117,6 +117,14 @@ def run_command(
             f"{result.failure.message}",
             file=sys.stderr,
         )
+        failure = result.summary()["failure"]
+        if failure.get("culprits"):
+            print(
+                f"{file}: at t={failure['culprits_time']:.3f} s, the first unsolved step, the "
+                f"constraints that must give first: {'; '.join(failure['culprits'])} "
+                f"(lqpscen explain {output.directory})",
+                file=sys.stderr,
+            )
     failed = {k: v for k, v in output.outputs.items() if v.startswith("failed")}
     for name, what in failed.items():
         print(f"{file}: {name} {what}; the trace and summary.json are kept", file=sys.stderr)

@@ -112,6 +112,7 @@ class RunResult:
             last = [f for f in self.failures if f.get("culprits")]
             if last:
                 failure["culprits"] = [c["message"] for c in last[-1]["culprits"][:3]]
+                failure["culprits_time"] = last[-1]["time"]
         out = {
             "scenario": self.scenario,
             "status": self.status,

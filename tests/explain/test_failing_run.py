@@ -55,6 +55,8 @@ def test_the_failing_steps_are_kept_and_listed(weak_knees: Path) -> None:
     top = summary["failure"]["culprits"]
     assert 1 <= len(top) <= 3
     assert "knee torque bound" in top[0]
+    # diagnosed at the first of the unsolved steps the run stopped on (all of them here)
+    assert summary["failure"]["culprits_time"] == kept[0]["time"]
 
 
 def test_explain_names_the_knee_torque_bound_first(
