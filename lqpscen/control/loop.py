@@ -7,7 +7,11 @@ Each control step (period ``controller.dt``):
    (objects, contact forces): events fired, levels, contacts, grasps;
 3. execute its simulator actions; solve the QP(s) → τ;
 4. record one trace row (state, τ, CoM, ZMP, forces, tasks, solver);
-5. hold τ over ``controller.dt / simulation.dt`` simulator steps.
+5. apply τ over ``controller.dt / simulation.dt`` simulator steps
+   (:mod:`lqpscen.sim.actuation`: held as solved by default).
+
+The program and the QP read the state through the run's sensor
+(:mod:`lqpscen.control.sensing`, the true state without ``[sensing]``).
 
 The run ends at the scenario's duration, or early on a failure: the robot
 falls (base below :func:`~lqpscen.control.failures.fall_threshold` or a kept contact carries no
@@ -32,6 +36,7 @@ from numpy.typing import NDArray
 from lqpscen.compile.command import SimAction, StepCommand
 from lqpscen.compile.program import Program
 from lqpscen.control.failures import FailureChecks, fall_threshold
+from lqpscen.control.realism import extra_columns, make_actuation, make_sensor
 from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.control.signals import StopRequest, stop_on_signals
 from lqpscen.errors import DivergenceError, SolverError
@@ -64,6 +69,7 @@ def trace_schema(program: Program) -> TraceSchema:
         objects=tuple(o.name for o in program.scenario.world.objects if not o.fixed),
         contacts={n: c.spec.n_points for n, c in program.contacts.items()},
         closures=tuple(program.closures),
+        extra=extra_columns(program),  # sensed state, applied torques: only when configured
     )
 
 
@@ -87,6 +93,9 @@ class ControlLoop:
         schema = trace_schema(program)
         self.writer = writer_factory(list(schema.columns))
         self.recorder = TraceRecorder(schema, self.writer)
+        # what the controller reads and how its torques are applied (lqpscen.control.realism)
+        self.sensor = make_sensor(program)
+        self.actuation = make_actuation(program, simulator)
         self._body_of_contact = {n: c.body for n, c in program.contacts.items()}
         self._ground = program.scenario.simulation.ground.height
         placed = self.robot.fixed_base_placement  # a fixed base's pose, in the trace's base/*
@@ -132,9 +141,13 @@ class ControlLoop:
         dt = program.settings.dt
         n_steps = int(round(duration / dt))
         self.sim.reset(program.initial_state)
+        self.actuation.reset(program.initial_state)
+        if self.sensor is not None:
+            self.sensor.reset()
         result = RunResult(program.scenario.scenario.name, "ok", None, 0.0, 0.0, 0)
         last_tau = np.zeros(self.robot.na)
         held = 0
+        extra = bool(self.recorder.schema.extra)
         wall0 = time.perf_counter()
         t = 0.0
         try:
@@ -161,7 +174,9 @@ class ControlLoop:
                         break
                     contacts = self.sim.contacts()
                     observation = self._observe(contacts)
-                    command = program.step(t, state, observation)
+                    # the controller sees the measured state; checks and trace the true one
+                    sensed = state if self.sensor is None else self.sensor.sense(state)
+                    command = program.step(t, sensed, observation)
                     for ev in command.events:
                         self.writer.add_event(ev.time, ev.name, list(ev.actions))
                     for action in command.sim_actions:
@@ -170,7 +185,7 @@ class ControlLoop:
                     solution: Solution | None = None
                     status = 0
                     try:
-                        solution = self._solve(state, command)
+                        solution = self._solve(sensed, command)
                         tau = solution.tau
                         if not np.all(np.isfinite(tau)):
                             result.failure = Failure(
@@ -192,9 +207,13 @@ class ControlLoop:
                             break
                         tau = last_tau
                     failure = self.checks.check(t, state, command.contacts, observation.contact_fz)
-                    self.sim.set_torques(tau)
+                    self.actuation.command(tau, solution.vdot if solution is not None else None)
+                    if self.sensor is not None:
+                        self.robot.update(state)  # the trace's CoM and frames: the true ones
                     self._record(t, state, tau, solution, command, contacts, status)
-                    self.sim.step(program.substeps)
+                    self.actuation.step(program.substeps)
+                    if extra:
+                        self.recorder.record_extra(self._extra_row())
                     step_ms = (time.perf_counter() - t_step) * 1e3
                     self.recorder.commit(step_ms)
                     result.step_ms.append(step_ms)
@@ -229,6 +248,13 @@ class ControlLoop:
         )
 
     # ------------------------------------------------------------------ pieces
+    def _extra_row(self) -> FloatArray:
+        """The step's sensed state and applied torques (:func:`extra_columns`)."""
+        parts = [] if self.sensor is None else [self.sensor.row()]
+        if not self.program.scenario.actuation.is_ideal:
+            parts.append(self.actuation.applied)
+        return np.concatenate(parts)
+
     def _execute(self, action: SimAction) -> None:
         """Grasp or release in the simulator, as a fired event asks."""
         if action.kind == "release":

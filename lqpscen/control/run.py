@@ -60,18 +60,20 @@ def compile_scenario(scenario: sm.Scenario) -> Program:
 
 def sim_objects(scenario: sm.Scenario) -> list[object]:
     """The scenario's world objects as the simulator's dataclasses."""
+    from lqpscen.control.realism import true_object
     from lqpscen.sim.world import WorldObject
 
     out: list[object] = []
     for o in scenario.world.objects:
+        mass, friction = true_object(scenario, o)  # the simulated truth (model error)
         out.append(
             WorldObject(
                 name=o.name,
                 shape=object_shape(o),
-                mass=None if o.fixed else o.mass,
+                mass=mass,
                 position=o.pose.position,  # type: ignore[arg-type]
                 quaternion=quat_xyzw(rpy_to_matrix(*o.pose.rpy)),
-                friction=o.friction,
+                friction=friction,
             )
         )
     return out
@@ -125,7 +127,9 @@ def run_scenario(
         stop_on_signals() as stop,
         RunDirectory.create(out_dir, scenario.scenario.name, overwrite=overwrite) as rundir,
     ):
+        from lqpscen.control.realism import sim_model_error, true_ground_friction
         from lqpscen.sim.dartsim import DartSimulator
+        from lqpscen.sim.model_error import apply_model_error
         from lqpscen.sim.world import SimSettings
         from lqpscen.trace.journal import JOURNAL_FILE
         from lqpscen.trace.provenance import collect_provenance
@@ -147,7 +151,7 @@ def run_scenario(
                 time_step=sim_spec.dt,
                 gravity=sim_spec.gravity,  # type: ignore[arg-type]
                 ground_height=sim_spec.ground.height,
-                ground_friction=sim_spec.ground.friction,
+                ground_friction=true_ground_friction(scenario),
                 ground=sim_spec.ground.enabled,
                 collision_detector=sim_spec.collision_detector,
             ),
@@ -158,6 +162,10 @@ def run_scenario(
             else robot.fixed_base_placement.homogeneous,
         )
         try:
+            # the simulated robot differs from the controller's model (never the reverse)
+            apply_model_error(
+                simulator.robot_skeleton, sim_model_error(scenario, robot.joint_names)
+            )
             source = scenario.source
             provenance = collect_provenance(
                 source.text if source else "",
@@ -174,6 +182,8 @@ def run_scenario(
                     "objects": json.dumps(object_shapes(scenario)),
                     # where the recording draws each closure's force: at its hand
                     "closures": json.dumps({n: c.hand for n, c in program.closures.items()}),
+                    # every random draw of the run (sensing, actuation) derives from it
+                    "seed": str(scenario.seed),
                 },
             )
             journal = rundir.path / JOURNAL_FILE  # the trace streams into it while the run goes

@@ -44,6 +44,7 @@ from lqpscen.spec.limits import (
     MAX_WAYPOINTS,
     MIN_CONTROL_DT,
 )
+from lqpscen.spec.realism import DEFAULT_SEED, ActuationSpec, ModelErrorSpec, SensingSpec
 
 #: Largest gravity component (m/s²): a hundred times the Earth's.
 MAX_GRAVITY = 1000.0
@@ -338,6 +339,11 @@ class SimulationSpec(SpecModel):
         gt=0,
         description="the run fails when the floating base is lower than this above the "
         "ground (m); omitted: half the base's initial height",
+    )
+    model_error: ModelErrorSpec = Field(
+        default_factory=ModelErrorSpec,
+        description="how the simulated robot and objects differ from the controller's model "
+        "(lqpscen.spec.realism)",
     )
 
 
@@ -833,6 +839,15 @@ class Scenario(SpecModel):
         default_factory=dict, description="tasks by name"
     )
     events: list[Event] = Field(default_factory=list, description="events, in any order")
+    seed: int = Field(
+        default=DEFAULT_SEED, ge=0, description="seed of every random draw (noise) of the run"
+    )
+    sensing: SensingSpec = Field(
+        default_factory=SensingSpec, description="noise, bias and delay of the measured state"
+    )
+    actuation: ActuationSpec = Field(
+        default_factory=ActuationSpec, description="how the command becomes joint torques"
+    )
 
     _source: SourceInfo | None = PrivateAttr(None)
     # The parsed document (data + positions), kept so semantic checks can locate errors.

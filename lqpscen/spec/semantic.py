@@ -28,6 +28,7 @@ from lqpscen.spec import models as m
 from lqpscen.spec.kinds import task_kind
 from lqpscen.spec.limits import MAX_STEPS_ENV, MIN_SIMULATION_DT_ENV, Limits
 from lqpscen.spec.loader import _message, _raw_path, dotted
+from lqpscen.spec.realism_checks import check_realism
 from lqpscen.spec.robot_names import RobotNames
 from lqpscen.spec.source import Document, Key
 
@@ -150,6 +151,7 @@ class _Checker:
         self.check_contacts()
         self.check_tasks()
         self.check_events()
+        check_realism(self)  # model error, sensing, actuation
         return self.found
 
     def check_ignored_base_keys(self) -> None:

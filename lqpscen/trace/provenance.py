@@ -45,6 +45,7 @@ COMPARED_KEYS = (
     "dt",
     "scenario_sha256",
     "scenario_path",
+    "seed",
     *(f"version/{d}" for d in VERSIONED),
     "piqp_instruction_set",
     "cpu_flags",

@@ -55,7 +55,10 @@ class TraceSchema:
     ``tasks`` the tasks (error norm, weight, level each); ``frames`` the frames whose
     world positions are recorded; ``objects`` the free world objects (position and
     quaternion); ``contacts`` contact name → its number of points; ``closures`` the
-    loop closures (force). Names are recorded in the order given.
+    loop closures (force); ``extra`` further columns after all of those, filled by
+    :meth:`TraceRecorder.record_extra` (the sensed state and the applied torques of
+    :mod:`lqpscen.control.realism`, when a run has them). Names are recorded in the
+    order given.
     """
 
     joints: tuple[str, ...]
@@ -64,12 +67,13 @@ class TraceSchema:
     objects: tuple[str, ...] = ()
     contacts: Mapping[str, int] = field(default_factory=dict)
     closures: tuple[str, ...] = ()
+    extra: tuple[str, ...] = ()
     #: the column names, derived from the fields
     columns: tuple[str, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # accept any sequence (a list from a caller), keep immutable copies
-        for name in ("joints", "tasks", "frames", "objects", "closures"):
+        for name in ("joints", "tasks", "frames", "objects", "closures", "extra"):
             values = tuple(getattr(self, name))
             repeated = _repeated(values)
             if repeated:
@@ -98,6 +102,7 @@ class TraceSchema:
         for n in self.closures:
             cols += C.closure_columns(n)
         cols += C.solver_columns()
+        cols += self.extra
         object.__setattr__(self, "columns", tuple(cols))
 
 
@@ -142,6 +147,7 @@ class TraceRecorder:
         self._objects = block(schema.objects, C.object_columns)  # x y z qx qy qz qw
         self._closures = block(schema.closures, C.closure_columns)
         self._solver = block(("",), lambda _: C.solver_columns())[0]  # status, iter, ms, step
+        self._extra = row[len(cols) - len(schema.extra) :]
         # contacts differ in their number of points: index arrays over the row
         contacts = schema.contacts.items()
         self._n_points = sum(schema.contacts.values())
@@ -263,6 +269,11 @@ class TraceRecorder:
         solver[2] = np.nan if solve_ms is None else solve_ms
         solver[3] = np.nan  # step_ms: see commit
         self._pending = True
+
+    def record_extra(self, values: ArrayLike) -> None:
+        """Write the schema's ``extra`` columns of the row recorded last (before
+        :meth:`commit`; left as they are, they repeat the step before)."""
+        self._extra[:] = values
 
     def commit(self, step_ms: float) -> None:
         """Set the step's wall time (ms) and append the recorded row to the writer."""

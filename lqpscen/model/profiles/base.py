@@ -42,6 +42,9 @@ class RobotProfile:
     - ``feet``: ``left`` / ``right`` foot (contact body, walk frame);
     - ``soles``: body → contact rectangle, used instead of the body's collision
       geometry when a contact on it lists neither ``points`` nor ``sole``;
+    - ``position_gains``: joint → (kp N·m/rad, kd N·m·s/rad) of the robot's joint
+      position servos, used by ``actuation.mode = "position"`` where the scenario gives
+      none (empty: the scenario must give them);
     - ``summary``: one line for the schema and the docs.
     """
 
@@ -52,6 +55,7 @@ class RobotProfile:
     limits: Mapping[str, LimitOverride] = field(default_factory=dict)
     feet: Mapping[Side, FootProfile] = field(default_factory=dict)
     soles: Mapping[str, Sole] = field(default_factory=dict)
+    position_gains: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def label(self) -> str:
