@@ -36,7 +36,12 @@ from numpy.typing import NDArray
 from lqpscen.compile.command import SimAction, StepCommand
 from lqpscen.compile.program import Program
 from lqpscen.control.failures import FailureChecks, fall_threshold
-from lqpscen.control.realism import extra_columns, make_actuation, make_sensor
+from lqpscen.control.realism import (
+    extra_columns,
+    make_actuation,
+    make_sensor,
+    reads_desired_state,
+)
 from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.control.signals import StopRequest, stop_on_signals
 from lqpscen.errors import DivergenceError, SolverError
@@ -96,6 +101,8 @@ class ControlLoop:
         # what the controller reads and how its torques are applied (lqpscen.control.realism)
         self.sensor = make_sensor(program)
         self.actuation = make_actuation(program, simulator)
+        self._open_loop = reads_desired_state(program)
+        self._sensed_differs = self.sensor is not None or self._open_loop
         self._body_of_contact = {n: c.body for n, c in program.contacts.items()}
         self._ground = program.scenario.simulation.ground.height
         placed = self.robot.fixed_base_placement  # a fixed base's pose, in the trace's base/*
@@ -176,6 +183,8 @@ class ControlLoop:
                     observation = self._observe(contacts)
                     # the controller sees the measured state; checks and trace the true one
                     sensed = state if self.sensor is None else self.sensor.sense(state)
+                    if self._open_loop:  # position servos: the controller's own state
+                        sensed = self.actuation.desired()  # type: ignore[union-attr]
                     command = program.step(t, sensed, observation)
                     for ev in command.events:
                         self.writer.add_event(ev.time, ev.name, list(ev.actions))
@@ -208,7 +217,7 @@ class ControlLoop:
                         tau = last_tau
                     failure = self.checks.check(t, state, command.contacts, observation.contact_fz)
                     self.actuation.command(tau, solution.vdot if solution is not None else None)
-                    if self.sensor is not None:
+                    if self._sensed_differs:
                         self.robot.update(state)  # the trace's CoM and frames: the true ones
                     self._record(t, state, tau, solution, command, contacts, status)
                     self.actuation.step(program.substeps)
@@ -251,8 +260,11 @@ class ControlLoop:
     def _extra_row(self) -> FloatArray:
         """The step's sensed state and applied torques (:func:`extra_columns`)."""
         parts = [] if self.sensor is None else [self.sensor.row()]
-        if not self.program.scenario.actuation.is_ideal:
+        actuation = self.program.scenario.actuation
+        if not actuation.is_ideal:
             parts.append(self.actuation.applied)
+        if actuation.mode == "position":
+            parts.append(self.actuation.period_q_des)  # type: ignore[union-attr]
         return np.concatenate(parts)
 
     def _execute(self, action: SimAction) -> None:

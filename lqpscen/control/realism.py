@@ -42,13 +42,17 @@ def applied_columns(joints: tuple[str, ...] | list[str]) -> list[str]:
 
 
 def extra_columns(program: Program) -> tuple[str, ...]:
-    """The trace columns of the sensed state and the applied torques, when configured."""
+    """The trace columns of the sensed state (``sensed/…``), the applied torques
+    (``applied_tau/<joint>``) and the position servos' targets (``desired/q/<joint>``),
+    each only when configured."""
     robot, scenario = program.robot, program.scenario
     cols: list[str] = []
     if scenario.sensing != SensingSpec():
         cols += sensed_columns(robot.joint_names, robot.floating_base)
     if not scenario.actuation.is_ideal:
         cols += applied_columns(robot.joint_names)
+    if scenario.actuation.mode == "position":
+        cols += [f"desired/q/{j}" for j in robot.joint_names]
     return tuple(cols)
 
 
@@ -69,6 +73,13 @@ def servo_gains(program: Program) -> tuple[np.ndarray, np.ndarray]:
         else:
             raise CompileError(f"actuation: no position servo gains for joint '{j}'")
     return kp, kd
+
+
+def reads_desired_state(program: Program) -> bool:
+    """Whether the controller reads its own desired state, not a measurement
+    (``actuation.mode = "position"`` with ``feedback = "open_loop"``)."""
+    a = program.scenario.actuation
+    return a.mode == "position" and a.feedback == "open_loop"
 
 
 def make_actuation(program: Program, sim: Simulator) -> IdealTorque | Actuation:

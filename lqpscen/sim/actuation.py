@@ -11,7 +11,9 @@ advances the simulator by the period's n substeps of length h = T / n. Per subst
 
    with ``q_des``, ``q̇_des`` integrated from the delayed q̈ (constant over the period:
    ``q̇_des(s) = q̇_des,0 + q̈ s``, ``q_des(s) = q_des,0 + q̇_des,0 s + q̈ s²/2`` at time s
-   into it; they start at the initial state) and q, q̇ the simulator's true joint state;
+   into it; they start at the initial state) and q, q̇ the simulator's true joint state.
+   A floating base's desired pose and twist are integrated alike (:meth:`Actuation.desired`:
+   the controller's own state when it runs open loop);
 3. a first-order low-pass of cut-off f (``bandwidth``, Hz), exact for a step input
    held over h: ``y ← y + (1 − e^{−2π f h}) (u − y)`` (y starts at the first u);
 4. plus Gaussian noise of std σ (``noise``, N·m), drawn per substep from the run's
@@ -30,6 +32,7 @@ import math
 from collections import deque
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.model.state import State
@@ -106,25 +109,42 @@ class Actuation:
         self._filtered: FloatArray | None = None
         self._q_des = np.zeros(self.na)
         self._v_des = np.zeros(self.na)
+        self._base_q = np.zeros(7 if n_base else 0)  # the base's desired pose (x y z, quat)
+        self._base_v = np.zeros(n_base)  # and twist (local linear, local angular)
         self.applied: FloatArray = np.zeros(self.na)
+        #: the servos' joint targets at the start of the last period stepped (rad)
+        self.period_q_des: FloatArray = np.zeros(self.na)
 
     def reset(self, state: State) -> None:
         """A new run from ``state``: the servos' targets at its joint state."""
         nq_base = 7 if self._n_base else 0
         self._q_des = np.array(state.q[nq_base:], dtype=np.float64)
         self._v_des = np.array(state.v[self._n_base :], dtype=np.float64)
+        self._base_q = np.array(state.q[:nq_base], dtype=np.float64)
+        self._base_v = np.array(state.v[: self._n_base], dtype=np.float64)
         self._queue.clear()
         self._filtered = None
 
     def command(self, tau: FloatArray, vdot: FloatArray | None) -> None:
         """This control step's command: torques (na,) and, from a solved QP, the
         accelerations (nv,); without them (torques held) the joints' q̈ is taken as 0."""
-        qdd = np.zeros(self.na) if vdot is None else np.array(vdot[self._n_base :], dtype=float)
-        self._queue.append((np.array(tau, dtype=np.float64), qdd))
+        nv = self._n_base + self.na
+        a = np.zeros(nv) if vdot is None else np.array(vdot[:nv], dtype=np.float64)
+        self._queue.append((np.array(tau, dtype=np.float64), a))
+
+    def desired(self) -> State:
+        """The desired state at the start of this control period: the servos' joint
+        targets and the base integrated alike from the QP's base acceleration — the
+        controller's own state in open loop (``actuation.feedback = "open_loop"``)."""
+        return State(
+            np.concatenate([self._base_q, self._q_des]), np.concatenate([self._base_v, self._v_des])
+        )
 
     def step(self, n: int) -> None:
         """``n`` simulator substeps, the applied torque computed at each."""
-        tau, qdd = self._queue[0]
+        tau, a = self._queue[0]
+        qdd = a[self._n_base :]
+        self.period_q_des = self._q_des  # the targets at the start of this period
         h = self._h
         nq_base = 7 if self._n_base else 0
         total = np.zeros(self.na)
@@ -156,4 +176,14 @@ class Actuation:
             T = n * h
             self._q_des = self._q_des + self._v_des * T + 0.5 * qdd * T * T
             self._v_des = self._v_des + qdd * T
+            if self._n_base:
+                self._integrate_base(a[: self._n_base], T)
         self.applied = total / max(n, 1)
+
+    def _integrate_base(self, a: FloatArray, T: float) -> None:
+        """The base's desired pose ⊕ exp(ν T + a T²/2) (local twist, SE(3) exponential,
+        as ``pinocchio.integrate`` for a free flyer) and twist + a T."""
+        step = pin.exp6(pin.Motion(self._base_v * T + 0.5 * a * T * T))
+        pose = pin.XYZQUATToSE3(self._base_q) * step
+        self._base_q = np.asarray(pin.SE3ToXYZQUAT(pose), dtype=np.float64)
+        self._base_v = self._base_v + a * T

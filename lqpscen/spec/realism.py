@@ -193,6 +193,13 @@ class ActuationSpec(_Strict):
     gains: dict[str, Gains] = Field(
         default_factory=dict, description="position mode: gains by joint (replace kp, kd there)"
     )
+    feedback: Literal["open_loop", "measured"] = Field(
+        default="open_loop",
+        description="position mode: the state the controller reads — 'open_loop' (its own "
+        "desired state, integrated from its accelerations, base included: how "
+        "position-controlled humanoids run whole-body QPs; nothing is measured) or "
+        "'measured' (the sensed state; docs/robustness.md: stable with feedforward only)",
+    )
     feedforward: bool = Field(
         default=False,
         description="position mode: add the QP's torques to the servos' (default: pure PD, "

@@ -5,7 +5,8 @@ Checked: the bodies, joints and objects named exist (did-you-mean, valid choices
 object's true mass is not given for a fixed object; base noise and bias need a floating
 base; a delay is shorter than the run; gains belong to the position mode, and the
 position mode has gains for every actuated joint, from the scenario or the robot
-profile (``RobotProfile.position_gains``).
+profile (``RobotProfile.position_gains``); sensing is not configured for an open-loop
+position mode, which reads no measurement.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Any, Protocol
 
 from lqpscen.errors import unknown_listed, unknown_name
 from lqpscen.spec import models as m
+from lqpscen.spec.realism import SensingSpec
 from lqpscen.spec.robot_names import RobotNames
 from lqpscen.spec.source import Key
 
@@ -104,11 +106,18 @@ def _check_actuation(c: _Reporter) -> None:
     a = c.s.actuation
     key: Key = ("actuation",)
     _delay(c, (*key, "delay"), a.delay)
-    given = [k for k in ("kp", "kd", "gains", "feedforward") if k in a.model_fields_set]
+    given = [k for k in ("kp", "kd", "gains", "feedforward", "feedback") if k in a.model_fields_set]
     if a.mode == "torque":
         for k in given:
             c.err((*key, k), "applies to mode = 'position' only; remove it", at_key=True)
         return
+    if a.feedback == "open_loop" and c.s.sensing != SensingSpec():
+        c.err(
+            ("sensing",),
+            "the controller reads no measurement with actuation.feedback = 'open_loop' (its "
+            "own desired state): remove [sensing] or set actuation.feedback = 'measured'",
+            at_key=True,
+        )
     if (a.kp is None) != (a.kd is None):
         missing = "kd" if a.kd is None else "kp"
         c.err((*key, "kp" if a.kp is not None else "kd"), f"needs {missing} too", at_key=True)
