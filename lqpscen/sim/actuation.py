@@ -55,8 +55,11 @@ class IdealTorque:
 
     def command(self, tau: FloatArray, vdot: FloatArray | None) -> None:
         """This control step's torques (``vdot`` is not used)."""
-        self.applied = np.clip(tau, self._lo, self._hi)
-        self.sim.set_torques(self.applied)
+        # min then max into a fresh array: the bits of np.clip, at half its cost
+        applied = np.minimum(tau, self._hi)
+        np.maximum(applied, self._lo, out=applied)
+        self.applied = applied
+        self.sim.set_torques(applied)
 
     def step(self, n: int) -> None:
         """``n`` simulator substeps with the torques held."""

@@ -70,3 +70,51 @@ def test_scenarios_without_them_have_no_new_columns() -> None:
     columns = trace_schema(program).columns
     assert not [c for c in columns if c.startswith(("sensed/", "applied_tau/", "desired/"))]
     assert columns[-1] == "step_ms"
+
+
+G1_POSITION = """
+[scenario]
+name = "g1_position"
+duration = 1.0
+
+[robot]
+model = "g1"
+
+[contacts.left_foot]
+body = "left_ankle_roll_link"
+
+[contacts.right_foot]
+body = "right_ankle_roll_link"
+
+[actuation]
+mode = "position"
+{gains}
+"""
+
+
+def test_g1_position_gains_come_from_the_profile_for_the_legs_only() -> None:
+    from lqpscen.api import validate_text
+    from lqpscen.control.realism import servo_gains
+    from lqpscen.errors import SpecError
+
+    with pytest.raises(SpecError) as info:
+        validate_text(G1_POSITION.format(gains=""), "g1.toml")
+    message = str(info.value)
+    assert "17 have none (waist_yaw_joint" in message and "left_knee_joint" not in message
+    upper = [
+        "waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint",
+        *(f"{s}_{j}_joint" for s in ("left", "right") for j in (
+            "shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow",
+            "wrist_roll", "wrist_pitch", "wrist_yaw",
+        )),
+    ]  # fmt: skip
+    table = "[actuation.gains]\n" + "\n".join(f"{j} = {{ kp = 50.0, kd = 1.0 }}" for j in upper)
+    program = compile_scenario(validate_text(G1_POSITION.format(gains=table), "g1.toml"))
+    kp, kd = servo_gains(program)
+    names = list(program.robot.joint_names)
+    assert (kp[names.index("left_knee_joint")], kd[names.index("left_knee_joint")]) == (150, 4)
+    assert (kp[names.index("right_ankle_roll_joint")], kd[names.index("left_hip_yaw_joint")]) == (
+        40,
+        2,
+    )
+    assert kp[names.index("waist_yaw_joint")] == 50.0
