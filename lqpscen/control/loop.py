@@ -41,6 +41,7 @@ from lqpscen.control.realism import (
     make_actuation,
     make_sensor,
     reads_desired_state,
+    true_ground_friction,
 )
 from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.control.signals import StopRequest, stop_on_signals
@@ -115,8 +116,8 @@ class ControlLoop:
             ground_height=self._ground,
             bodies=self._body_of_contact,
             frictions={n: c.spec.friction for n, c in program.contacts.items()},
-            ground_friction=(
-                program.scenario.simulation.ground.friction
+            ground_friction=(  # the simulated ground's (simulation.model_error)
+                true_ground_friction(program.scenario)
                 if program.scenario.simulation.ground.enabled
                 else None
             ),
