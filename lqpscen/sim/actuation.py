@@ -35,6 +35,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from lqpscen.errors import SimulationError
 from lqpscen.model.state import State
 from lqpscen.sim.protocol import Simulator
 
@@ -106,7 +107,7 @@ class Actuation:
         self._kp = None if kp is None else np.asarray(kp, dtype=np.float64)
         self._kd = None if kd is None else np.asarray(kd, dtype=np.float64)
         if mode == "position" and (self._kp is None or self._kd is None):
-            raise ValueError("the position mode needs kp and kd")
+            raise SimulationError("actuation: the position mode needs kp and kd")
         self._feedforward = feedforward
         self._queue: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=delay + 1)
         self._filtered: FloatArray | None = None

@@ -40,6 +40,15 @@ Columns
 ``solver/solve_ms``                       wall time of the QP solves of the step (ms; idem)
 ``step_ms``                               wall time of the whole control step (ms)
 
+Only in runs that configure them (:mod:`lqpscen.control.realism`, after ``step_ms``):
+
+``sensed/q|v/<joint>``                    the joint state the controller read (``[sensing]``)
+``sensed/base/x|y|z|qx|qy|qz|qw``         the floating base pose it read (``[sensing]``)
+``applied_tau/<joint>``                   the torque the simulator applied, mean over the
+                                          control period (non-ideal ``[actuation]``)
+``desired/q/<joint>``                     the position servos' target at the period's start
+                                          (``actuation.mode = "position"``)
+
 Quaternions are ``(x, y, z, w)``, their sign chosen for continuity in time
 (:meth:`lqpscen.trace.recorder.TraceRecorder.continuous`). Every row is built by
 :class:`lqpscen.trace.recorder.TraceRecorder` from a
