@@ -50,6 +50,11 @@ def _check_model_error(c: _Reporter) -> None:
     if c.robot is not None:
         _names(c, (*key, "bodies"), "body", me.bodies, c.robot.bodies)
         _names(c, (*key, "joints"), "joint", me.joints, c.robot.joints)
+    if me.ground_friction is not None and not c.s.simulation.ground.enabled:
+        c.err(
+            (*key, "ground_friction"),
+            "the simulation has no ground (simulation.ground.enabled = false): remove it",
+        )
     for name, err in me.objects.items():
         obj = c.objects.get(name)
         if obj is None:
