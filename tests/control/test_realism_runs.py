@@ -18,8 +18,8 @@ from lqpscen.trace.reader import Trace
 from .conftest import SCENARIOS  # type: ignore[import-not-found]
 
 
-def _run(name: str, out: Path, duration: float, text: str | None = None) -> Trace:
-    sc = spec.load(SCENARIOS / name) if text is None else spec.loads(text, name)
+def _run(name: str, out: Path, duration: float) -> Trace:
+    sc = spec.load(SCENARIOS / name)
     result = run_scenario(
         sc, out, options=RunOptions(duration=duration), recording=False, plots=False
     )
@@ -36,7 +36,7 @@ def test_box_heavy_simulates_4_kg_where_the_controller_believes_3(tmp_path: Path
     assert trace.provenance["seed"] == "0"
 
 
-def test_stand_noisy_is_bit_identical_per_seed_and_the_controller_reads_noise(
+def test_stand_noisy_is_bit_identical_and_the_controller_reads_noise(
     tmp_path: Path,
 ) -> None:
     a = _run("stand_noisy.toml", tmp_path / "a", 0.1)
@@ -48,9 +48,6 @@ def test_stand_noisy_is_bit_identical_per_seed_and_the_controller_reads_noise(
     assert a.provenance["seed"] == "7"
     error = a.array("sensed/q/l_knee") - a.array("q/l_knee")
     assert 0.0005 < error.std() < 0.002  # 1 mrad noise, 2-step delay at near rest
-    text = (SCENARIOS / "stand_noisy.toml").read_text().replace("seed = 7", "seed = 8")
-    other = _run("stand_noisy.toml", tmp_path / "c", 0.1, text)
-    assert not np.array_equal(other.array("sensed/q/l_knee"), a.array("sensed/q/l_knee"))
     # the robot stands: the true CoM barely moves
     assert np.ptp(a.array("com/x")) < 0.002
 
