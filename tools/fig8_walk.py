@@ -3,6 +3,10 @@ and CoM / ZMP against time, to a PNG.
 
     uv run python tools/fig8_walk.py RUN_DIR OUT.png
 
+It prints the PNG's path and the RMS and largest distance of DART's ZMP to the plan's
+from the walk's activation on, leaving out ``SWITCH_MARGIN`` around every contact
+switch (:func:`zmp_error`).
+
 The ZMP is the one computed from DART's contact forces (trace columns ``zmp/x|y``);
 the ZMP reference is the footstep plan's, rebuilt as the walk runtime builds it (from
 the sole frames' poses when the walk task becomes active); footprints are the sole
@@ -15,6 +19,7 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -34,19 +39,23 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
 
 
-def draw(run_dir: Path, out: Path) -> Path:
-    """Draw Fig. 8 of ``run_dir``'s trace to ``out``; returns ``out``."""
-    trace = Trace.load(run_dir)
+#: Rows within this time of a contact switch (s) are left out of the ZMP error: DART's
+#: contact forces, hence its ZMP, jump there by construction.
+SWITCH_MARGIN = 0.02
+
+
+def _walk_plan(trace: Trace) -> tuple[Any, str, Any, int, np.ndarray, np.ndarray]:
+    """(scenario, walk task name, walk spec, activation row, DART's ZMP (n, 2), the
+    plan's ZMP reference (n, 2), NaN before the activation)."""
     prov = trace.provenance
     name = prov.get("scenario_path") or "walk.toml"
     fmt = "yaml" if name.endswith((".yaml", ".yml")) else "toml"
     scenario = spec.loads(prov["scenario_text"], name, fmt)
     walks = [(n, w) for n, w in scenario.tasks.items() if isinstance(w, WalkSpec)]
     if not walks:
-        raise SystemExit(f"{run_dir}: the run's scenario has no walk task")
+        raise SystemExit(f"{trace.path}: the run's scenario has no walk task")
     walk_name, walk = walks[0]
     t = trace.time
-    com = np.stack([trace.array("com/x"), trace.array("com/y")], axis=1)
     zmp = np.stack([trace.array("zmp/x"), trace.array("zmp/y")], axis=1)
     on = np.flatnonzero(trace.array(f"task/{walk_name}/weight") > 0)
     k0 = int(on[0]) if on.size else 0
@@ -72,6 +81,40 @@ def draw(run_dir: Path, out: Path) -> Path:
     )
     ref = plan.zmp_reference(t)
     ref[: k0 + 1] = np.nan  # no plan before the walk
+    return scenario, walk_name, walk, k0, zmp, ref
+
+
+def zmp_error(trace: Trace) -> dict[str, float] | None:
+    """RMS and largest horizontal distance (m) of DART's ZMP to the plan's ZMP
+    reference, from the walk's activation on, away from contact switches
+    (``SWITCH_MARGIN``); None when the trace has no walk."""
+    try:
+        _, _, walk, k0, zmp, ref = _walk_plan(trace)
+    except SystemExit:
+        return None
+    t = trace.time
+    keep = np.zeros(len(t), dtype=bool)
+    keep[k0 + 1 :] = True
+    keep[0] = False
+    for foot in ("left", "right"):
+        c = getattr(walk.feet, foot).contact
+        active = trace.array(f"contact/{c}/active") > 0.5
+        for k in np.flatnonzero(np.diff(active.astype(int))) + 1:
+            keep &= np.abs(t - t[k]) > SWITCH_MARGIN
+    err = np.linalg.norm(zmp[keep] - ref[keep], axis=1)
+    err = err[np.isfinite(err)]
+    if err.size == 0:
+        return None
+    return {"rms": float(np.sqrt(np.mean(err**2))), "max": float(err.max()), "rows": int(err.size)}
+
+
+def draw(run_dir: Path, out: Path) -> Path:
+    """Draw Fig. 8 of ``run_dir``'s trace to ``out``; returns ``out``."""
+    trace = Trace.load(run_dir)
+    scenario, walk_name, walk, k0, zmp, ref = _walk_plan(trace)
+    t = trace.time
+    com = np.stack([trace.array("com/x"), trace.array("com/y")], axis=1)
+    feet = {"left": walk.feet.left, "right": walk.feet.right}
 
     fig = plt.figure(figsize=(12, 7.5))
     grid = fig.add_gridspec(2, 2, width_ratios=(1.25, 1.0))
@@ -128,6 +171,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("out", type=Path)
     args = parser.parse_args(argv)
     print(draw(args.run_dir, args.out))
+    err = zmp_error(Trace.load(args.run_dir))
+    if err is not None:
+        print(
+            f"ZMP (DART) vs plan, away from contact switches (±{SWITCH_MARGIN:g} s): "
+            f"RMS {err['rms'] * 1e3:.2f} mm, max {err['max'] * 1e3:.1f} mm over {err['rows']} rows"
+        )
     return 0
 
 

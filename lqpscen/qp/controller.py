@@ -58,6 +58,7 @@ from lqpscen.errors import CompileError, unknown_name
 from lqpscen.qp.assembly import Level, regularisation, solve_weighted
 from lqpscen.qp.cascade import solve_cascade
 from lqpscen.qp.layout import Constraints, Layout
+from lqpscen.qp.reduction import reduce_kinematic_rows
 from lqpscen.qp.settings import MODES, ControllerSettings
 from lqpscen.qp.solution import LevelReport, Solution
 from lqpscen.solve import QP, Solver
@@ -227,6 +228,9 @@ class Controller:
         if layout is None or layout.key != key:
             layout = self._new_layout(key)
         cons = layout.fill(terms, inputs, self.robot, state)
+        reduced = reduce_kinematic_rows(cons.A, cons.b, cons.nv)
+        if reduced is not None:  # over-constraining contacts (seated on a chair)
+            cons = cons._replace(A=reduced[0], b=reduced[1])
         s = self.settings
         weights = []
         for i in layout.force_terms:

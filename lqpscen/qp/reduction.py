@@ -1,0 +1,64 @@
+"""Dependent kinematic equalities reduced to independent, consistent rows.
+
+The kinematic equalities of a step — eq. 5's contact rows ``J_c v̇ = −J̇_c v`` and
+eq. 8's closure rows — are rank-deficient when the contacts over-constrain the
+robot: a robot seated with its thighs on a chair and its feet on the ground has,
+per leg, a foot (6 rows) and a thigh point (3 rows) on the same chain, 18 rows
+in all for the base and the legs, of rank 17 (the pelvis can still tilt about the
+common hip axis). Their right-hand sides, computed from the measured state, are
+then only approximately in the range of ``J``: the equalities have no solution
+and the QP is primal infeasible, although the physical contacts are perfectly
+compatible.
+
+:func:`reduce_kinematic_rows` replaces such rows ``K v̇ = k`` by the same number of
+independent directions as their rank, ``Vᵣᵀ v̇ = Σᵣ⁻¹ Uᵣᵀ k`` (the truncated SVD
+``K = U Σ Vᵀ``): the affine set of the accelerations nearest to satisfying all
+rows in the least-squares sense — the set itself when they are consistent. The
+rows that carry forces (eq. 1's base rows) are left exactly as they are, so the
+dynamics hold to the solver's precision. The removed rows are padded with zero
+rows with a zero right-hand side, so the layout (and the solver set up for it)
+keeps its dimensions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import lapack
+
+FloatArray = NDArray[np.float64]
+
+#: Singular values of the kinematic rows below this fraction of the largest are
+#: dependent directions (the rows are Jacobians: dimensionless or metres).
+RANK_RTOL = 1e-9
+
+
+def reduce_kinematic_rows(
+    A: FloatArray, b: FloatArray, nv: int, rtol: float = RANK_RTOL
+) -> tuple[FloatArray, FloatArray] | None:
+    """``(A', b')`` with the kinematic rows of ``A x = b`` (no entry in the force
+    columns ``x[nv:]``) replaced by independent, consistent ones (see the module
+    docstring), or None when they already are of full row rank (the usual case,
+    decided by one Cholesky factorisation of ``K Kᵀ``)."""
+    if A.shape[0] == 0:
+        return None
+    kin = ~np.any(A[:, nv:] != 0.0, axis=1)
+    rows = np.flatnonzero(kin)
+    m = rows.size
+    if m < 2:
+        return None
+    K = A[rows, :nv]
+    H = K @ K.T
+    scale = max(float(np.abs(K).max()), 1.0) ** 2
+    L, info = lapack.dpotrf(H, lower=1, clean=0)
+    if info == 0 and float(np.abs(L.diagonal()).min()) ** 2 > rtol * scale:
+        return None
+    U, sv, Vt = np.linalg.svd(K, full_matrices=False)
+    keep = sv > np.sqrt(rtol) * max(float(sv[0]), 1e-300)
+    r = int(np.count_nonzero(keep))
+    dyn = np.flatnonzero(~kin)
+    A2 = np.zeros((dyn.size + r, A.shape[1]))
+    A2[: dyn.size] = A[dyn]
+    A2[dyn.size :, :nv] = Vt[:r]
+    b2 = np.concatenate((b[dyn], (U[:, :r].T @ b[rows]) / sv[:r]))
+    return A2, b2

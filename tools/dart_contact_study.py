@@ -1,0 +1,154 @@
+"""DART's contact-solver parameters against torque continuity and the measured ZMP:
+one short run of a walk scenario per variant, one table row each.
+
+    uv run python tools/dart_contact_study.py [SCENARIO] [--duration S] [--only NAME...]
+
+Variants (each changes one thing from the defaults of ``lqpscen.sim.DartSimulator``:
+Dantzig boxed LCP with PGS as its fallback, split impulse on, ODE collision detector,
+1 ms step): ``pgs`` (PGS as the primary LCP solver), ``no-split`` (split impulse off),
+``matrix-free`` (DART's matrix-free contact solver enabled), ``fcl`` and ``bullet``
+(collision detectors), ``dt-0.5ms`` and ``dt-2ms`` (simulation step; 2 ms is one
+control period of the walks). DART's contact error-reduction and constraint-force-mixing
+parameters are not exposed by dartpy 6.20 (no ``ContactConstraint`` binding), so they
+cannot be varied from Python.
+
+Figures per run, from its trace: the largest torque step per control step away from
+contact switches (N·m) and how many exceed 1 N·m, the largest joint-velocity reversal
+there (rad/s) and how many exceed 0.05 rad/s (:mod:`lqpscen.trace.continuity`), and the
+RMS distance of DART's ZMP to the plan's between contact switches
+(``tools/fig8_walk.py``'s :func:`zmp_error`), plus the wall time (shared machine: noisy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import dartpy as dart  # noqa: E402
+from fig8_walk import zmp_error  # noqa: E402
+
+from lqpscen.cli import main as lqpscen_main  # noqa: E402
+from lqpscen.sim import dartsim  # noqa: E402
+from lqpscen.trace.continuity import continuity_of  # noqa: E402
+from lqpscen.trace.reader import Trace  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _pgs(world: Any) -> None:
+    cs = world.getConstraintSolver()
+    cs.setBoxedLcpSolver(dart.constraint.PgsBoxedLcpSolver())
+
+
+def _no_split(world: Any) -> None:
+    world.getConstraintSolver().setSplitImpulseEnabled(False)
+
+
+def _matrix_free(world: Any) -> None:
+    cs = world.getConstraintSolver()
+    options = cs.getMatrixFreeContactSolverOptions()
+    options.mEnabled = True
+    cs.setMatrixFreeContactSolverOptions(options)
+
+
+def _bullet(world: Any) -> None:
+    world.getConstraintSolver().setCollisionDetector(dart.collision.BulletCollisionDetector())
+
+
+#: name → (change of the DART world after construction, change of the scenario text)
+VARIANTS: dict[str, tuple[Callable[[Any], None] | None, Callable[[str], str] | None]] = {
+    "default": (None, None),
+    "pgs": (_pgs, None),
+    "no-split": (_no_split, None),
+    "matrix-free": (_matrix_free, None),
+    "fcl": (None, lambda s: s.replace("[simulation]", '[simulation]\ncollision_detector = "fcl"')),
+    "bullet": (_bullet, None),
+    "dt-0.5ms": (
+        None,
+        lambda s: s.replace("[simulation]\ndt = 0.001", "[simulation]\ndt = 0.0005"),
+    ),
+    "dt-2ms": (None, lambda s: s.replace("[simulation]\ndt = 0.001", "[simulation]\ndt = 0.002")),
+}
+
+
+def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[str, Any]:
+    world_change, text_change = VARIANTS[name]
+    text = scenario.read_text()
+    if text_change is not None:
+        changed = text_change(text)
+        if changed == text:
+            raise SystemExit(f"{scenario}: variant {name} found nothing to change")
+        text = changed
+    path = out / scenario.name
+    path.write_text(text)
+    original = dartsim.DartSimulator.__init__
+
+    def patched(self: Any, *args: Any, **kwargs: Any) -> None:
+        original(self, *args, **kwargs)
+        if world_change is not None:
+            world_change(self._world)
+
+    dartsim.DartSimulator.__init__ = patched  # type: ignore[method-assign]
+    try:
+        t0 = time.perf_counter()
+        code = lqpscen_main(
+            ["run", str(path), "--duration", str(duration), "--out", str(out / "run"),
+             "--quiet", "--no-recording", "--no-plots"]
+        )  # fmt: skip
+        wall = time.perf_counter() - t0
+    finally:
+        dartsim.DartSimulator.__init__ = original  # type: ignore[method-assign]
+    trace = Trace.load(out / "run")
+    c = continuity_of(trace)
+    ts, vr = c.torque_step.elsewhere, c.velocity_reversal.elsewhere
+    zmp = zmp_error(trace)
+    return {
+        "variant": name,
+        "status": "ok" if code == 0 else f"exit {code}",
+        "step_elsewhere": ts.value,
+        "step_at": f"{ts.time:.3f} s {ts.joint}" if ts.value is not None else "-",
+        "steps_over_goal": c.torque_step.over_goal,
+        "reversal_elsewhere": vr.value,
+        "reversals_over_goal": c.velocity_reversal.over_goal,
+        "zmp_rms_mm": None if zmp is None else zmp["rms"] * 1e3,
+        "zmp_max_mm": None if zmp is None else zmp["max"] * 1e3,
+        "wall_s": wall,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("scenario", type=Path, nargs="?", default=ROOT / "scenarios/walk_flat.toml")
+    parser.add_argument("--duration", type=float, default=2.6)
+    parser.add_argument("--only", nargs="*", choices=list(VARIANTS))
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    rows = []
+    for name in args.only or list(VARIANTS):
+        with tempfile.TemporaryDirectory() as tmp:
+            rows.append(run_variant(args.scenario.resolve(), name, args.duration, Path(tmp)))
+        r = rows[-1]
+        if not args.json:
+            print(
+                f"{r['variant']:12s} {r['status']:8s} step {r['step_elsewhere']:.3g} N·m "
+                f"({r['step_at']}, {r['steps_over_goal']} > 1)  reversal "
+                f"{r['reversal_elsewhere']:.3g} rad/s ({r['reversals_over_goal']} > 0.05)  "
+                f"ZMP rms {r['zmp_rms_mm']:.2f} mm max {r['zmp_max_mm']:.1f} mm  "
+                f"wall {r['wall_s']:.1f} s",
+                flush=True,
+            )
+    if args.json:
+        print(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
