@@ -5,7 +5,7 @@ one short run of a walk scenario per variant, one table row each.
 
 Variants (each changes one thing from the defaults of ``lqpscen.sim.DartSimulator``:
 Dantzig boxed LCP with PGS as its fallback, split impulse on, ODE collision detector,
-1 ms step): ``pgs`` (PGS as the primary LCP solver), ``no-split`` (split impulse off),
+1 ms step): ``pgs`` (PGS as the primary LCP solver), ``dantzig-only`` (no PGS fallback), ``no-split`` (split impulse off),
 ``matrix-free`` (DART's matrix-free contact solver enabled), ``fcl`` and ``bullet``
 (collision detectors), ``dt-0.5ms`` and ``dt-2ms`` (simulation step; 2 ms is one
 control period of the walks). DART's contact error-reduction and constraint-force-mixing
@@ -44,8 +44,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _pgs(world: Any) -> None:
+    # dartpy cannot construct a PGS solver: the world's fallback one is taken
     cs = world.getConstraintSolver()
-    cs.setBoxedLcpSolver(dart.constraint.PgsBoxedLcpSolver())
+    pgs = cs.getSecondaryBoxedLcpSolver()
+    cs.setSecondaryBoxedLcpSolver(None)
+    cs.setBoxedLcpSolver(pgs)
+
+
+def _dantzig_only(world: Any) -> None:
+    world.getConstraintSolver().setSecondaryBoxedLcpSolver(None)
 
 
 def _no_split(world: Any) -> None:
@@ -67,6 +74,7 @@ def _bullet(world: Any) -> None:
 VARIANTS: dict[str, tuple[Callable[[Any], None] | None, Callable[[str], str] | None]] = {
     "default": (None, None),
     "pgs": (_pgs, None),
+    "dantzig-only": (_dantzig_only, None),
     "no-split": (_no_split, None),
     "matrix-free": (_matrix_free, None),
     "fcl": (None, lambda s: s.replace("[simulation]", '[simulation]\ncollision_detector = "fcl"')),
@@ -115,9 +123,9 @@ def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[s
         "status": "ok" if code == 0 else f"exit {code}",
         "step_elsewhere": ts.value,
         "step_at": f"{ts.time:.3f} s {ts.joint}" if ts.value is not None else "-",
-        "steps_over_goal": c.torque_step.over_goal,
+        "steps_over_goal": ts.over_goal,
         "reversal_elsewhere": vr.value,
-        "reversals_over_goal": c.velocity_reversal.over_goal,
+        "reversals_over_goal": vr.over_goal,
         "zmp_rms_mm": None if zmp is None else zmp["rms"] * 1e3,
         "zmp_max_mm": None if zmp is None else zmp["max"] * 1e3,
         "wall_s": wall,
