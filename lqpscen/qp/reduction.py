@@ -28,8 +28,9 @@ from scipy.linalg import lapack
 
 FloatArray = NDArray[np.float64]
 
-#: Singular values of the kinematic rows below this fraction of the largest are
-#: dependent directions (the rows are Jacobians: dimensionless or metres).
+#: The kinematic rows are dependent when the reciprocal condition number of ``K Kᵀ``
+#: is below this; directions whose singular value is below its square root times the
+#: largest are the dependent ones (the rows are Jacobians: dimensionless or metres).
 RANK_RTOL = 1e-9
 
 
@@ -39,20 +40,24 @@ def reduce_kinematic_rows(
     """``(A', b')`` with the kinematic rows of ``A x = b`` (no entry in the force
     columns ``x[nv:]``) replaced by independent, consistent ones (see the module
     docstring), or None when they already are of full row rank (the usual case,
-    decided by one Cholesky factorisation of ``K Kᵀ``)."""
+    decided by a Cholesky factorisation of ``K Kᵀ`` and LAPACK's estimate of its
+    condition number)."""
     if A.shape[0] == 0:
         return None
-    kin = ~np.any(A[:, nv:] != 0.0, axis=1)
+    kin = ~A[:, nv:].any(axis=1)
     rows = np.flatnonzero(kin)
     m = rows.size
     if m < 2:
         return None
     K = A[rows, :nv]
     H = K @ K.T
-    scale = max(float(np.abs(K).max()), 1.0) ** 2
     L, info = lapack.dpotrf(H, lower=1, clean=0)
-    if info == 0 and float(np.abs(L.diagonal()).min()) ** 2 > rtol * scale:
-        return None
+    if info == 0:
+        # a Cholesky pivot is no rank test (18 seated rows of rank 17 factor with pivots
+        # ≥ 3e-5): LAPACK's estimate of the reciprocal condition number of K Kᵀ is
+        rcond, _ = lapack.dpocon(L, float(np.abs(H).sum(axis=0).max()), uplo="L")
+        if rcond > rtol:
+            return None
     U, sv, Vt = np.linalg.svd(K, full_matrices=False)
     keep = sv > np.sqrt(rtol) * max(float(sv[0]), 1e-300)
     r = int(np.count_nonzero(keep))
