@@ -20,6 +20,9 @@ Everything is measured on the simulator's state as the trace records it:
   simulator saw the foot touch the ground (should be 0);
 - ``joint_limits``: the largest excursion beyond the (scenario-narrowed) position
   limits, rad, with the joint;
+- ``zmp_plan_error``: RMS and largest distance (m) of that ZMP to the plan's ZMP
+  reference, away from contact switches (``tools/fig8_walk.py``'s ``zmp_error``; for
+  information, not a criterion);
 - ``real_time_factor`` from ``summary.json``.
 
 ``pass`` holds each criterion (forward as planned ± 0.05 m, stops below 1 cm/s, no fall, ZMP
@@ -83,6 +86,19 @@ def planned_distance(walk: WalkSpec, start: dict[str, FloatArray], heading: Floa
         end[fs.foot] = np.asarray(fs.position, dtype=float)
     mid = 0.5 * (end["left"] + end["right"]) - 0.5 * (start["left"] + start["right"])
     return float(mid @ heading)
+
+
+def _fig8() -> Any:
+    """``tools/fig8_walk.py`` as a module (the tools are scripts, not a package)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().with_name("fig8_walk.py")
+    spec_ = importlib.util.spec_from_file_location("fig8_walk", path)
+    if spec_ is None or spec_.loader is None:
+        raise SystemExit(f"cannot load {path}")
+    module = importlib.util.module_from_spec(spec_)
+    spec_.loader.exec_module(module)
+    return module
 
 
 def acceptance(
@@ -172,6 +188,8 @@ def acceptance(
     out["zmp_from"] = t_from
     out["zmp_inside"] = float(inside / max(1, steps.size))
     out["zmp_worst_margin"] = float(worst)
+    # information, not a criterion: DART's ZMP against the plan's (tools/fig8_walk.py)
+    out["zmp_plan_error"] = _fig8().zmp_error(trace)
 
     # stance slip and swing clearance, per foot
     slip: dict[str, float] = {}
