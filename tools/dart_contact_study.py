@@ -5,7 +5,8 @@ one short run of a walk scenario per variant, one table row each.
 
 Variants (each changes one thing from the defaults of ``lqpscen.sim.DartSimulator``:
 Dantzig boxed LCP with PGS as its fallback, split impulse on, ODE collision detector,
-1 ms step): ``pgs`` (PGS as the primary LCP solver), ``dantzig-only`` (no PGS fallback), ``no-split`` (split impulse off),
+1 ms step): ``pgs`` (PGS alone: the primary LCP solver, no fallback), ``dantzig-only`` (Dantzig
+without its PGS fallback), ``no-split`` (split impulse off),
 ``matrix-free`` (DART's matrix-free contact solver enabled), ``fcl`` and ``bullet``
 (collision detectors), ``dt-0.5ms`` and ``dt-2ms`` (simulation step; 2 ms is one
 control period of the walks). DART's contact error-reduction and constraint-force-mixing
