@@ -36,7 +36,13 @@ every state, so that load from other processes spreads over all three alike.
 Timed per state: setting the state, the model's update, the tasks and the
 solve (placo: ``update_kinematics`` + targets + ``solve(False)``).
 
-    uv run --group bench python tools/bench_peer.py [--steps 500] [--backend dense]
+placo's wheels require an older Pinocchio than lqpscen's runtime: the ``bench``
+dependency group is resolved apart (``[tool.uv] conflicts``) into its own
+environment, where both controllers run on placo's Pinocchio (``bench_step.py``
+times lqpscen on its own)::
+
+    UV_PROJECT_ENVIRONMENT=.venv-bench uv run --no-dev --group bench \
+        python tools/bench_peer.py [--steps 500] [--backend dense]
 
 Prints one JSON document on stdout. Not a test: figures depend on the machine.
 """
@@ -50,6 +56,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import importlib.metadata  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
@@ -310,10 +317,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", type=int, default=5, help="states compared (agreement)")
     args = parser.parse_args(argv)
     try:
-        import placo
+        import placo  # noqa: F401
     except ImportError:
         raise SystemExit(
-            "placo is not installed: uv sync --group bench (benchmark-only group)"
+            "placo is not installed: see this script's docstring (benchmark-only group)"
         ) from None
 
     warm = 20
@@ -344,7 +351,8 @@ def main(argv: list[str] | None = None) -> int:
             "python": sys.version.split()[0],
             "platform": platform.platform(),
             "load_average": list(os.getloadavg()),
-            "placo": getattr(placo, "__version__", "?"),
+            "placo": importlib.metadata.version("placo"),
+            "pinocchio": importlib.metadata.version("pin"),
         },
         "steps": args.steps,
         "dt": args.dt,

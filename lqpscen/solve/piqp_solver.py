@@ -27,6 +27,7 @@ raises :class:`SolverError` carrying the problem, because ``x`` is garbage then.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import NamedTuple
 
@@ -99,7 +100,11 @@ class Solver:
 
     def solve(self, qp: QP) -> Result:
         """Solve ``qp``; raise :class:`SolverError` unless PIQP reports solved."""
-        qp.check()
+        # The values are checked only before PIQP: the screening accepts a point only
+        # if every slack is ≤ eps_abs and the objective is finite, which no NaN or
+        # wrong-signed infinity in the inputs lets through (it propagates into x, the
+        # slacks or ½xᵀPx); a rejected problem then reaches the check below.
+        qp.check_shapes()
         G, h_l, h_u = qp.G, qp.h_l, qp.h_u
         if h_u.size and h_u.max() == np.inf:  # rarely: only then look for rows free on both sides
             keep = ~(np.isneginf(h_l) & np.isposinf(h_u))
@@ -113,10 +118,13 @@ class Solver:
                 x_eq = self._screen(qp, G, h_l, h_u, _EMPTY)
                 active = _EMPTY
             if x_eq is not None:
-                elapsed = time.perf_counter() - start
-                self.screened += 1
-                self._active, self._active_shape = active, shape
-                return Result(x_eq, "solved", 0, elapsed, qp.objective(x_eq), "kkt")
+                objective = qp.objective(x_eq)
+                if math.isfinite(objective):
+                    elapsed = time.perf_counter() - start
+                    self.screened += 1
+                    self._active, self._active_shape = active, shape
+                    return Result(x_eq, "solved", 0, elapsed, objective, "kkt")
+        qp.check_values()
         if self.settings.backend == "dense":
             self._load_dense(qp, G, h_l, h_u)
         else:

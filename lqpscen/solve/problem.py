@@ -73,9 +73,13 @@ class QP:
     def check(self) -> None:
         """Raise :class:`SolverError` if shapes disagree or any input is NaN/inf
         where only finite numbers make sense (bounds may be infinite, not NaN)."""
+        self.check_shapes()
+        self.check_values()
+
+    def check_shapes(self) -> None:
+        """Raise :class:`SolverError` if the arrays' shapes disagree."""
         n, m_eq, m_in = self.n, self.n_eq, self.n_in
-        P, c, A, b, G = self.P, self.c, self.A, self.b, self.G
-        h_l, h_u, x_l, x_u = self.h_l, self.h_u, self.x_l, self.x_u
+        P, A, G, h_u, x_l, x_u = self.P, self.A, self.G, self.h_u, self.x_l, self.x_u
         # one tuple comparison on the hot path; the per-array message only on failure
         if (P.shape, A.shape, G.shape, h_u.shape, x_l.shape, x_u.shape) != (
             (n, n),
@@ -101,6 +105,12 @@ class QP:
                         status="invalid_input",
                         problem=self,
                     )
+
+    def check_values(self) -> None:
+        """Raise :class:`SolverError` if any input is NaN/inf where only finite
+        numbers make sense (bounds may be infinite, not NaN)."""
+        P, c, A, b, G = self.P, self.c, self.A, self.b, self.G
+        h_l, h_u, x_l, x_u = self.h_l, self.h_u, self.x_l, self.x_u
         # Fast path: a sum is finite iff no entry is NaN/inf (barring overflow,
         # which only sends us to the exact per-array check below).
         total = float(P.sum()) + float(c.sum()) + float(A.sum()) + float(b.sum()) + float(G.sum())
@@ -136,7 +146,7 @@ class QP:
 
     def objective(self, x: FloatArray) -> float:
         """½ xᵀPx + cᵀx."""
-        return float(0.5 * x @ self.P @ x + self.c @ x)
+        return float(x @ (0.5 * (self.P @ x) + self.c))
 
     def violation(self, x: FloatArray) -> dict[str, float]:
         """Largest violation of each constraint kind at ``x`` (0 when satisfied)."""
