@@ -20,6 +20,7 @@ behaviour (:class:`lqpscen.tasks.Behaviour`) — the compiler knows none in part
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -208,11 +209,20 @@ class Program:
         return self.scenario.scenario.duration
 
     # ------------------------------------------------------------------ per step
-    def step(self, t: float, state: State, observation: Observation) -> StepCommand:
+    def step(
+        self,
+        t: float,
+        state: State,
+        observation: Observation,
+        mark: Callable[[str], None] | None = None,
+    ) -> StepCommand:
         """The command of the control step at ``t``: observe, update the model at
-        ``state``, fire events, evaluate (module docstring)."""
+        ``state``, fire events, evaluate (module docstring). ``mark("model")`` is
+        called once the model is updated (the run's step timing)."""
         self.observe(observation)
         self.robot.update(state)
+        if mark is not None:
+            mark("model")
         fired = self.fire_events(t)
         return self.command(t, tuple(fired))
 

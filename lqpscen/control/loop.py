@@ -34,6 +34,7 @@ from lqpscen.compile.program import Program
 from lqpscen.control.failures import FailureChecks, fall_threshold
 from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.control.signals import StopRequest, stop_on_signals
+from lqpscen.control.timing import StepTimes
 from lqpscen.errors import DivergenceError, SolverError
 from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix
 from lqpscen.model import Robot, State
@@ -135,6 +136,8 @@ class ControlLoop:
         result = RunResult(program.scenario.scenario.name, "ok", None, 0.0, 0.0, 0)
         last_tau = np.zeros(self.robot.na)
         held = 0
+        times = StepTimes(n_steps)
+        mark = times.mark
         wall0 = time.perf_counter()
         t = 0.0
         try:
@@ -149,6 +152,7 @@ class ControlLoop:
                         )
                         break
                     t_step = time.perf_counter()
+                    times.start()
                     try:
                         state = self.sim.state()
                     except DivergenceError as exc:  # detected by the simulator itself
@@ -161,7 +165,9 @@ class ControlLoop:
                         break
                     contacts = self.sim.contacts()
                     observation = self._observe(contacts)
-                    command = program.step(t, state, observation)
+                    mark("simulation")
+                    command = program.step(t, state, observation, mark)
+                    mark("tasks")
                     for ev in command.events:
                         self.writer.add_event(ev.time, ev.name, list(ev.actions))
                     for action in command.sim_actions:
@@ -170,7 +176,10 @@ class ControlLoop:
                     solution: Solution | None = None
                     status = 0
                     try:
+                        mark("other")
                         solution = self._solve(state, command)
+                        mark("assembly")
+                        times.add("solve", int(solution.solve_ms * 1e6), "assembly")
                         tau = solution.tau
                         if not np.all(np.isfinite(tau)):
                             result.failure = Failure(
@@ -191,12 +200,19 @@ class ControlLoop:
                             )
                             break
                         tau = last_tau
+                    mark("assembly" if solution is None else "other")
                     failure = self.checks.check(t, state, command.contacts, observation.contact_fz)
+                    mark("other")
                     self.sim.set_torques(tau)
+                    mark("simulation")
                     self._record(t, state, tau, solution, command, contacts, status)
+                    mark("recording")
                     self.sim.step(program.substeps)
+                    mark("simulation")
                     step_ms = (time.perf_counter() - t_step) * 1e3
                     self.recorder.commit(step_ms)
+                    mark("recording")
+                    times.commit()
                     result.step_ms.append(step_ms)
                     if solution is not None:
                         result.solve_ms.append(solution.solve_ms)
@@ -216,6 +232,7 @@ class ControlLoop:
             )
             result.traceback = traceback.format_exc()
         result.wall_time = time.perf_counter() - wall0
+        result.split_ms = times.summary()
         if result.failure is not None and result.failure.kind in ("solver", "contact_lost"):
             result.failure = self.checks.explain(result.failure)
         if result.failure is not None:

@@ -85,6 +85,8 @@ class RunResult:
     #: the trace's torque-continuity figures (:mod:`lqpscen.trace.continuity`), set once
     #: the trace is written; None without a trace
     continuity: dict[str, Any] | None = None
+    #: median and p95 (ms) of each part of the control step (:mod:`lqpscen.control.timing`)
+    split_ms: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def real_time_factor(self) -> float:
@@ -111,7 +113,11 @@ class RunResult:
             "wall_time": self.wall_time,
             "real_time_factor": self.real_time_factor,
             "steps": self.steps,
-            "timing": {"step_ms": stats(self.step_ms), "solve_ms": stats(self.solve_ms)},
+            "timing": {
+                "step_ms": stats(self.step_ms),
+                "solve_ms": stats(self.solve_ms),
+                "split_ms": dict(self.split_ms),
+            },
             "events": [
                 {"time": e.time, "event": e.name, "actions": list(e.actions)} for e in self.events
             ],

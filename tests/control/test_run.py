@@ -89,7 +89,24 @@ def test_stand_summary(stand_run: Path) -> None:
     dt = spec.load(SCENARIOS / "stand.toml").controller.dt
     assert summary["steps"] == round(1.0 / dt)
     assert summary["real_time_factor"] > 0
-    assert set(summary["timing"]) == {"step_ms", "solve_ms"}
+    assert set(summary["timing"]) == {"step_ms", "solve_ms", "split_ms"}
+    split = summary["timing"]["split_ms"]
+    assert list(split) == [
+        "model",
+        "tasks",
+        "assembly",
+        "solve",
+        "simulation",
+        "recording",
+        "other",
+    ]
+    assert all(0.0 <= s["median"] <= s["p95"] for s in split.values())
+    # the parts are consecutive pieces of one step: their medians cannot exceed the
+    # step's p95 (the step's own timer starts a little earlier and ends a little later)
+    assert sum(s["median"] for s in split.values()) <= summary["timing"]["step_ms"]["p95"] * 1.5
+    assert split["solve"]["median"] == pytest.approx(
+        summary["timing"]["solve_ms"]["median"], rel=0.2, abs=0.05
+    )
     assert (stand_run / "plots").is_dir() and list((stand_run / "plots").glob("*.png"))
 
 
