@@ -24,7 +24,6 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
 
 from lqpscen.errors import CompileError
 
@@ -198,11 +197,12 @@ class Waypoints:
             raise CompileError(f"waypoint times must increase strictly, got {self.times.tolist()}")
         self.values = np.array(vals)
         self.profile = profile
-        self._spline = (
-            CubicSpline(self.times, self.values, bc_type="clamped", axis=0)
-            if profile == "spline"
-            else None
-        )
+        self._spline = None
+        if profile == "spline":
+            # imported here: scipy.interpolate costs ~0.3 s, more than the rest of validate
+            from scipy.interpolate import CubicSpline
+
+            self._spline = CubicSpline(self.times, self.values, bc_type="clamped", axis=0)
         self._zero = np.zeros(self.values.shape[1])
 
     @property

@@ -74,7 +74,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from lqpscen.errors import CompileError
@@ -145,6 +144,8 @@ def preview_gains(
     bt = np.concatenate([[c @ b], b]).reshape(4, 1)
     q = np.diag([q_e, q_x, q_x, q_x])
     rr = np.array([[r]])
+    import scipy.linalg  # here: ~0.3 s to import, and validate never needs it
+
     try:
         p = scipy.linalg.solve_discrete_are(at, bt, q, rr)
     except (np.linalg.LinAlgError, ValueError) as exc:
