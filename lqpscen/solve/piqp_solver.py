@@ -14,9 +14,15 @@ last solution; the next problem is first solved as the equality-constrained QP
 with those constraints held as equalities (one Cholesky-based KKT solve), and
 that point is accepted only if it passes the QP's optimality conditions —
 every other constraint satisfied, every held constraint's multiplier of the
-right sign, within ``eps_abs``. Otherwise the equality-only problem is tried,
-and then PIQP solves the problem and its duals give the next active set. The
-answer is exact either way: the screening never accepts a non-optimal point.
+right sign, within ``eps_abs``. Otherwise the next set is one primal active-set
+step from it — the held constraints whose multipliers pull released, or the
+violated constraints added — or the empty set; after a few sets (``_SCREENS``)
+PIQP solves the problem and its duals give the next active set. The answer is
+exact either way: the screening never accepts a non-optimal point. The steps
+matter because PIQP's duals often flag a constraint resting weakly on its bound
+as active (a joint at its limit with a near-zero multiplier), so its active set
+alone would fail every following step; and because a contact switch or a
+reference change moves a constraint or two in or out at a time.
 
 Traps of PIQP 0.7 handled here: arguments are passed by keyword; rows of G whose
 two bounds are infinite are left out (PIQP would zero them and print a warning
@@ -45,6 +51,10 @@ from lqpscen.solve.settings import SolverSettings
 _ActiveSet = tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
 _NONE = np.zeros(0, dtype=np.intp)
 _EMPTY: _ActiveSet = (_NONE, _NONE, _NONE, _NONE)
+
+#: active sets the screening tries per problem before PIQP (the remembered one, then
+#: each refinement of it or the empty one)
+_SCREENS = 4
 
 _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
@@ -83,6 +93,8 @@ class Solver:
         self.setups = 0  # how many times PIQP was set up (tests and benchmarks read it)
         self.screened = 0  # how many problems the active-set screening solved
         self._active: _ActiveSet = _EMPTY
+        #: set by _screen when the active set it tried had multipliers of the wrong sign
+        self._refined: _ActiveSet | None = None
         self._active_shape: tuple[int, int, int] | None = None
 
     def _new_solver(self) -> piqp.DenseSolver | piqp.SparseSolver:
@@ -113,10 +125,22 @@ class Solver:
         shape = (qp.n, qp.n_eq, G.shape[0])
         if self.settings.screening:
             active = self._active if self._active_shape == shape else _EMPTY
-            x_eq = self._screen(qp, G, h_l, h_u, active)
-            if x_eq is None and active is not _EMPTY:
-                x_eq = self._screen(qp, G, h_l, h_u, _EMPTY)
-                active = _EMPTY
+            tried_empty = active is _EMPTY
+            x_eq = None
+            for _ in range(_SCREENS):
+                self._refined = None
+                x_eq = self._screen(qp, G, h_l, h_u, active)
+                if x_eq is not None:
+                    break
+                # next: the set _screen refined (held constraints that pulled released,
+                # or violated ones added), else the empty set, else PIQP
+                following = self._refined
+                if following is None:
+                    if tried_empty:
+                        break
+                    following = _EMPTY
+                active = following
+                tried_empty = tried_empty or following is _EMPTY
             if x_eq is not None:
                 objective = qp.objective(x_eq)
                 if math.isfinite(objective):
@@ -224,6 +248,18 @@ class Solver:
                 sign = np.concatenate((-lam[m0:k_u], lam[k_u:k_l], -lam[k_l:k_bu], lam[k_bu:]))
                 tol = self.settings.eps_abs * max(1.0, float(np.abs(lam).max()))
                 if sign.max() > tol:
+                    # the active set without the constraints of the wrong sign: one
+                    # primal active-set step, tried next (PIQP's duals often flag a
+                    # constraint held weakly at its bound as active)
+                    keep = sign <= tol
+                    ends = np.cumsum([0, ru.size, rl.size, bu.size, bl.size])
+                    parts: _ActiveSet = (
+                        ru[keep[ends[0] : ends[1]]],
+                        rl[keep[ends[1] : ends[2]]],
+                        bu[keep[ends[2] : ends[3]]],
+                        bl[keep[ends[3] : ends[4]]],
+                    )
+                    self._refined = parts if any(p.size for p in parts) else _EMPTY
                     return None
         else:
             x, _ = _trtrs(L, W[:, 0], lower=1, trans=1)
@@ -232,6 +268,16 @@ class Solver:
         gx = G @ x
         slack = np.concatenate((gx - h_u, h_l - gx, x - qp.x_u, qp.x_l - x))
         if slack.size and not slack.max() <= self.settings.eps_abs:
+            # the violated constraints join the set tried next (a primal active-set step)
+            violated = np.flatnonzero(slack > self.settings.eps_abs)
+            m_in = gx.size
+            starts = (0, m_in, 2 * m_in, 2 * m_in + n, 2 * m_in + 2 * n)
+            grown = []
+            for i, held in enumerate(active):
+                add = violated[(violated >= starts[i]) & (violated < starts[i + 1])] - starts[i]
+                grown.append(np.union1d(held, add).astype(np.intp) if add.size else held)
+            if violated.size:  # not when the slacks are NaN
+                self._refined = (grown[0], grown[1], grown[2], grown[3])
             return None
         return np.asarray(x, dtype=np.float64)
 

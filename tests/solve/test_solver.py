@@ -51,21 +51,52 @@ def test_simplex_projection_matches_closed_form(backend: str, screening: bool) -
         res = solver.solve(simplex_qp(a))
         assert res.status == "solved"
         np.testing.assert_allclose(res.x, simplex_projection(a), atol=1e-7)
-    assert solver.setups == 1  # same dimensions/pattern: updated in place after the first
+    # same dimensions/pattern: set up once and updated in place (never, if the
+    # screening answered every problem)
+    assert solver.setups <= 1 and (screening or solver.setups == 1)
 
 
-def test_screening_takes_the_kkt_path_only_when_nothing_is_active() -> None:
+def test_screening_takes_the_kkt_path_when_nothing_is_active() -> None:
     # interior optimum: a already on the simplex with positive entries
     a = np.array([0.2, 0.3, 0.5])
     solver = Solver(SolverSettings(), "screen")
     res = solver.solve(simplex_qp(a))
     assert res.method == "kkt" and res.iterations == 0
     np.testing.assert_allclose(res.x, a, atol=1e-12)
-    # an active bound: the equality-only optimum has a negative entry, PIQP must decide
+
+
+def test_screening_adds_violated_bounds_and_releases_pulling_ones() -> None:
+    """The equality-only optimum of b's projection has a negative entry: the screening
+    holds that bound next and finds the exact optimum without PIQP; when the target
+    then moves so that the bound no longer pushes, its multiplier has the wrong sign
+    and the screening releases it."""
+    solver = Solver(SolverSettings(), "steps")
     b = np.array([1.5, 0.2, -0.9])
     res = solver.solve(simplex_qp(b))
-    assert res.method == "piqp" and res.iterations > 0
-    np.testing.assert_allclose(res.x, simplex_projection(b), atol=1e-7)
+    assert res.method == "kkt" and res.iterations == 0
+    np.testing.assert_allclose(res.x, simplex_projection(b), atol=1e-12)
+    assert res.x[2] == 0.0  # held at its bound exactly
+    c = np.array([0.1, 0.2, 0.6])  # interior optimum: the bound held before must go
+    res = solver.solve(simplex_qp(c))
+    assert res.method == "kkt" and res.iterations == 0
+    np.testing.assert_allclose(res.x, c + (1.0 - c.sum()) / 3.0, atol=1e-12)
+    assert solver.setups == 0
+
+
+def test_screening_leaves_to_piqp_what_its_few_steps_do_not_find() -> None:
+    """Many bounds active at once, found one refinement at a time, exhaust the
+    screening's attempts: PIQP decides, and its answer is still the optimum."""
+    rng = np.random.default_rng(11)
+    hard = 0
+    for _ in range(20):
+        a = rng.normal(size=40) * np.linspace(0.1, 3.0, 40)
+        solver = Solver(SolverSettings(), "many")
+        res = solver.solve(simplex_qp(a))
+        # PIQP within its tolerance, the screening's KKT solve exactly
+        atol = 1e-6 if res.method == "piqp" else 1e-12
+        np.testing.assert_allclose(res.x, simplex_projection(a), atol=atol)
+        hard += res.method == "piqp"
+    assert hard > 0
 
 
 def test_save_load_round_trip_resolves_to_the_same_x(tmp_path: Path) -> None:
@@ -190,8 +221,9 @@ def test_max_iter_reached_raises() -> None:
 
 
 def test_active_set_screening_reuses_the_previous_active_set() -> None:
-    """Slowly moving projections keep their active bounds: after one PIQP solve,
-    the screening holds those bounds as equalities and finds the exact optimum."""
+    """Slowly moving projections keep their active bounds: once the first problem's
+    set is found (by the screening's active-set steps), the later ones start from it,
+    hold those bounds as equalities and find the exact optimum at once."""
     solver = Solver(SolverSettings(), "moving")
     a = np.array([1.2, 0.5, -0.8, 0.1, -0.3])
     methods = []
@@ -200,9 +232,10 @@ def test_active_set_screening_reuses_the_previous_active_set() -> None:
         res = solver.solve(simplex_qp(ak))
         methods.append(res.method)
         # PIQP within its tolerance; the screening's KKT solve exactly
-        np.testing.assert_allclose(res.x, simplex_projection(ak), atol=1e-7 if k == 0 else 1e-12)
-    assert methods[0] == "piqp"
-    assert methods[1:] == ["kkt"] * 5
+        np.testing.assert_allclose(res.x, simplex_projection(ak), atol=1e-12)
+    assert methods == ["kkt"] * 6
+    # the first problem needed active-set steps; the later ones start from its set
+    assert solver.screened == 6
 
 
 def random_qp(rng: np.random.Generator, n: int = 10) -> QP:
