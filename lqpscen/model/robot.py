@@ -532,8 +532,8 @@ class Robot:
         in ``data.a`` the body accelerations every ``*_drift`` is read from; the
         joint Jacobians from its placements; M by CRBA (upper triangle); h =
         RNEA(q, v, 0); the CoM, its velocity and its drift (at v̇ = 0) and its
-        Jacobian. The same numbers as ``computeAllTerms`` (M to rounding, the rest
-        bit for bit).
+        Jacobian. The same numbers as ``computeAllTerms`` (M and h to rounding,
+        ~1e-14; the kinematics and CoM terms bit for bit).
         """
         full = self.full_state(state)
         q, v = full.q, full.v
