@@ -211,7 +211,6 @@ class Robot:
         self.v: NDArray[np.float64] = np.zeros(self.nv)
         self._M_buf = np.zeros((self.nv, self.nv))
         self._strict_upper = np.triu(np.ones((self.nv, self.nv)), 1)
-        self._zero_v = np.zeros(model.nv)  # v̇ = 0 of the forward kinematics in update()
         self._updated = False
 
     # ------------------------------------------------------------------ construction
@@ -526,24 +525,18 @@ class Robot:
     def update(self, state: State) -> None:
         """Compute M, h, joint Jacobians, frame kinematics and CoM terms at ``state``.
 
-        Only what the accessors read, in five passes over the tree (half the time
-        of ``computeAllTerms``, which also builds the centroidal map, the energies
-        and the gravity vector): second-order forward kinematics at v̇ = 0 leaves
-        in ``data.a`` the body accelerations every ``*_drift`` is read from; the
-        joint Jacobians from its placements; M by CRBA (upper triangle); h =
-        RNEA(q, v, 0); the CoM, its velocity and its drift (at v̇ = 0) and its
-        Jacobian. The same numbers as ``computeAllTerms`` (M and h to rounding,
-        ~1e-14; the kinematics and CoM terms bit for bit).
+        ``computeAllTerms`` gives M (upper triangle), h, the joint Jacobians,
+        the CoM and its Jacobian; its RNEA pass (h = RNEA(q, v, 0)) also leaves
+        in ``data.a`` the body accelerations at v̇ = 0 — exactly what a
+        second-order forward kinematics pass with v̇ = 0 would write (checked
+        bit for bit) — from which every ``*_drift`` is read, and the CoM's drift
+        follows from it.
         """
         full = self.full_state(state)
         q, v = full.q, full.v
         model, data = self.model, self.data
-        pin.forwardKinematics(model, data, q, v, self._zero_v)
-        pin.computeJointJacobians(model, data)
-        pin.crba(model, data, q)
-        pin.nonLinearEffects(model, data, q, v)
-        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, True)
-        pin.jacobianCenterOfMass(model, data, False)
+        pin.computeAllTerms(model, data, q, v)
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         # Pinocchio fills only M's upper triangle (the lower one holds stale values):
         # mirror it with preallocated buffers (np.triu allocates and is 4x slower).
         A = data.M
