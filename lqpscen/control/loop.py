@@ -46,6 +46,7 @@ from lqpscen.control.realism import (
 )
 from lqpscen.control.result import Failure, RunOptions, RunResult
 from lqpscen.control.signals import StopRequest, stop_on_signals
+from lqpscen.control.timing import StepTimes
 from lqpscen.errors import DivergenceError, SolverError
 from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix
 from lqpscen.model import Robot, State
@@ -160,6 +161,8 @@ class ControlLoop:
         last_tau = np.zeros(self.robot.na)
         held = 0
         extra = bool(self.recorder.schema.extra)
+        times = StepTimes(n_steps)
+        mark = times.mark
         wall0 = time.perf_counter()
         t = 0.0
         try:
@@ -174,6 +177,7 @@ class ControlLoop:
                         )
                         break
                     t_step = time.perf_counter()
+                    times.start()
                     try:
                         state = self.sim.state()
                     except DivergenceError as exc:  # detected by the simulator itself
@@ -186,12 +190,14 @@ class ControlLoop:
                         break
                     contacts = self.sim.contacts()
                     observation = self._observe(contacts)
+                    mark("simulation")
                     # the controller sees the measured state; checks and trace the true one
                     sensed = state if self.sensor is None else self.sensor.sense(state)
                     if self._open_loop:  # position servos: the controller's own state
                         sensed = self.actuation.desired()  # type: ignore[union-attr]
                     self.inputs.add(t, sensed, observation)
-                    command = program.step(t, sensed, observation)
+                    command = program.step(t, sensed, observation, mark)
+                    mark("tasks")
                     for ev in command.events:
                         self.writer.add_event(ev.time, ev.name, list(ev.actions))
                     for action in command.sim_actions:
@@ -200,7 +206,10 @@ class ControlLoop:
                     solution: Solution | None = None
                     status = 0
                     try:
+                        mark("other")
                         solution = self._solve(sensed, command)
+                        mark("assembly")
+                        times.add("solve", int(solution.solve_ms * 1e6), "assembly")
                         tau = solution.tau
                         if not np.all(np.isfinite(tau)):
                             result.failure = Failure(
@@ -227,16 +236,23 @@ class ControlLoop:
                             )
                             break
                         tau = last_tau
+                    mark("assembly" if solution is None else "other")
                     failure = self.checks.check(t, state, command.contacts, observation.contact_fz)
+                    mark("other")
                     self.actuation.command(tau, solution.vdot if solution is not None else None)
+                    mark("simulation")
                     if self._sensed_differs:
                         self.robot.update(state)  # the trace's CoM and frames: the true ones
                     self._record(t, state, tau, solution, command, contacts, status)
+                    mark("recording")
                     self.actuation.step(program.substeps)
+                    mark("simulation")
                     if extra:
                         self.recorder.record_extra(self._extra_row())
                     step_ms = (time.perf_counter() - t_step) * 1e3
                     self.recorder.commit(step_ms)
+                    mark("recording")
+                    times.commit()
                     result.step_ms.append(step_ms)
                     if solution is not None:
                         result.solve_ms.append(solution.solve_ms)
@@ -256,6 +272,7 @@ class ControlLoop:
             )
             result.traceback = traceback.format_exc()
         result.wall_time = time.perf_counter() - wall0
+        result.split_ms = times.summary()
         if result.failure is not None and result.failure.kind in ("solver", "contact_lost"):
             result.failure = self.checks.explain(result.failure)
         if result.failure is not None:
