@@ -105,9 +105,10 @@ def diff_command(
     """Compare two runs' traces (torques by default); exit 0 within tolerance, 1 beyond, 2 incompatible."""
     from rich.console import Console
 
+    from lqpscen import api
     from lqpscen.errors import TraceError
     from lqpscen.trace.continuity import continuity_of, side_by_side
-    from lqpscen.trace.diff import DEFAULT_TOLERANCES, compare, load_tolerances
+    from lqpscen.trace.diff import DEFAULT_TOLERANCES, load_tolerances
     from lqpscen.trace.reader import Trace
     from lqpscen.trace.render import print_report
 
@@ -119,7 +120,7 @@ def diff_command(
         tol = load_tolerances(tolerances) if tolerances is not None else DEFAULT_TOLERANCES
         tol = tol.overridden(atol=atol, rtol=rtol, groups=groups)
         ta, tb = Trace.load(a), Trace.load(b)
-        report = compare(ta, tb, channels, tol, resample=resample)
+        report = api.diff(ta, tb, channels, tolerances=tol, resample=resample)
     except TraceError as exc:  # IncompatibleTracesError included
         print(f"error: {exc}", file=sys.stderr)
         return 2

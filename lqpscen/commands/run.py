@@ -48,8 +48,6 @@ def run_command(
     non-finite numbers, 6 internal error, 7 an output (plots, recording) could not be
     written, 130 interrupted."""
     from lqpscen import api
-    from lqpscen.control.result import RunOptions
-    from lqpscen.control.run import run_scenario
 
     options.duration(duration)
     scenario = api.validate(file)
@@ -62,11 +60,11 @@ def run_command(
     show = not (quiet or as_json)
     # the same run with or without a progress bar: only ``progress`` differs
     simulate = partial(
-        run_scenario,
+        api.run,
         scenario,
         out,
         overwrite=overwrite,
-        options=RunOptions(duration=duration),
+        duration=duration,
         recording=not no_recording,
         plots=not no_plots,
     )
@@ -99,29 +97,29 @@ def run_command(
 
         with bar:
             output = simulate(progress=progress)
-            bar.update(task, completed=output.result.sim_time)
+            bar.update(task, completed=output.summary["sim_time"])
     else:
         output = simulate()
-    result = output.result
+    summary = output.summary
+    failure = output.failure
     if as_json:
-        print(json.dumps(result.summary(), indent=2))
+        print(json.dumps(summary, indent=2))
     else:
         print(
-            f"{scenario.scenario.name}: {result.status} — {result.sim_time:.3f} s simulated in "
-            f"{result.wall_time:.2f} s (real-time factor {result.real_time_factor:.2f}), "
-            f"run directory {output.directory}"
+            f"{scenario.scenario.name}: {output.status} — {summary['sim_time']:.3f} s simulated "
+            f"in {summary['wall_time']:.2f} s (real-time factor "
+            f"{summary['real_time_factor']:.2f}), run directory {output.directory}"
         )
-    if result.failure is not None:
+    if failure is not None:
         print(
-            f"{file}: {result.failure.kind} at t={result.failure.time:.3f} s: "
-            f"{result.failure.message}",
+            f"{file}: {failure['kind']} at t={failure['time']:.3f} s: {failure['message']}",
             file=sys.stderr,
         )
-    failed = {k: v for k, v in output.outputs.items() if v.startswith("failed")}
+    failed = {k: v for k, v in summary["outputs"].items() if v.startswith("failed")}
     for name, what in failed.items():
         print(f"{file}: {name} {what}; the trace and summary.json are kept", file=sys.stderr)
-    if failed and result.exit_code == 0:
+    if failed and output.exit_code == 0:
         from lqpscen.control.result import FAILURE_EXIT_CODES
 
         return FAILURE_EXIT_CODES["output"]
-    return result.exit_code
+    return output.exit_code
