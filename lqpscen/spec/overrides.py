@@ -80,10 +80,20 @@ def parse_value(text: str) -> Any:
 
 def format_value(value: Any) -> str:
     """The TOML literal of a plain value (what :func:`parse_value` reads back)."""
-    import toml_rs
+    import json
 
-    text = str(toml_rs.dumps({"v": value})).strip()
-    return text.split("=", 1)[1].strip() if text.startswith("v =") else repr(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # a TOML basic string
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        items = ", ".join(f"{json.dumps(str(k))} = {format_value(v)}" for k, v in value.items())
+        return "{ " + items + " }" if items else "{}"
+    return repr(value)
 
 
 def parse_assignment(text: str, origin: Origin | None = None) -> Override:
