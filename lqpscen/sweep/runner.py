@@ -12,13 +12,15 @@ The sweep directory::
 **Nothing lost.** Every file is written atomically (temporary name, fsync, rename); a
 variant's ``row.json`` is written after its run directory is complete, and the table is
 rewritten from the rows after each variant, so at any moment — a SIGKILL included —
-every finished run is kept with its row and the table holds exactly the finished rows
-(the others ``pending``). ``--resume`` checks that ``sweep.json`` is the same plan and
+every finished run is kept with its row, and the table is whole: each of its rows is a
+finished variant's (with its run) or ``pending`` (a variant that finished in the instant
+before the kill may still be ``pending`` there; its ``row.json`` is what counts). ``--resume`` checks that ``sweep.json`` is the same plan and
 runs only the variants without a row (a half-written run directory is cleared and run
 again); without ``--resume`` a directory that holds a sweep is refused.
 
 **Backends.** ``local``: a pool of ``jobs`` processes (default: the cores), each with one
-BLAS thread (:data:`lqpscen.sweep.worker.WORKER_ENV`), started once for the sweep;
+BLAS thread (:data:`lqpscen.sweep.worker.WORKER_ENV`), started once for the sweep (with
+``jobs = 1`` the variants run one after the other in this process);
 ``ray``: ``ray.init(address=…)`` (a local Ray instance when no address is given), one
 task per variant (1 CPU each) that ships its scenario's text and brings back its row
 and run directory's files, written here by the driver. Both run the same code in a
@@ -218,13 +220,30 @@ def run_plan(
     if progress is not None:
         progress(state)
     if pending:
-        if backend == "local":
+        if backend == "local" and n_jobs == 1:
+            runner = _serial(plan, out, pending, state, progress)
+        elif backend == "local":
             runner = _local(plan, out, pending, n_jobs, state, progress)
         else:
             runner = _ray(plan, out, pending, n_jobs, address, state, progress)
         for row in runner:
             finished(row)
     return SweepResult(out, _rows(plan, out), names)
+
+
+def _serial(
+    plan: Plan,
+    out: Path,
+    pending: list[Variant],
+    state: Progress,
+    progress: Callable[[Progress], None] | None,
+) -> Iterator[dict[str, Any]]:
+    """One job: the variants one after the other in this process (no worker to start)."""
+    for v in pending:
+        state.running = 1
+        if progress is not None:
+            progress(state)
+        yield run_variant(_task(plan, out, v, ship=False))
 
 
 def _local(
