@@ -293,6 +293,7 @@ __all__ = [
     "Override",
     "Run",
     "Scenario",
+    "SpecError",
     "check",
     "diff",
     "dumps",
