@@ -61,26 +61,28 @@ BACKENDS = ("local", "ray")
 
 @dataclass
 class Progress:
-    """The sweep's state, given to the progress callback after each change."""
+    """The sweep's state, given to the progress callback after each change: variants
+    ``done`` (ok) and ``failed`` (failed or invalid; both counting those finished before a
+    ``--resume``), ``running``, of ``total``."""
 
     total: int
     done: int = 0
     failed: int = 0
     running: int = 0
-    skipped: int = 0
+    #: variants this call has run (the pace of :meth:`time_left`)
+    ran: int = 0
     started: float = field(default_factory=time.perf_counter)
 
     @property
     def remaining(self) -> int:
-        return self.total - self.done - self.failed - self.skipped
+        return self.total - self.done - self.failed
 
     def time_left(self) -> float | None:
-        """Seconds left at the pace so far (variants finished per second, all workers
+        """Seconds left at this call's pace (variants finished per second, all workers
         together; None before the first)."""
-        finished = self.done + self.failed
-        if finished == 0:
+        if self.ran == 0:
             return None
-        return (time.perf_counter() - self.started) / finished * self.remaining
+        return (time.perf_counter() - self.started) / self.ran * self.remaining
 
 
 @dataclass
@@ -144,6 +146,12 @@ def read_row(vdir: Path) -> dict[str, Any] | None:
     return {k: (float("nan") if v is None else v) for k, v in row.items()}
 
 
+def _finished(out: Path, v: Variant) -> bool:
+    """Whether a variant needs no run: it has a row, and its run was not interrupted."""
+    row = read_row(out / VARIANTS / v.id)
+    return row is not None and row.get("status") != "interrupted"
+
+
 def _rows(plan: Plan, out: Path) -> list[dict[str, Any]]:
     rows = []
     for v in plan.variants:
@@ -194,17 +202,16 @@ def run_plan(
     n_jobs = jobs or default_jobs()
     _prepare(plan, out, resume)
     names = [p.name for p in plan.parameters]
-    pending = [
-        v for v in plan.variants if v.text is not None and read_row(out / VARIANTS / v.id) is None
-    ]
+    pending = [v for v in plan.variants if v.text is not None and not _finished(out, v)]
     state = Progress(total=len(plan.variants))
+    waiting = {v.id for v in pending}
     for row in _rows(plan, out):
+        if row["variant"] in waiting:
+            continue
         if row["status"] == "ok":
-            state.skipped += 1
-        elif row["status"] != "pending":
+            state.done += 1
+        else:
             state.failed += 1
-    state.total -= state.skipped
-    state.skipped = 0
     results.write(_rows(plan, out), names, out, csv)
 
     def finished(row: Mapping[str, Any]) -> None:
@@ -212,10 +219,15 @@ def run_plan(
             state.done += 1
         else:
             state.failed += 1
+        state.ran += 1
         state.running = max(0, state.running - 1)
         results.write(_rows(plan, out), names, out, csv)
         if progress is not None:
             progress(state)
+        if row.get("status") == "interrupted":
+            # Ctrl-C / SIGTERM reached the run (it ended after its step, its trace kept):
+            # the sweep stops too; --resume runs this variant again
+            raise KeyboardInterrupt(f"variant {row.get('variant')} interrupted")
 
     if progress is not None:
         progress(state)
