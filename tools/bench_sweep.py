@@ -13,7 +13,7 @@ Reported: each sweep's wall time, ``pool / serial`` (the goal is ≤ 0.6 on 2 co
 per-variant overhead beyond the run itself (``variant_time − run_time`` of each row:
 loading the variant's scenario, measuring its row, writing it; and, for the pool, the
 sweep's wall time beyond the sum of the runs divided by the jobs), and the peak resident
-memory of this process and of the largest worker (``getrusage``, MiB).
+memory of a worker (the rows' ``worker_rss_mib``; serial: this process), MiB.
 
     uv run python tools/bench_sweep.py [--duration 1.0] [--jobs 2] [--ray]
 
@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import statistics
 import tempfile
 import time
@@ -63,8 +62,11 @@ def _sweep(out: Path, duration: float, jobs: int, backend: str = "local") -> dic
         "run_s_median": statistics.median(runs),
         "in_worker_overhead_s_median": statistics.median(overhead),
         "in_worker_overhead_s_max": max(overhead),
+        # the first variant of each worker also imports the libraries: left out
+        "in_worker_overhead_s_after_first": statistics.median(overhead[jobs:] or overhead),
         # the sweep's time beyond its runs, shared among the jobs, per variant
         "sweep_overhead_s_per_variant": (wall - sum(runs) / jobs) / len(rows),
+        "worker_rss_mib_max": max(r["worker_rss_mib"] for r in rows),
     }
 
 
@@ -73,6 +75,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=1.0, help="simulated s per variant")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--ray", action="store_true", help="also the Ray backend")
+    ap.add_argument("--no-serial", action="store_true", help="the pool (and Ray) only")
     args = ap.parse_args()
 
     report: dict[str, Any] = {
@@ -82,13 +85,11 @@ def main() -> None:
         "load_average_at_start": os.getloadavg(),
     }
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
-        report["serial"] = _sweep(Path(tmp) / "serial", args.duration, 1)
-        report["serial"]["rss_self_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        if not args.no_serial:
+            report["serial"] = _sweep(Path(tmp) / "serial", args.duration, 1)
         report["pool"] = _sweep(Path(tmp) / "pool", args.duration, args.jobs)
-        report["pool"]["rss_largest_worker_mib"] = (
-            resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        )
-        report["pool_over_serial"] = report["pool"]["wall_s"] / report["serial"]["wall_s"]
+        if "serial" in report:
+            report["pool_over_serial"] = report["pool"]["wall_s"] / report["serial"]["wall_s"]
         if args.ray:
             import ray
 
@@ -99,7 +100,8 @@ def main() -> None:
             report["ray_init_s"] = t1 - t0
             report["ray_shutdown_s"] = time.perf_counter() - t1
             report["ray"] = _sweep(Path(tmp) / "ray", args.duration, args.jobs, "ray")
-            report["ray_over_serial"] = report["ray"]["wall_s"] / report["serial"]["wall_s"]
+            if "serial" in report:
+                report["ray_over_serial"] = report["ray"]["wall_s"] / report["serial"]["wall_s"]
     report["load_average_at_end"] = os.getloadavg()
     print(json.dumps(report, indent=2))
 

@@ -9,7 +9,9 @@ A row is plain data: ``variant``, the parameter values, ``status`` (``ok``, ``fa
 ``interrupted``, ``invalid``), ``failure_kind``, ``failure_time`` (simulated s),
 ``failure_message``, ``wall_time`` (s, the control loop's), ``run_time`` (s, the whole run: compiling,
 simulating, writing its directory), ``variant_time`` (s, the whole variant in its
-worker: the run plus loading its scenario and measuring its row),
+worker: the run plus loading its scenario and measuring its row; its first variant
+also imports the libraries), ``worker_rss_mib`` (the worker's peak resident memory so
+far, MiB),
 ``real_time_factor``, ``sim_time`` and the metrics (:mod:`lqpscen.sweep.metrics`). A
 variant that fails, whatever the reason, is a row; it never stops the sweep.
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 import tempfile
 import time
 import traceback
@@ -123,7 +126,18 @@ def _run(
     except LqpscenError as exc:  # no trace (a full disk): the row keeps the run's status
         row["failure_message"] = f"{row['failure_message'] or ''} (no metrics: {exc})".strip()
     row["variant_time"] = time.perf_counter() - t0
+    row["worker_rss_mib"] = _peak_rss_mib()
     return row
+
+
+def _peak_rss_mib() -> float:
+    """The peak resident memory of this process so far (MiB; NaN where unknown)."""
+    try:
+        import resource
+    except ImportError:  # not POSIX
+        return math.nan
+    kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return kib / 1024 if sys.platform != "darwin" else kib / 1024 / 1024
 
 
 def _jsonable(row: Mapping[str, Any]) -> dict[str, Any]:
