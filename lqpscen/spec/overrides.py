@@ -299,6 +299,13 @@ def resolve(data: Mapping[str, Any], path: str, origin: Origin | None = None) ->
                 node = node.get(part)
                 tp = None
                 continue
+            if isinstance(node, dict):
+                raise _fail(
+                    where,
+                    path,
+                    f"{here} has no key '{part}'{did_you_mean(part, names)}; "
+                    f"{valid_names(part, names)}",
+                )
         raise _fail(where, path, f"{here} is {_describe_type(tp)}: it has no key '{part}'")
     return tuple(key)
 

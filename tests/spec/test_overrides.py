@@ -80,6 +80,10 @@ def test_paths_in_the_language_terms(box: api.Scenario, assignment: str, check) 
         ("world.objects.bx.mass=1", "world.objects has no entry 'bx' (did you mean 'box'?)"),
         ("tasks.balance.stiffness.x=1", "tasks.balance.stiffness is a number: it has no key 'x'"),
         ("tasks..stiffness=1", "an empty key in the path"),
+        (
+            "events.lift.set_target.grab_left.positon.duration=1",
+            "events.lift.set_target.grab_left has no entry 'positon' (did you mean 'position'?)",
+        ),
     ],
 )
 def test_bad_paths_list_the_valid_keys(box: api.Scenario, assignment: str, expected: str) -> None:
