@@ -59,6 +59,8 @@ def _sweep(out: Path, duration: float, jobs: int, backend: str = "local") -> dic
         "wall_s": wall,
         "status": sorted({r["status"] for r in rows}),
         "sum_run_s": sum(runs),
+        # CPU seconds of the variants in their workers: what a loaded machine does not stretch
+        "sum_cpu_s": sum(r["cpu_time"] for r in rows),
         "run_s_median": statistics.median(runs),
         "in_worker_overhead_s_median": statistics.median(overhead),
         "in_worker_overhead_s_max": max(overhead),

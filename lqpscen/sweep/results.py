@@ -2,7 +2,7 @@
 
 One row per variant, in the plan's order; the columns: ``variant``, the parameters (by
 name), ``status``, ``failure_kind``, ``failure_time``, ``failure_message``,
-``wall_time``, ``variant_time``, ``run_time``, ``worker_rss_mib``, ``real_time_factor``, ``sim_time``, then the metrics
+``wall_time``, ``variant_time``, ``run_time``, ``cpu_time``, ``worker_rss_mib``, ``real_time_factor``, ``sim_time``, then the metrics
 (:mod:`lqpscen.sweep.metrics`) in name order. A variant not yet run is ``pending`` with
 null figures. The files are written atomically after each variant.
 
@@ -32,6 +32,7 @@ FIXED = (
     "wall_time",
     "variant_time",
     "run_time",
+    "cpu_time",
     "worker_rss_mib",
     "real_time_factor",
     "sim_time",

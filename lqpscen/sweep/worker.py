@@ -10,7 +10,8 @@ A row is plain data: ``variant``, the parameter values, ``status`` (``ok``, ``fa
 ``failure_message``, ``wall_time`` (s, the control loop's), ``run_time`` (s, the whole run: compiling,
 simulating, writing its directory), ``variant_time`` (s, the whole variant in its
 worker: the run plus loading its scenario and measuring its row; its first variant
-also imports the libraries), ``worker_rss_mib`` (the worker's peak resident memory so
+also imports the libraries), ``cpu_time`` (s, the CPU time of that, which a loaded
+machine does not stretch as it does the wall times), ``worker_rss_mib`` (the worker's peak resident memory so
 far, MiB),
 ``real_time_factor``, ``sim_time`` and the metrics (:mod:`lqpscen.sweep.metrics`). A
 variant that fails, whatever the reason, is a row; it never stops the sweep.
@@ -67,6 +68,7 @@ def failed_row(variant: str, values: Mapping[str, Any], kind: str, message: str)
         "wall_time": math.nan,
         "variant_time": math.nan,
         "run_time": math.nan,
+        "cpu_time": math.nan,
         "real_time_factor": math.nan,
         "sim_time": math.nan,
     }
@@ -81,6 +83,7 @@ def _run(
     metrics: Sequence[Mapping[str, Any]],
 ) -> dict[str, Any]:
     t0 = time.perf_counter()
+    c0 = time.process_time()
     from lqpscen.control.result import RunOptions
     from lqpscen.control.run import run_scenario
     from lqpscen.errors import LqpscenError
@@ -126,6 +129,7 @@ def _run(
     except LqpscenError as exc:  # no trace (a full disk): the row keeps the run's status
         row["failure_message"] = f"{row['failure_message'] or ''} (no metrics: {exc})".strip()
     row["variant_time"] = time.perf_counter() - t0
+    row["cpu_time"] = time.process_time() - c0
     row["worker_rss_mib"] = _peak_rss_mib()
     return row
 

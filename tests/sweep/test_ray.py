@@ -18,7 +18,7 @@ pytest.importorskip("ray")
 ROOT = Path(__file__).resolve().parents[2]
 STAND = ROOT / "scenarios" / "stand.toml"
 PARAMS = {"tasks.balance.stiffness": [30.0, 60.0], "tasks.posture.weight": [0.01, 0.1]}
-TIMING = {"wall_time", "variant_time", "run_time", "real_time_factor", "worker_rss_mib"}
+TIMING = {"wall_time", "variant_time", "run_time", "real_time_factor", "worker_rss_mib", "cpu_time"}
 CLOCKS = {"solver/solve_ms", "step_ms"}
 
 

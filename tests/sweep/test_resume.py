@@ -21,7 +21,7 @@ from lqpscen.sweep.results import FIXED
 ROOT = Path(__file__).resolve().parents[2]
 STAND = ROOT / "scenarios" / "stand.toml"
 SET = "tasks.balance.stiffness=40,-1,60"
-TIMING = {"wall_time", "variant_time", "run_time", "real_time_factor", "worker_rss_mib"}
+TIMING = {"wall_time", "variant_time", "run_time", "real_time_factor", "worker_rss_mib", "cpu_time"}
 
 
 def _comparable(table) -> list[dict]:
