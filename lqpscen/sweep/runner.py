@@ -34,7 +34,7 @@ import json
 import os
 import shutil
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Generator, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -238,8 +238,14 @@ def run_plan(
             runner = _local(plan, out, pending, n_jobs, state, progress)
         else:
             runner = _ray(plan, out, pending, n_jobs, address, state, progress)
-        for row in runner:
-            finished(row)
+        try:
+            for row in runner:
+                finished(row)
+        finally:
+            # an interrupted sweep waits for the runs in progress (their rows are written
+            # by their workers): the table takes them in before the sweep ends
+            runner.close()
+            results.write(_rows(plan, out), names, out, csv)
     return SweepResult(out, _rows(plan, out), names)
 
 
@@ -249,7 +255,7 @@ def _serial(
     pending: list[Variant],
     state: Progress,
     progress: Callable[[Progress], None] | None,
-) -> Iterator[dict[str, Any]]:
+) -> Generator[dict[str, Any], None, None]:
     """One job: the variants one after the other in this process (no worker to start)."""
     for v in pending:
         state.running = 1
@@ -265,7 +271,7 @@ def _local(
     jobs: int,
     state: Progress,
     progress: Callable[[Progress], None] | None,
-) -> Iterator[dict[str, Any]]:
+) -> Generator[dict[str, Any], None, None]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -319,7 +325,7 @@ def _ray(
     address: str | None,
     state: Progress,
     progress: Callable[[Progress], None] | None,
-) -> Iterator[dict[str, Any]]:
+) -> Generator[dict[str, Any], None, None]:
     try:
         import ray
     except ImportError:
