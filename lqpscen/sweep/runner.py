@@ -14,9 +14,16 @@ variant's ``row.json`` is written after its run directory is complete, and the t
 rewritten from the rows after each variant, so at any moment — a SIGKILL included —
 every finished run is kept with its row, and the table is whole: each of its rows is a
 finished variant's (with its run) or ``pending`` (a variant that finished in the instant
-before the kill may still be ``pending`` there; its ``row.json`` is what counts). ``--resume`` checks that ``sweep.json`` is the same plan and
-runs only the variants without a row (a half-written run directory is cleared and run
-again); without ``--resume`` a directory that holds a sweep is refused.
+before the kill may still be ``pending`` there; its ``row.json`` is what counts).
+``--resume`` checks that ``sweep.json`` is the same plan and runs only the variants
+without a row (a half-written run directory is cleared and run again, as is a variant
+whose run was interrupted); without ``--resume`` a directory that holds a sweep is
+refused. Ctrl-C or SIGTERM starts no more variants; the runs in progress end —
+interrupted after their step when the signal reached them too (a terminal's Ctrl-C
+reaches the whole process group: their traces kept, their rows ``interrupted``), else
+when they finish — and the table takes their rows in before the sweep ends (the
+command line's exit 130). Workers die with the sweep's process (Linux: a SIGKILL of the
+sweep leaves no run going on in the background).
 
 **Backends.** ``local``: a pool of ``jobs`` processes (default: the cores), each with one
 BLAS thread (:data:`lqpscen.sweep.worker.WORKER_ENV`), started once for the sweep (with
