@@ -17,7 +17,9 @@ memory of a worker (the rows' ``worker_rss_mib``; serial: this process), MiB.
 
     uv run python tools/bench_sweep.py [--duration 1.0] [--jobs 2] [--ray]
 
-Prints one JSON document on stdout. Not a test: figures depend on the machine and its load.
+``cores_worth_for_two_processes_*`` says how much parallelism the machine gave at the
+start and the end (2: two free cores; 1: one core's worth): on a shared machine the pool
+cannot beat that. Prints one JSON document on stdout. Not a test: figures depend on the machine and its load.
 """
 
 from __future__ import annotations
@@ -72,6 +74,30 @@ def _sweep(out: Path, duration: float, jobs: int, backend: str = "local") -> dic
     }
 
 
+_LOOP = "x = 0\nfor i in range(20_000_000):\n    x += i\n"
+
+
+def _parallelism() -> float:
+    """How many cores' worth this machine gives two processes now: ``2 t₁ / t₂`` with
+    ``t₁`` the wall time of a pure-Python loop alone and ``t₂`` that of two at once
+    (2: two free cores; 1: one core's worth, whatever the processes)."""
+    import subprocess
+    import sys
+
+    def spawn() -> subprocess.Popen[bytes]:
+        return subprocess.Popen([sys.executable, "-c", _LOOP])
+
+    t0 = time.perf_counter()
+    spawn().wait()
+    t1 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pair = [spawn(), spawn()]
+    for p in pair:
+        p.wait()
+    t2 = time.perf_counter() - t0
+    return 2 * t1 / t2
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=1.0, help="simulated s per variant")
@@ -85,6 +111,7 @@ def main() -> None:
         "duration_s": args.duration,
         "cores": len(os.sched_getaffinity(0)),
         "load_average_at_start": os.getloadavg(),
+        "cores_worth_for_two_processes_at_start": _parallelism(),
     }
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         if not args.no_serial:
@@ -105,6 +132,7 @@ def main() -> None:
             if "serial" in report:
                 report["ray_over_serial"] = report["ray"]["wall_s"] / report["serial"]["wall_s"]
     report["load_average_at_end"] = os.getloadavg()
+    report["cores_worth_for_two_processes_at_end"] = _parallelism()
     print(json.dumps(report, indent=2))
 
 
