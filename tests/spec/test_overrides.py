@@ -63,13 +63,11 @@ def test_paths_in_the_language_terms(box: api.Scenario, assignment: str, check) 
     [
         (
             "tasks.back_uprigt.stiffness=80",
-            "tasks has no entry 'back_uprigt' (did you mean 'back_upright'?); valid: balance, "
-            "back_upright, grab_left, grab_right, posture",
+            "tasks has no entry 'back_uprigt' (did you mean 'back_upright'?); valid: {tasks}",
         ),
         (
             "events.lft.set_weight.back_upright.over=1",
-            "events has no entry 'lft' (did you mean 'lift'?); valid: lift, carry, put_down, "
-            "an index 0..2",
+            "events has no entry 'lft' (did you mean 'lift'?); valid: {events}, an index 0..{last}",
         ),
         (
             "controller.joint_limit.horizon=1",
@@ -90,7 +88,13 @@ def test_bad_paths_list_the_valid_keys(box: api.Scenario, assignment: str, expec
     with pytest.raises(SpecError) as info:
         api.override(box, assignment, checked=False)
     (d,) = info.value.diagnostics
-    assert expected in d.message
+    # the document's own names, in its order (box.toml may gain or lose some)
+    names = {
+        "tasks": ", ".join(box.tasks),
+        "events": ", ".join(e.name for e in box.events if e.name),
+        "last": len(box.events) - 1,
+    }
+    assert expected.format(**names) in d.message
     assert d.path == f"--set {assignment}"
 
 
