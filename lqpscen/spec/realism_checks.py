@@ -111,7 +111,14 @@ def _check_actuation(c: _Reporter) -> None:
     a = c.s.actuation
     key: Key = ("actuation",)
     _delay(c, (*key, "delay"), a.delay)
-    given = [k for k in ("kp", "kd", "gains", "feedforward", "feedback") if k in a.model_fields_set]
+    # set and not the default: a scenario written back in full (dumps, sweeps) keeps them
+    fields = type(a).model_fields
+    given = [
+        k
+        for k in ("kp", "kd", "gains", "feedforward", "feedback")
+        if k in a.model_fields_set
+        and getattr(a, k) != fields[k].get_default(call_default_factory=True)
+    ]
     if a.mode == "torque":
         for k in given:
             c.err((*key, k), "applies to mode = 'position' only; remove it", at_key=True)

@@ -93,5 +93,6 @@ def test_bundled_sweep_files_name_valid_paths() -> None:
         spec, params, base = load_sweep_file(ROOT / "scenarios" / "sweeps" / f"{name}.toml")
         plan = Plan.build(base, params, metrics=spec.metrics, duration=spec.duration)
         assert all(v.text is not None for v in plan.variants), name
-    ramp = load_sweep_file(ROOT / "scenarios" / "sweeps" / "box_ramp.toml")[1][0]
+    params = load_sweep_file(ROOT / "scenarios" / "sweeps" / "box_ramp.toml")[1]
+    (ramp,) = [p for p in params if p.name == "ramp"]
     assert ramp.values == (0.0, 0.1, 0.2, 0.4, 0.8, 1.2)

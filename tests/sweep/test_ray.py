@@ -1,11 +1,13 @@
 """The Ray backend (lqpscen/sweep/runner.py): a 4-variant sweep through a local Ray
 instance brings back every run directory and row, and its traces equal the local
-backend's bit for bit. Skipped when Ray is not installed (the ``ray`` extra:
-``uv run --extra ray pytest -q tests/sweep/test_ray.py``)."""
+backend's bit for bit. Ray's start-up takes tens of seconds on 2 cores, so this runs only
+when asked for, as CI does (``.ci/run``), with Ray installed (the ``ray`` extra):
+``LQPSCEN_TEST_RAY=1 uv run --extra ray pytest -q -n0 tests/sweep/test_ray.py``."""
 
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +15,8 @@ import pytest
 
 from lqpscen import api
 
+if os.environ.get("LQPSCEN_TEST_RAY") != "1":
+    pytest.skip("Ray's sweep test runs with LQPSCEN_TEST_RAY=1 (.ci/run)", allow_module_level=True)
 pytest.importorskip("ray")
 
 ROOT = Path(__file__).resolve().parents[2]
