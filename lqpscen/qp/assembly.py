@@ -90,12 +90,53 @@ def regularisation(
     return Regularisation(P, c, float(torque * (t0 @ t0)))
 
 
+class _Widened(NamedTuple):
+    J: FloatArray
+    drift: FloatArray
+    vdot_des: FloatArray
+
+
+def _widen(term: TermLike, blocks: Mapping[str, slice], nv: int, n: int) -> TermLike:
+    """``term`` with J over all of x (n columns): v̇ columns, or its force block's."""
+    block = getattr(term, "block", "vdot")
+    J = np.asarray(term.J)
+    m = J.shape[0]
+    wide = np.zeros((m, n))
+    if block == "vdot":
+        wide[:, :nv] = J
+        return _Widened(wide, term.drift, term.vdot_des)
+    cols = blocks.get(block)
+    if cols is None:  # the block's term is inactive this step: nothing to act on
+        return _Widened(wide, np.zeros(m), np.zeros(m))
+    width = cols.stop - cols.start
+    if J.shape[1] > width:
+        raise CompileError(
+            f"a task over '{block}' has {J.shape[1]} columns, the block has {width} variables"
+        )
+    wide[:, cols.start : cols.start + J.shape[1]] = J
+    return _Widened(wide, term.drift, term.vdot_des)
+
+
 def stack_tasks(
-    terms: Sequence[tuple[TermLike, Weight]], nv: int
+    terms: Sequence[tuple[TermLike, Weight]],
+    nv: int,
+    blocks: Mapping[str, slice] | None = None,
+    n: int | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """All tasks of a level as one ``(J, drift − vdot_des, w)`` with per-row weights."""
+    """All tasks of a level as one ``(J, drift − vdot_des, w)`` with per-row weights.
+
+    J has ``nv`` columns (over v̇) when every task acts on v̇; when one acts on a force
+    block (its ``block``, see ``lqpscen.tasks.TaskTerm``) J spans all ``n`` variables
+    of x, v̇ first, each task's columns placed at its block's leading columns
+    (``blocks`` name → columns of x); a task whose block is absent (its contact
+    inactive) contributes void rows (J and d zero)."""
     if not terms:
         return np.zeros((0, nv)), np.zeros(0), np.zeros(0)
+    if blocks is not None and n is not None and n > nv:
+        for term, _ in terms:
+            if getattr(term, "block", "vdot") != "vdot":
+                terms = [(_widen(t, blocks, nv, n), wt) for t, wt in terms]
+                break
     # plain loops, not comprehensions: this runs for every level of every step
     if len(terms) == 1:  # a level of one task (common in a cascade): nothing to stack
         term, weight = terms[0]
@@ -113,7 +154,7 @@ def stack_tasks(
         J = np.concatenate(Js)
         d = np.concatenate(drifts)
         d -= np.concatenate(targets)
-    if J.ndim != 2 or J.shape[1] != nv:
+    if J.ndim != 2 or J.shape[1] not in (nv, n):
         raise CompileError(f"task Jacobians have {J.shape[-1]} columns, the robot has nv = {nv}")
     # scalar weights (the usual case): checked in Python, one repeat builds the rows
     scalar = True
@@ -169,14 +210,14 @@ def level_qp(
     regularisation. The ``last`` (or only) level may take the regularisation's
     arrays themselves. ``mode`` is recorded in the QP's ``meta``."""
     Jt, dt, w = tasks
-    nv = cons.nv
     P = reg.P if last else reg.P.copy()
     c = reg.c if last else reg.c.copy()
     if Jt.shape[0]:
         # 2 (Jᵀ W J) and 2 Jᵀ W d with the 2 folded into W: scaling by 2 is exact
         Jw = Jt * (2.0 * w)[:, None]
-        P[:nv, :nv] += Jt.T @ Jw
-        c[:nv] += Jw.T @ dt
+        k = Jt.shape[1]  # nv, or n when a task acts on force variables
+        P[:k, :k] += Jt.T @ Jw
+        c[:k] += Jw.T @ dt
     meta = {**meta, "level": name, "mode": mode}
     meta["cost_constant"] = float(reg.k + dt @ (w * dt))
     return QP(
@@ -190,7 +231,7 @@ def report(
 ) -> LevelReport:
     """The level's :class:`LevelReport` from the solver's result."""
     Jt, dt, w = tasks
-    delta = Jt @ res.x[:nv] + dt
+    delta = Jt @ res.x[: Jt.shape[1]] + dt
     return LevelReport(
         qp.name,
         res.status,
@@ -214,7 +255,7 @@ def solve_weighted(
 ) -> LevelsResult:
     """Eq. 12 (§4.1): the tasks of every level in one QP, named "weighted"."""
     flat = [term for level in levels for term in level]
-    tasks = stack_tasks(flat, cons.nv)
+    tasks = stack_tasks(flat, cons.nv, cons.blocks, cons.n)
     qp_meta = dict(meta)
     if names is not None:
         qp_meta["tasks"] = task_meta([n for level in names for n in level], flat)

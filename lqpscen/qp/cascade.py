@@ -60,7 +60,7 @@ def solve_cascade(
     reports: list[LevelReport] = []
     qps: list[QP] = []
     for k, level in enumerate(levels):
-        tasks = stack_tasks(level, cons.nv)
+        tasks = stack_tasks(level, cons.nv, cons.blocks, cons.n)
         name = f"level {k}"
         level_meta = {**meta, "index": k}
         if names is not None:
@@ -76,7 +76,7 @@ def solve_cascade(
         if not last and Jt.shape[0] > 0:
             # δ = δ*: this level's task rows, reduced to the new directions
             E = np.zeros((Jt.shape[0], cons.n))
-            E[:, : cons.nv] = Jt
+            E[:, : Jt.shape[1]] = Jt
             new = independent_rows(E, A)
             if new.shape[0]:
                 A = np.vstack((A, new))

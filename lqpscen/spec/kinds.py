@@ -22,9 +22,9 @@ The scenario's ``tasks`` table is a discriminated union on ``kind`` over the
 registered specs; :func:`ensure_language` completes the :class:`Scenario` model once
 every kind is known (the loader and the schema call it).
 
-Where kinds come from: the built-in ones live in the packages of
-:data:`BUILTIN_KIND_PACKAGES` (each package's ``__init__`` imports its kind modules),
-imported on first use; other installed packages add theirs through the entry-point
+Where kinds come from: the built-in ones live in the modules of the packages of
+:data:`BUILTIN_KIND_PACKAGES`, every one of which is imported on first use (so a new
+kind is its module alone: no import line to add anywhere); other installed packages add theirs through the entry-point
 group ``lqpscen.kinds`` (an entry is a module that registers its kinds when imported).
 This is a plugin mechanism: no module of the language layer imports a kind by name in
 code, so the layering of ``docs/architecture.md`` (the language below the tasks) holds.
@@ -32,6 +32,8 @@ code, so the layering of ``docs/architecture.md`` (the language below the tasks)
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 import threading
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -161,6 +163,16 @@ def _load() -> None:
             return
         _loaded = True  # set first: kind modules import the language while they load
         import_plugins(BUILTIN_KIND_PACKAGES, ENTRY_POINT_GROUP)
+        for package in BUILTIN_KIND_PACKAGES:
+            _import_submodules(package)
+
+
+def _import_submodules(package: str) -> None:
+    """Import every module of ``package`` (its kind modules register themselves)."""
+    root = importlib.import_module(package)
+    for info in pkgutil.iter_modules(getattr(root, "__path__", ())):
+        if not info.name.startswith("_"):
+            importlib.import_module(f"{package}.{info.name}")
 
 
 def task_kinds() -> Mapping[str, TaskKind]:

@@ -1,9 +1,10 @@
 """Tasks of the LQP controller (paper §3): the task interface, references, behaviours,
 and one module per task kind, each registering itself (:mod:`lqpscen.spec.kinds`).
 
-The kind modules — ``com``, ``frame``, ``joint``, ``posture`` — register their kind
-when imported, which importing this package does; adding a kind is one module here
-and its import line below (``docs/architecture.md``).
+The kind modules — ``com``, ``cop``, ``force``, ``frame``, ``gaze``, ``joint``,
+``momentum``, ``posture``, ``relative_frame`` — register their kind when imported;
+the registry imports every module of this package on first use, so adding a kind is
+one module here and nothing else (``docs/architecture.md``).
 """
 
 from lqpscen.tasks.base import FullTerm, Task, TaskTerm

@@ -32,6 +32,13 @@ class TaskTerm(NamedTuple):
 
     ``J`` (m, nv), ``drift`` = J̇ v (m,), ``vdot_des`` (m,) from eq. 11,
     ``error`` = err_p (target − current) (m,), ``error_dot`` = err_d (m,).
+
+    ``block`` names the variables the rows act on: ``"vdot"`` (the default, J over
+    v̇) or a force block of the QP (``"f/<contact>"``, ``"closure/<name>"``,
+    :mod:`lqpscen.constraints.base`), J then over that block's leading columns — a
+    task in the space of the force variables (:mod:`lqpscen.tasks.force`,
+    :mod:`lqpscen.tasks.cop`). Its cost is ``‖J f − vdot_des‖²`` (drift zero);
+    while the block is not in the QP (the contact inactive) the rows are void.
     """
 
     J: NDArray[np.float64]
@@ -39,16 +46,19 @@ class TaskTerm(NamedTuple):
     vdot_des: NDArray[np.float64]
     error: NDArray[np.float64]
     error_dot: NDArray[np.float64]
+    block: str = "vdot"
 
 
 class FullTerm(NamedTuple):
-    """A task's unmasked rows and its reference acceleration, before eq. 11."""
+    """A task's unmasked rows and its reference acceleration, before eq. 11
+    (``block``: the variables J acts on, as in :class:`TaskTerm`)."""
 
     J: NDArray[np.float64]
     drift: NDArray[np.float64]
     error: NDArray[np.float64]
     error_dot: NDArray[np.float64]
     acc_ref: NDArray[np.float64]
+    block: str = "vdot"
 
 
 def _gain(value: float, what: str, task: str) -> float:
@@ -168,8 +178,10 @@ class Task(ABC):
         vdot_des = f.acc_ref + self._kp * f.error + self.kd * f.error_dot
         rows = self._rows
         if rows is None:
-            return TaskTerm(f.J, f.drift, vdot_des, f.error, f.error_dot)
-        return TaskTerm(f.J[rows], f.drift[rows], vdot_des[rows], f.error[rows], f.error_dot[rows])
+            return TaskTerm(f.J, f.drift, vdot_des, f.error, f.error_dot, f.block)
+        return TaskTerm(
+            f.J[rows], f.drift[rows], vdot_des[rows], f.error[rows], f.error_dot[rows], f.block
+        )
 
 
 class FramePointTask(Task):

@@ -1,0 +1,283 @@
+"""The momentum, relative_frame, gaze, cop and force kinds: Jacobians and drifts against
+finite differences on random free-floating iCub configurations, eq. 11, the
+force-space rows against the wrenches and centres of pressure they stand for, and a
+force task steering the QP's force variables."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lqpscen.constraints import ContactSpec
+from lqpscen.model import Robot, State
+from lqpscen.qp import Controller, ControllerSettings
+from lqpscen.tasks import ComTask, Fixed, PostureTask, Task
+from lqpscen.tasks.cop import CopTask
+from lqpscen.tasks.force import ForceTask
+from lqpscen.tasks.frame_pose import PoseReference
+from lqpscen.tasks.gaze import GazeTask
+from lqpscen.tasks.momentum import MomentumTask, StackedReference
+from lqpscen.tasks.references import FixedRotation
+from lqpscen.tasks.relative_frame import RelativeFrameTask
+
+RS = Callable[[Robot, int], State]
+EPS = 1e-6
+SEEDS = [0, 1]
+
+
+def _builders(robot: Robot) -> dict[str, Callable[[], Task]]:
+    rot = pin.rpy.rpyToMatrix(0.3, -0.2, 0.1)
+    return {
+        "momentum": lambda: MomentumTask("m", robot, Fixed(np.zeros(6)), kp=0.0, kd=5.0),
+        "momentum_angular": lambda: MomentumTask(
+            "m", robot, Fixed(np.ones(6)), kp=1.0, mask=[0, 0, 0, 1, 1, 1]
+        ),
+        "relative_frame": lambda: RelativeFrameTask(
+            "rel",
+            robot,
+            PoseReference(Fixed([0.0, 0.3, 0.0]), FixedRotation(rot)),
+            frame="l_hand",
+            relative_to="r_hand",
+            kp=20.0,
+        ),
+        "relative_frame_masked": lambda: RelativeFrameTask(
+            "rel",
+            robot,
+            PoseReference(Fixed([0.1, 0.0, 0.2]), FixedRotation(rot)),
+            frame="head",
+            relative_to="l_sole",
+            kp=20.0,
+            mask=[1, 0, 1, 0, 1, 1],
+        ),
+        "gaze": lambda: GazeTask(
+            "g", robot, Fixed([1.5, 0.3, 0.9]), frame="head", axis=[1.0, 0.2, 0.0], kp=30.0
+        ),
+    }
+
+
+KINDS = [
+    "momentum",
+    "momentum_angular",
+    "relative_frame",
+    "relative_frame_masked",
+    "gaze",
+]
+
+
+def _tangent(task: Task, robot: Robot, s_plus: State, s_minus: State, eps: float) -> np.ndarray:
+    robot.update(s_plus)
+    x_plus = task.current(robot)
+    robot.update(s_minus)
+    x_minus = task.current(robot)
+    if x_plus.shape == (4, 4):
+        lin = x_plus[:3, 3] - x_minus[:3, 3]
+        ang = pin.log3(x_plus[:3, :3] @ x_minus[:3, :3].T)
+        return np.concatenate((lin, ang)) / (2 * eps)
+    return (x_plus - x_minus) / (2 * eps)
+
+
+def _rows(task: Task) -> np.ndarray:
+    return np.arange(task.full_dim) if task.mask is None else np.flatnonzero(task.mask)
+
+
+def _moved(robot: Robot, s: State, dq: np.ndarray, eps: float) -> State:
+    return State(pin.integrate(robot.model, s.q, dq * eps), s.v)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("kind", [k for k in KINDS if not k.startswith("momentum")])
+def test_jacobian_matches_finite_differences(
+    icub: Robot, random_state: RS, kind: str, seed: int
+) -> None:
+    task = _builders(icub)[kind]()
+    s = random_state(icub, seed)
+    dq = np.random.default_rng(seed + 11).normal(size=icub.nv)
+    icub.update(s)
+    term = task.evaluate(icub, 0.0)
+    assert term.J.shape == (task.dim, icub.nv)
+    fd = _tangent(task, icub, _moved(icub, s, dq, EPS), _moved(icub, s, dq, -EPS), EPS)
+    np.testing.assert_allclose(term.J @ dq, fd[_rows(task)], atol=1e-6)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("kind", KINDS)
+def test_drift_is_the_derivative_of_J_along_v(
+    icub: Robot, random_state: RS, kind: str, seed: int
+) -> None:
+    task = _builders(icub)[kind]()
+    s = random_state(icub, seed)
+    icub.update(s)
+    drift = task.evaluate(icub, 0.0).drift
+    icub.update(_moved(icub, s, s.v, EPS))
+    Jp = task.evaluate(icub, 0.0).J
+    icub.update(_moved(icub, s, s.v, -EPS))
+    Jm = task.evaluate(icub, 0.0).J
+    np.testing.assert_allclose(
+        drift, (Jp - Jm) @ s.v / (2 * EPS), atol=2e-5 * max(1.0, np.abs(drift).max())
+    )
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_eq_11_with_a_fixed_reference(icub: Robot, random_state: RS, kind: str) -> None:
+    """err_d = ẋref − ẋ = −J v (the reference at rest), v̇des = Kp err + Kd err_d; the
+    momentum, a velocity-level quantity, has err_d = href − h and err_p = 0."""
+    task = _builders(icub)[kind]()
+    s = random_state(icub, 5)
+    icub.update(s)
+    term = task.evaluate(icub, 0.0)
+    ref = task.reference.sample(0.0)
+    ref_v = ref.value if kind.startswith("momentum") else ref.velocity
+    np.testing.assert_allclose(term.error_dot, ref_v[_rows(task)] - term.J @ s.v, atol=1e-9)
+    np.testing.assert_allclose(
+        term.vdot_des, task.kp * term.error + task.kd * term.error_dot, atol=1e-9
+    )
+
+
+def test_momentum_is_the_centroidal_momentum(icub: Robot, random_state: RS) -> None:
+    """Linear rows = m J_com (m ċ); angular rows: Σ over bodies of Iᵢωᵢ + mᵢ (cᵢ − c) × vᵢ
+    about the CoM, computed body by body; the error is href − h."""
+    s = random_state(icub, 3)
+    icub.update(s)
+    ref = np.arange(6.0)
+    task = MomentumTask("m", icub, Fixed(ref), kp=0.0, kd=2.0)
+    term = task.evaluate(icub, 0.0)
+    m = icub.total_mass
+    np.testing.assert_allclose(term.J[:3], m * icub.com_jacobian(), atol=1e-9)
+    model, data = icub.model, icub.model.createData()
+    pin.forwardKinematics(model, data, s.q, s.v)
+    c = pin.centerOfMass(model, data, s.q)
+    L = np.zeros(3)
+    for i in range(1, model.njoints):
+        Y, M = model.inertias[i], data.oMi[i]
+        v_local = data.v[i]
+        h_local = Y * v_local  # spatial momentum in the joint frame
+        L += M.rotation @ h_local.angular + np.cross(M.translation - c, M.rotation @ h_local.linear)
+    h = task.current(icub)
+    np.testing.assert_allclose(h[3:], L, atol=1e-9)
+    np.testing.assert_allclose(term.error_dot, ref - h, atol=1e-9)
+    np.testing.assert_allclose(term.error, 0.0)
+
+
+def test_gaze_error_vanishes_when_the_axis_points_at_the_point(icub: Robot) -> None:
+    state = icub.standing_state({})
+    icub.update(state)
+    pose = icub.frame_pose("head")
+    axis = np.array([0.3, -0.2, 1.0])
+    target = pose.translation + 1.7 * pose.rotation @ (axis / np.linalg.norm(axis))
+    task = GazeTask("g", icub, Fixed(target), frame="head", axis=axis, kp=10.0)
+    np.testing.assert_allclose(task.evaluate(icub, 0.0).error, 0.0, atol=1e-12)
+    off = GazeTask("g", icub, Fixed(target + [0.0, 0.0, 0.5]), frame="head", axis=axis, kp=10.0)
+    assert np.linalg.norm(off.evaluate(icub, 0.0).error) > 0.1
+
+
+def _feet(robot: Robot) -> list[ContactSpec]:
+    out = []
+    for body in ("l_foot", "r_foot"):
+        cps = robot.contact_points(body)
+        out.append(ContactSpec(body, cps.frame, cps.points))
+    return out
+
+
+def test_cop_rows_are_the_moment_of_the_normal_forces(icub: Robot, random_state: RS) -> None:
+    """J f = (c(f) − c_ref) Σ fₙ with c(f) the CoP computed from the point forces, so
+    J f = 0 exactly when c_ref is the CoP."""
+    s = random_state(icub, 4)
+    icub.update(s)
+    foot = _feet(icub)[0]
+    rng = np.random.default_rng(0)
+    f = rng.normal(size=(foot.n_points, 3))
+    f[:, 2] = rng.uniform(10.0, 40.0, foot.n_points)
+    sole = icub.frame_pose("l_sole")
+    body = icub.frame_pose(foot.frame)
+    pts = (foot.points @ body.rotation.T + body.translation - sole.translation) @ sole.rotation
+    fn = f @ sole.rotation[:, 2]
+    cop = (pts[:, :2] * fn[:, None]).sum(axis=0) / fn.sum()
+    c_ref = np.array([0.01, -0.005, 0.0])
+    task = CopTask(
+        "c", icub, Fixed(c_ref), contact=foot.name, body_frame=foot.frame, points=foot.points,
+        frame="l_sole",
+    )  # fmt: skip
+    term = task.evaluate(icub, 0.0)
+    assert term.block == "f/l_foot" and term.J.shape == (2, 3 * foot.n_points)
+    np.testing.assert_allclose(term.J @ f.ravel(), (cop - c_ref[:2]) * fn.sum(), atol=1e-9)
+    task.set_reference(Fixed([*cop, 0.0]))
+    np.testing.assert_allclose(task.evaluate(icub, 0.0).J @ f.ravel(), 0.0, atol=1e-9)
+
+
+def test_force_rows_are_the_resultant_wrench(icub: Robot, random_state: RS) -> None:
+    s = random_state(icub, 6)
+    icub.update(s)
+    foot = _feet(icub)[1]
+    f = np.random.default_rng(1).normal(size=(foot.n_points, 3))
+    ref = StackedReference(Fixed([1.0, 2.0, 3.0]), Fixed([0.1, 0.2, 0.3]))
+    task = ForceTask("f", icub, ref, block="f/r_foot", frame=foot.frame, points=foot.points)
+    term = task.evaluate(icub, 0.0)
+    pose = icub.frame_pose(foot.frame)
+    world = foot.points @ pose.rotation.T + pose.translation
+    torque = np.cross(world - pose.translation, f).sum(axis=0)
+    np.testing.assert_allclose(term.J @ f.ravel(), [*f.sum(axis=0), *torque], atol=1e-12)
+    np.testing.assert_allclose(term.vdot_des, [1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
+
+
+def _standing(robot: Robot) -> tuple[State, list[ContactSpec], list]:
+    state = robot.standing_state({"l_knee": -0.5, "r_knee": -0.5, "l_hip_pitch": 0.25,
+                                   "r_hip_pitch": 0.25, "l_ankle_pitch": -0.25,
+                                   "r_ankle_pitch": -0.25})  # fmt: skip
+    robot.update(state)
+    contacts = _feet(robot)
+    com = ComTask("com", robot, Fixed(robot.com().copy()), kp=20.0)
+    posture = PostureTask("p", robot, Fixed(robot.joint_positions(state).copy()), kp=10.0)
+    return state, contacts, [(com.evaluate(robot, 0.0), 10.0), (posture.evaluate(robot, 0.0), 0.01)]
+
+
+@pytest.mark.parametrize("mode", ["weighted", "hierarchical"])
+def test_a_force_task_moves_the_load_between_the_feet(icub: Robot, mode: str) -> None:
+    """A force task on the left foot's force variables asks for 70 % of the weight there:
+    the QP puts it there (the other foot takes the rest), where the plain QP shares it
+    about equally; a CoP task on the same foot puts the CoP where asked."""
+    state, contacts, tasks = _standing(icub)
+    weight = icub.total_mass * 9.81
+    settings = ControllerSettings(mode=mode)  # type: ignore[arg-type]
+    plain = Controller(icub, contacts, settings=settings).solve(state, [tasks])
+    left = plain.contact_forces["l_foot"].sum(axis=0)[2]
+    assert abs(left / weight - 0.5) < 0.15
+    target = StackedReference(Fixed([0.0, 0.0, 0.7 * weight]), Fixed(np.zeros(3)))
+    lf = contacts[0]
+    force = ForceTask("f", icub, target, block="f/l_foot", frame=lf.frame, points=lf.points,
+                      mask=[0, 0, 1, 0, 0, 0])  # fmt: skip
+    cop_ref = np.array([0.02, 0.0, 0.0])
+    cop = CopTask("c", icub, Fixed(cop_ref), contact="l_foot", body_frame=lf.frame,
+                  points=lf.points, frame="l_sole")  # fmt: skip
+    ctrl = Controller(icub, contacts, settings=settings)
+    icub.update(state)
+    levels = [tasks + [(force.evaluate(icub, 0.0), 1.0), (cop.evaluate(icub, 0.0), 1.0)]]
+    if mode == "hierarchical":
+        levels = [[(force.evaluate(icub, 0.0), 1.0), (cop.evaluate(icub, 0.0), 1.0)], tasks]
+    sol = ctrl.solve(state, levels)
+    f_left = sol.contact_forces["l_foot"]
+    assert f_left.sum(axis=0)[2] == pytest.approx(0.7 * weight, rel=2e-3)
+    assert sol.contact_forces["r_foot"].sum(axis=0)[2] == pytest.approx(0.3 * weight, rel=2e-2)
+    sole = icub.frame_pose("l_sole")
+    pts = (sol.contact_points["l_foot"] - sole.translation) @ sole.rotation
+    fn = f_left @ sole.rotation[:, 2]
+    np.testing.assert_allclose((pts[:, :2] * fn[:, None]).sum(0) / fn.sum(), cop_ref[:2],
+                               atol=1e-3)  # fmt: skip
+    assert ctrl.eom_residual(sol) < 1e-6
+
+
+def test_a_force_task_on_an_inactive_contact_is_void(icub: Robot) -> None:
+    from lqpscen.constraints import ContactState
+
+    state, contacts, tasks = _standing(icub)
+    lf = contacts[0]
+    target = StackedReference(Fixed([0.0, 0.0, 100.0]), Fixed(np.zeros(3)))
+    force = ForceTask("f", icub, target, block="f/l_foot", frame=lf.frame, points=lf.points)
+    ctrl = Controller(icub, contacts)
+    sol = ctrl.solve(
+        state, [[*tasks, (force.evaluate(icub, 0.0), 1.0)]], {"l_foot": ContactState(False)}
+    )
+    assert np.all(sol.contact_forces["l_foot"] == 0.0)
+    assert sol.levels[0].status == "solved"
