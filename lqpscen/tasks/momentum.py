@@ -7,7 +7,7 @@ Language (``kind = "momentum"``)::
     angular = { target = [0.0, 0.0, 0.0] }   # kg·m²/s, world axes, about the CoM
     linear = { target = [0.0, 0.0, 0.0] }    # kg·m/s (optional)
     angular_axes = "xyz"                     # masks (world axes)
-    damping = 10                             # Kd (1/s): the gain of this task
+    stiffness = 10                           # Kp (1/s here): the gain of this task
 
 The centroidal momentum ``h = [p; L] = A_G(q) v`` (Orin and Goswami's centroidal
 momentum matrix, Pinocchio's ``computeCentroidalMap``) stacks the linear momentum
@@ -16,10 +16,13 @@ momentum matrix, Pinocchio's ``computeCentroidalMap``) stacks the linear momentu
 ``computeCentroidalMapTimeVariation``), so the task's rows are eq. 10 with
 ``J = A_G`` and drift ``Ȧ_G v``.
 
-Momentum is a velocity-level quantity: it has no position error, and eq. 11 reduces
-to ``ḣdes = ḣref + Kd (href − h)`` — ``err_p = 0``, ``err_d = href − h``. The
-damping Kd (1/s) is the task's gain (critical by default, ``2 √Kp`` from
-``stiffness``); ``ḣref`` is the reference's rate (a trajectory's feed-forward).
+Momentum is a velocity-level quantity (``h`` is the rate of no configuration
+function in general: ``A_G`` is not integrable), so eq. 11 has one term: the error
+is the momentum's, ``err_p = href − h``, ``err_d = 0``, and
+``ḣdes = ḣref + Kp (href − h)`` — here the stiffness Kp is in 1/s and ``damping`` is
+unused; ``ḣref`` is the reference's rate (a trajectory's feed-forward). The trace's
+task error is ``‖href − h‖`` (kg·m/s, kg·m²/s), recorded even at weight 0 — which
+shows the momentum of a run that does not regulate it.
 
 The momentum is that of every body of the controller's model — the robot and any
 free object it holds (a held box moves with the hands), about their common CoM:
@@ -54,7 +57,7 @@ if TYPE_CHECKING:
 
 class MomentumSpec(TaskSpec):
     """The centroidal momentum ``h = A_G v``: linear (kg·m/s) and/or angular about the
-    CoM (kg·m²/s), world axes; ``ḣdes = ḣref + Kd (href − h)``."""
+    CoM (kg·m²/s), world axes; ``ḣdes = ḣref + Kp (href − h)`` (Kp in 1/s)."""
 
     kind: Literal["momentum"] = Field(default="momentum", description="task kind")
     linear: PositionRef | None = Field(  # type: ignore[valid-type]
@@ -96,7 +99,7 @@ class MomentumTask(Task):
     """``h = A_G(q) v`` (6,) = [linear (kg·m/s); angular about the CoM (kg·m²/s)].
 
     The reference's ``value`` is ``href`` and its ``velocity`` is ``ḣref``:
-    ``err_p = 0``, ``err_d = href − h``, ``acc_ref = ḣref``. Mask: the rows
+    ``err_p = href − h``, ``err_d = 0``, ``acc_ref = ḣref``. Mask: the rows
     (lx, ly, lz, ax, ay, az). The centroidal terms are computed on the task's own
     Pinocchio data at the robot's last updated state, leaving the robot's untouched.
     """
@@ -134,7 +137,7 @@ class MomentumTask(Task):
         ref = self._sample(t)
         Ag, drift = self._centroidal(robot)
         h = Ag @ robot.v
-        return FullTerm(Ag.copy(), drift, self._zero, ref.value - h, ref.velocity)
+        return FullTerm(Ag.copy(), drift, ref.value - h, self._zero, ref.velocity)
 
 
 def _check(spec: MomentumSpec, key: Key, checks: Checks) -> None:

@@ -123,14 +123,19 @@ def test_drift_is_the_derivative_of_J_along_v(
 @pytest.mark.parametrize("kind", KINDS)
 def test_eq_11_with_a_fixed_reference(icub: Robot, random_state: RS, kind: str) -> None:
     """err_d = ẋref − ẋ = −J v (the reference at rest), v̇des = Kp err + Kd err_d; the
-    momentum, a velocity-level quantity, has err_d = href − h and err_p = 0."""
+    momentum, a velocity-level quantity, has err_p = href − h and err_d = 0."""
     task = _builders(icub)[kind]()
     s = random_state(icub, 5)
     icub.update(s)
     term = task.evaluate(icub, 0.0)
     ref = task.reference.sample(0.0)
-    ref_v = ref.value if kind.startswith("momentum") else ref.velocity
-    np.testing.assert_allclose(term.error_dot, ref_v[_rows(task)] - term.J @ s.v, atol=1e-9)
+    if kind.startswith("momentum"):
+        np.testing.assert_allclose(term.error, ref.value[_rows(task)] - term.J @ s.v, atol=1e-9)
+        np.testing.assert_allclose(term.error_dot, 0.0)
+    else:
+        np.testing.assert_allclose(
+            term.error_dot, ref.velocity[_rows(task)] - term.J @ s.v, atol=1e-9
+        )
     np.testing.assert_allclose(
         term.vdot_des, task.kp * term.error + task.kd * term.error_dot, atol=1e-9
     )
@@ -142,7 +147,7 @@ def test_momentum_is_the_centroidal_momentum(icub: Robot, random_state: RS) -> N
     s = random_state(icub, 3)
     icub.update(s)
     ref = np.arange(6.0)
-    task = MomentumTask("m", icub, Fixed(ref), kp=0.0, kd=2.0)
+    task = MomentumTask("m", icub, Fixed(ref), kp=3.0)
     term = task.evaluate(icub, 0.0)
     m = icub.total_mass
     np.testing.assert_allclose(term.J[:3], m * icub.com_jacobian(), atol=1e-9)
@@ -157,8 +162,8 @@ def test_momentum_is_the_centroidal_momentum(icub: Robot, random_state: RS) -> N
         L += M.rotation @ h_local.angular + np.cross(M.translation - c, M.rotation @ h_local.linear)
     h = task.current(icub)
     np.testing.assert_allclose(h[3:], L, atol=1e-9)
-    np.testing.assert_allclose(term.error_dot, ref - h, atol=1e-9)
-    np.testing.assert_allclose(term.error, 0.0)
+    np.testing.assert_allclose(term.error, ref - h, atol=1e-9)
+    np.testing.assert_allclose(term.vdot_des, task.kp * (ref - h), atol=1e-9)
 
 
 def test_gaze_error_vanishes_when_the_axis_points_at_the_point(icub: Robot) -> None:
@@ -281,3 +286,53 @@ def test_a_force_task_on_an_inactive_contact_is_void(icub: Robot) -> None:
     )
     assert np.all(sol.contact_forces["l_foot"] == 0.0)
     assert sol.levels[0].status == "solved"
+
+
+RETARGETS = [
+    ("momentum", {"angular": {"target": [0.0, 0.0, 0.0]}}, "angular", [0.0, 0.0, 2.0], 3),
+    (
+        "relative_frame",
+        {"frame": "l_hand", "relative_to": "r_hand", "position": {"target": "initial"}},
+        "position",
+        [0.0, 0.25, 0.0],
+        0,
+    ),
+    ("gaze", {"frame": "head", "point": {"target": [2.0, 0.0, 1.0]}}, "point", [2, 1, 0.5], 0),
+    ("cop", {"contact": "left_foot", "frame": "l_sole"}, "position", [0.01, 0.0, 0.0], 0),
+    ("force", {"contact": "left_foot", "force": {"target": [0, 0, 50]}}, "force", [0, 0, 90], 0),
+]
+
+
+@pytest.mark.parametrize(("kind_name", "data", "field", "goal", "at"), RETARGETS)
+def test_events_retarget_the_new_kinds(
+    icub: Robot, kind_name: str, data: dict, field: str, goal: list, at: int
+) -> None:
+    """Through the registry: the spec builds, and a set_target trajectory ends at its goal."""
+    from pydantic import TypeAdapter
+
+    from lqpscen.spec import models as sm
+    from lqpscen.spec.kinds import task_kind
+    from lqpscen.tasks import BuildContext
+
+    state, _, _ = _standing(icub)
+    icub.update(state)
+    cps = icub.contact_points("l_foot")
+
+    def point(name: str) -> tuple[np.ndarray, np.ndarray]:
+        return icub.frame_pose(name).translation.copy(), np.zeros(3)
+
+    def rotation(name: str) -> tuple[np.ndarray, np.ndarray]:
+        return icub.frame_pose(name).rotation.copy(), np.zeros(3)
+
+    ctx = BuildContext(icub, state, 0.002, point, rotation, {"left_foot": cps})
+    kind = task_kind(kind_name)
+    task = kind.build("t", kind.spec.model_validate({"kind": kind_name, **data}), ctx)
+    change = {"target": goal, "duration": 1.0}
+    refs = {field: TypeAdapter(sm.REFERENCE_UNIONS[kind.targets[field]]).validate_python(change)}
+    assert kind.retarget is not None
+    kind.retarget(task, refs, ctx, 2.0)
+    end = np.asarray(task.reference.sample(3.5).value)
+    if end.shape == (4, 4):
+        end = end[:3, 3]
+    np.testing.assert_allclose(end[at : at + 3], goal, atol=1e-12)
+    task.evaluate(icub, 2.5)  # evaluates mid-way without error

@@ -1,0 +1,89 @@
+"""The scenarios of the whole-body kinds against DART, shortened: look (gaze), bimanual
+(relative_frame and force on grasps), balance_momentum (momentum), lean_on_table (a
+hand contact carrying load, the CoM support constraint)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lqpscen.cli import main
+from lqpscen.trace.reader import Trace
+
+from .conftest import SCENARIOS  # type: ignore[import-not-found]
+
+
+def _run(path: Path, out: Path, duration: float) -> Trace:
+    args = ["run", str(path), "--out", str(out), "--quiet", "--no-recording", "--no-plots"]
+    assert main([*args, "--duration", str(duration)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok", summary.get("failure")
+    return Trace.load(out)
+
+
+def _xyz(trace: Trace, prefix: str) -> np.ndarray:
+    return np.stack([trace.array(f"{prefix}/{a}") for a in "xyz"], axis=1)
+
+
+def test_look_follows_the_falling_ball(tmp_path: Path) -> None:
+    """The ball falls 1.2 m (its direction from the head sweeps > 1 rad); once the head
+    has turned to it (0.3 s), the gaze error stays below 0.15 (≈ 8.6°) while it falls
+    and ends below 0.06 (it has landed)."""
+    trace = _run(SCENARIOS / "look.toml", tmp_path, 0.65)
+    t, err = trace.time, trace.array("task/look/error")
+    head, ball = _xyz(trace, "frame/head"), _xyz(trace, "object/ball")
+    d = ball - head
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    assert float(np.arccos(np.clip(d[0] @ d[-1], -1, 1))) > 1.0
+    assert err[0] > 0.4  # it starts looking elsewhere
+    assert err[t >= 0.3].max() < 0.15
+    assert err[-1] < 0.06
+
+
+def test_bimanual_carries_and_squeezes_the_box(tmp_path: Path) -> None:
+    """The right hand, driven only by the relative_frame task, reaches its handle (the
+    grasp's distance condition); the hands stay 0.25 m apart; once held, the squeeze
+    tasks set the closures' internal force (±15 N along y) while their vertical forces
+    carry the 3 kg box, which rises."""
+    trace = _run(SCENARIOS / "bimanual.toml", tmp_path, 1.2)
+    grasps = [e["time"] for e in trace.events if any("grasp " in a for a in e["actions"])]
+    assert grasps and grasps[0] < 1.0
+    t = trace.time
+    held = t > grasps[0] + 0.05
+    gap = np.linalg.norm(_xyz(trace, "frame/l_hand") - _xyz(trace, "frame/r_hand"), axis=1)
+    np.testing.assert_allclose(gap[t > 0.8], 0.25, atol=3e-3)
+    left = _xyz(trace, "closure/l_hand-box.left_handle")
+    right = _xyz(trace, "closure/r_hand-box.right_handle")
+    np.testing.assert_allclose(left[held, 1], 15.0, atol=0.5)
+    np.testing.assert_allclose(right[held, 1], -15.0, atol=0.5)
+    np.testing.assert_allclose(-(left[held, 2] + right[held, 2]), 3.0 * 9.81, rtol=0.1)
+    z = trace.array("object/box/z")
+    assert z[-1] - z[0] > 0.005
+
+
+def test_momentum_regulation_calms_a_fast_arm_swing(tmp_path: Path) -> None:
+    """The same arm swing with the angular-momentum task at its weight and at 0 (where
+    it only records L): regulated, the peak |L| is under a fifth and the ZMP strays
+    under half as far from the CoM's projection; both swing the arms alike."""
+    text = (SCENARIOS / "balance_momentum.toml").read_text()
+    off = tmp_path / "off.toml"
+    on_text = text.split("[tasks.angular_momentum]")
+    off.write_text(on_text[0] + "[tasks.angular_momentum]" + on_text[1].replace(
+        "weight = 0.5", "weight = 0.0"
+    ))  # fmt: skip
+    on = _run(SCENARIOS / "balance_momentum.toml", tmp_path / "on", 0.4)
+    free = _run(off, tmp_path / "off", 0.4)
+    peak = {}
+    for name, tr in (("on", on), ("off", free)):
+        peak[name] = (
+            tr.array("task/angular_momentum/error").max(),
+            np.nanmax(np.abs(tr.array("zmp/x") - tr.array("com/x"))),
+            tr.array("q/l_shoulder_pitch").min(),
+        )
+    assert peak["off"][0] > 0.5  # kg·m²/s: the swing makes momentum
+    assert peak["on"][0] < 0.2 * peak["off"][0]
+    assert peak["on"][1] < 0.5 * peak["off"][1]
+    assert peak["on"][2] == pytest.approx(peak["off"][2], abs=0.05)
