@@ -94,7 +94,11 @@ def snapshot(program: Program, t: float) -> Snapshot:
         fired += program.fire_events(te)
     fired += program.fire_events(t)
     controller = Controller(
-        robot, program.contact_specs, program.closure_specs, settings=program.settings
+        robot,
+        program.contact_specs,
+        program.closure_specs,
+        settings=program.settings,
+        terms=program.constraint_terms,
     )
     command = program.command(t, tuple(fired))
 

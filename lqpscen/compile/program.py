@@ -21,6 +21,7 @@ behaviour (:class:`lqpscen.tasks.Behaviour`) — the compiler knows none in part
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,14 +32,16 @@ from lqpscen.compile.points import WorldPoints
 from lqpscen.compile.schedule import ScalarSchedule
 from lqpscen.compile.setup import contact_point_set, initial_state
 from lqpscen.compile.slots import ClosureSlot, ContactSlot, TaskSlot, closure_name
+from lqpscen.constraints.base import ConstraintTerm
 from lqpscen.constraints.closure import ClosureSpec, ClosureState
 from lqpscen.constraints.contacts import ContactSpec
+from lqpscen.constraints.context import ConstraintContext
 from lqpscen.errors import CompileError
 from lqpscen.model import ContactPointSet, Robot, State
 from lqpscen.qp.controller import ControllerSettings
 from lqpscen.solve import SolverSettings
 from lqpscen.spec import models as sm
-from lqpscen.spec.kinds import task_kind
+from lqpscen.spec.kinds import constraint_kind, task_kind
 from lqpscen.tasks import Behaviour, BuildContext, ContactCommand, Observation, Task, TaskTerm
 
 FloatArray = NDArray[np.float64]
@@ -134,6 +137,18 @@ class Program:
             if self.tasks[behaviour.name].active:
                 behaviour.start(0.0)
         self.events = Events.of(scenario)
+        constraint_ctx = ConstraintContext(
+            robot=robot,
+            contacts={n: c.spec for n, c in self.contacts.items()},
+            dt=self.settings.dt,
+            horizon=self.settings.horizon,
+            scenario=scenario,
+        )
+        #: the terms of the scenario's [constraints] table, for every QP
+        self.constraint_terms: tuple[ConstraintTerm[Any], ...] = tuple(
+            constraint_kind(c.kind).build(name, c, constraint_ctx)
+            for name, c in scenario.constraints.items()
+        )
         #: the grasps of the events, one loop closure each (inactive until grasped)
         self.closures: dict[str, ClosureSlot] = {}
         for e in scenario.events:

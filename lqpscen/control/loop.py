@@ -82,7 +82,11 @@ class ControlLoop:
         self.sim = simulator
         self.options = options if options is not None else RunOptions()
         self.controller = Controller(
-            self.robot, program.contact_specs, program.closure_specs, settings=program.settings
+            self.robot,
+            program.contact_specs,
+            program.closure_specs,
+            settings=program.settings,
+            terms=program.constraint_terms,
         )
         schema = trace_schema(program)
         self.writer = writer_factory(list(schema.columns))

@@ -1,5 +1,6 @@
-"""The registry of task kinds: the one list that the language, the semantic checker,
-the compiler, ``lqpscen schema`` and the language docs read.
+"""The registry of task kinds (and of constraint kinds, :class:`ConstraintKind`, the
+same way): the one list that the language, the semantic checker, the compiler,
+``lqpscen schema`` and the language docs read.
 
 A kind is one module (``lqpscen/tasks/com.py`` is the simplest) holding everything
 about it and registering it when imported::
@@ -49,7 +50,7 @@ if TYPE_CHECKING:
     from lqpscen.spec.source import Key
 
 #: Packages whose import registers the built-in kinds.
-BUILTIN_KIND_PACKAGES: tuple[str, ...] = ("lqpscen.tasks", "lqpscen.walk")
+BUILTIN_KIND_PACKAGES: tuple[str, ...] = ("lqpscen.tasks", "lqpscen.walk", "lqpscen.constraints")
 #: Entry-point group through which other packages add kinds.
 ENTRY_POINT_GROUP = "lqpscen.kinds"
 #: Value kinds a retargetable field may have: the reference forms of the language
@@ -135,7 +136,37 @@ class TaskKind:
         return out
 
 
+@dataclass(frozen=True)
+class ConstraintKind:
+    """One kind of constraint the scenario's ``[constraints.<name>]`` table may add to
+    every QP (``kind = "<name>"``), beside the physical ones of the robot, contacts and
+    grasps: ``spec`` its pydantic model (derived from
+    :class:`lqpscen.spec.models.ConstraintSpec`), ``build(name, spec, ctx)`` the
+    :class:`lqpscen.constraints.ConstraintTerm` from a validated spec and the compile
+    context (:class:`lqpscen.constraints.ConstraintContext`), ``check(spec, key,
+    checks)`` its semantic checks."""
+
+    name: str
+    spec: type[Any]
+    build: Callable[[str, Any, Any], Any]
+    check: Callable[[Any, Key, Checks], None] | None = None
+
+    def __post_init__(self) -> None:
+        literal = self.spec.model_fields.get("kind")
+        if literal is None or literal.default != self.name:
+            raise LqpscenError(
+                f"constraint kind '{self.name}': its spec {self.spec.__name__} needs "
+                f"kind: Literal['{self.name}'] = '{self.name}'"
+            )
+
+    @property
+    def summary(self) -> str:
+        """The first line of the spec's docstring."""
+        return (self.spec.__doc__ or "").strip().splitlines()[0] if self.spec.__doc__ else ""
+
+
 _KINDS: dict[str, TaskKind] = {}
+_CONSTRAINTS: dict[str, ConstraintKind] = {}
 _lock = threading.RLock()
 _loaded = False
 _language_ready = False
@@ -154,6 +185,54 @@ def register_task_kind(kind: TaskKind) -> TaskKind:
         _KINDS[kind.name] = kind
         _language_ready = False  # a kind added late: the next load rebuilds the union
     return kind
+
+
+def register_constraint_kind(kind: ConstraintKind) -> ConstraintKind:
+    """Add a constraint ``kind`` to the registry (once per name); returns it."""
+    global _language_ready
+    with _lock:
+        old = _CONSTRAINTS.get(kind.name)
+        if old is not None and old is not kind:
+            raise LqpscenError(
+                f"constraint kind '{kind.name}' is registered twice "
+                f"({old.spec.__module__} and {kind.spec.__module__})"
+            )
+        _CONSTRAINTS[kind.name] = kind
+        _language_ready = False
+    return kind
+
+
+def constraint_kinds() -> Mapping[str, ConstraintKind]:
+    """Every registered constraint kind by name, in alphabetical order."""
+    _load()
+    return {name: _CONSTRAINTS[name] for name in sorted(_CONSTRAINTS)}
+
+
+def constraint_kind(name: str) -> ConstraintKind:
+    """The constraint kind called ``name``; an unknown one is a :class:`CompileError`."""
+    kinds = constraint_kinds()
+    if name not in kinds:
+        raise CompileError(
+            f"{unknown_name('constraint kind', name, kinds)}; valid: {', '.join(kinds) or 'none'}"
+        )
+    return kinds[name]
+
+
+def constraint_tag(value: Any) -> str | None:
+    """The discriminator of the constraint union: ``kind=<name>`` for a registered kind."""
+    kind = value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
+    return f"kind={kind}" if isinstance(kind, str) and kind in _CONSTRAINTS else None
+
+
+def constraint_union() -> Any:
+    """The discriminated union of every registered constraint kind's spec."""
+    kinds = constraint_kinds()
+    if not kinds:  # pragma: no cover - the built-in kinds always exist
+        from lqpscen.spec.models import ConstraintSpec
+
+        return ConstraintSpec
+    members = tuple(Annotated[k.spec, Tag(f"kind={k.name}")] for k in kinds.values())
+    return Annotated[Union[members], Discriminator(constraint_tag)]  # type: ignore[valid-type]  # noqa: UP007
 
 
 def _load() -> None:
@@ -215,12 +294,21 @@ def ensure_language() -> None:
             names = Literal[tuple(robot_models())]  # type: ignore[valid-type]
             models.RobotSpec.model_rebuild(force=True, _types_namespace={"RobotModelName": names})
         union = task_union()
-        models.Scenario.model_rebuild(force=True, _types_namespace={"TaskSpecUnion": union})
+        models.Scenario.model_rebuild(
+            force=True,
+            _types_namespace={"TaskSpecUnion": union, "ConstraintSpecUnion": constraint_union()},
+        )
         _language_ready = True
 
 
 __all__ = [
     "BUILTIN_KIND_PACKAGES",
+    "ConstraintKind",
+    "constraint_kind",
+    "constraint_kinds",
+    "constraint_tag",
+    "constraint_union",
+    "register_constraint_kind",
     "ENTRY_POINT_GROUP",
     "VALUE_KINDS",
     "Checks",

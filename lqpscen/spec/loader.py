@@ -198,8 +198,12 @@ def _message(err: Any, path: Key, root: Any = None, prefix: Key = ()) -> tuple[s
         return f"{where}: unknown value {shown}{hint}; valid: {', '.join(valid)}", False
     if typ in ("union_tag_not_found", "union_tag_invalid"):
         fn = _discriminator_of(_type_at(loc, root))
-        if fn is kinds_registry.task_tag:
-            names = list(kinds_registry.task_kinds())
+        if fn is kinds_registry.task_tag or fn is kinds_registry.constraint_tag:
+            what = "task" if fn is kinds_registry.task_tag else "constraint"
+            registered = (
+                kinds_registry.task_kinds() if what == "task" else kinds_registry.constraint_kinds()
+            )
+            names = list(registered)
             kinds = ", ".join(names)
             if not isinstance(inp, dict):
                 return f"{where}: expected a table, got {describe(inp)}", False
@@ -209,7 +213,7 @@ def _message(err: Any, path: Key, root: Any = None, prefix: Key = ()) -> tuple[s
             if not isinstance(kind, str):
                 return f"{where}.kind: expected a string, got {describe(kind)}", (*path, "kind")
             hint = did_you_mean(kind, names)
-            msg = f"{where}.kind: unknown task kind '{kind}'{hint}; valid: {kinds}"
+            msg = f"{where}.kind: unknown {what} kind '{kind}'{hint}; valid: {kinds}"
             return msg, (*path, "kind")
         if fn is models._cond_tag:
             if not isinstance(inp, dict):

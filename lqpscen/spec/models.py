@@ -618,6 +618,14 @@ class TaskSpec(SpecModel):
     active: bool = Field(default=True, description="active at t = 0")
 
 
+class ConstraintSpec(SpecModel):
+    """Common to every constraint kind of the ``[constraints]`` table: it holds in every
+    QP (every level) while the run lasts. Each kind derives its model from this class
+    in its own module (:class:`lqpscen.spec.kinds.ConstraintKind`)."""
+
+    kind: str = Field(description="constraint kind")
+
+
 # --------------------------------------------------------------------------- conditions
 
 
@@ -831,6 +839,10 @@ class Scenario(SpecModel):
     # the union of the registered kinds' specs, completed by lqpscen.spec.kinds.ensure_language
     tasks: dict[Name, TaskSpecUnion] = Field(  # type: ignore[name-defined]  # noqa: F821
         default_factory=dict, description="tasks by name"
+    )
+    # the union of the registered constraint kinds, completed like the tasks'
+    constraints: dict[Name, ConstraintSpecUnion] = Field(  # type: ignore[name-defined]  # noqa: F821
+        default_factory=dict, description="extra constraints of every QP by name"
     )
     events: list[Event] = Field(default_factory=list, description="events, in any order")
 

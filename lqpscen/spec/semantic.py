@@ -25,7 +25,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from lqpscen.errors import Diagnostic, SpecError, did_you_mean, unknown_listed, unknown_name
 from lqpscen.spec import models as m
-from lqpscen.spec.kinds import task_kind
+from lqpscen.spec.kinds import constraint_kind, task_kind
 from lqpscen.spec.limits import MAX_STEPS_ENV, MIN_SIMULATION_DT_ENV, Limits
 from lqpscen.spec.loader import _message, _raw_path, dotted
 from lqpscen.spec.robot_names import RobotNames
@@ -149,6 +149,7 @@ class _Checker:
         self.check_world()
         self.check_contacts()
         self.check_tasks()
+        self.check_constraints()
         self.check_events()
         return self.found
 
@@ -320,6 +321,12 @@ class _Checker:
                 self.check_ref(
                     (*key, field), getattr(t, field), value_kind, getattr(t, "joints", None)
                 )
+
+    def check_constraints(self) -> None:
+        for name, c in self.s.constraints.items():
+            kind = constraint_kind(c.kind)
+            if kind.check is not None:
+                kind.check(c, ("constraints", name), self)
 
     def check_ref(
         self, key: Key, ref: Any, kind: str, posture_joints: list[str] | None = None

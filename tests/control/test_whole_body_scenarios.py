@@ -87,3 +87,30 @@ def test_momentum_regulation_calms_a_fast_arm_swing(tmp_path: Path) -> None:
     assert peak["on"][0] < 0.2 * peak["off"][0]
     assert peak["on"][1] < 0.5 * peak["off"][1]
     assert peak["on"][2] == pytest.approx(peak["off"][2], abs=0.05)
+
+
+def test_leaning_on_the_table_reaches_farther(tmp_path: Path) -> None:
+    """The right hand's contact carries ≥ 30 N (the force task asks 40 N) and the left
+    hand gets farther forward than in the same scenario with the right hand held above
+    the table (no hand contact): the support polygon reaches to the fingertips, so the
+    CoM goes past the toes, which com_support forbids with the feet alone."""
+    path = SCENARIOS / "lean_on_table.toml"
+    text = path.read_text()
+    event = text[
+        text.index('[[events]]\nname = "hand_down"') : text.index('[[events]]\nname = "reach"')
+    ]
+    no_support = tmp_path / "no_support.toml"
+    no_support.write_text(
+        text.replace(event, "").replace("[0.288, -0.17, 0.522]", "[0.288, -0.17, 0.58]")
+    )
+    lean = _run(path, tmp_path / "lean", 2.3)
+    free = _run(no_support, tmp_path / "free", 2.3)
+    t = lean.time
+    made = t > 1.3  # the contact is made at 0.9 s over 0.3 s
+    assert lean.array("qp_force/right_hand/z")[made].min() >= 30.0
+    # DART reports the table's force too; its contact flickers to 0 at isolated steps
+    assert np.percentile(lean.array("sim_force/right_hand/z")[made], 5) >= 30.0
+    np.testing.assert_array_equal(free.array("contact/right_hand/active"), 0)
+    reach, reach_free = lean.array("frame/l_hand/x")[-1], free.array("frame/l_hand/x")[-1]
+    assert reach > reach_free + 0.04
+    assert lean.array("com/x").max() > free.array("com/x").max() + 0.03
