@@ -755,6 +755,13 @@ class Robot:
         self._contact_sets[body] = cps
         return cps
 
+    def collision_shapes(self, body: str) -> list[CollisionShape]:
+        """The URDF's ``<collision>`` shapes of ``body`` (empty if it has none); mesh
+        URIs resolve with ``self.packages.resolve(uri, self.urdf_path)``."""
+        if body not in self.body_names:
+            raise ModelError(unknown_listed("body", body, self.body_names))
+        return list(self._shapes.get(body, []))
+
     def contact_point_set(
         self,
         body: str,

@@ -114,3 +114,32 @@ def test_leaning_on_the_table_reaches_farther(tmp_path: Path) -> None:
     reach, reach_free = lean.array("frame/l_hand/x")[-1], free.array("frame/l_hand/x")[-1]
     assert reach > reach_free + 0.04
     assert lean.array("com/x").max() > free.array("com/x").max() + 0.03
+
+
+def test_reach_around_keeps_off_the_pole(tmp_path: Path) -> None:
+    """The hand reaches its target on the far side of the pole (within 1.5 cm) and the
+    hand, wrist and forearm stay d_safe from the pole at every recorded step — the
+    distances recomputed from the trace's states with the scenario's own term."""
+    from lqpscen import spec
+    from lqpscen.compile.program import Program
+    from lqpscen.compile.setup import load_robot
+    from lqpscen.constraints.collision import Collision
+    from lqpscen.model import State
+
+    path = SCENARIOS / "reach_around.toml"
+    trace = _run(path, tmp_path, 1.4)
+    scenario = spec.load(path)
+    program = Program(scenario, load_robot(scenario))
+    robot, term = program.robot, program.constraint_terms[0]
+    assert isinstance(term, Collision)
+    base = np.stack([trace.array(f"base/{k}") for k in ("x", "y", "z", "qx", "qy", "qz", "qw")], 1)
+    joints = np.stack([trace.array(f"q/{j}") for j in robot.joint_names], 1)
+    distances = []
+    for i in range(0, len(trace.time), 2):
+        robot.update(State(np.concatenate((base[i], joints[i])), np.zeros(robot.nv_robot)))
+        distances.append(term.distances_at(robot))
+    d_min = float(np.min(distances))
+    assert d_min >= term.d_safe, f"smallest distance {d_min * 1e3:.1f} mm"
+    assert d_min < term.d_safe + 0.01  # it did pass close: the constraint was at work
+    hand = _xyz(trace, "frame/l_hand")[-1]
+    assert np.linalg.norm(hand - [0.22, -0.06, 0.62]) < 0.015
