@@ -18,6 +18,12 @@ Times are wall clock; ``p10`` is given beside ``median``/``p95`` because on a
 shared machine the low percentile is the figure without preemption.
 
     uv run python tools/bench_step.py [--steps 500] [--cvxopt-sample 40] [--backend dense]
+    uv run python tools/bench_step.py --kinds momentum,relative_frame,gaze,cop,force,com_support,collision
+
+``--kinds``: the weighted case alone, once as it is and once with each listed kind
+added (a task at a small weight, or a constraint term), and the extra cost of each per
+step (ms, medians); ``collision`` is 10 body pairs of the URDF's geometry (meshes as
+convex hulls), ``com_support`` the support polygon of the two feet.
 
 Prints one JSON document on stdout. Not a test: figures depend on the machine.
 """
@@ -134,9 +140,68 @@ def sample_indices(total: int, sample: int) -> set[int]:
     return set(np.linspace(0, total - 1, min(sample, total)).round().astype(int).tolist())
 
 
-def run(mode: str, steps: int, dt: float, backend: str, sample: int) -> dict[str, Any]:
+#: the 10 body pairs of ``--kinds collision``
+COLLISION_PAIRS = (
+    ("l_hand", "r_hand"), ("l_hand", "chest"), ("r_hand", "chest"), ("l_hand", "head"),
+    ("r_hand", "head"), ("l_forearm", "l_upper_leg"), ("r_forearm", "r_upper_leg"),
+    ("l_hand", "l_upper_leg"), ("r_hand", "r_upper_leg"), ("l_forearm", "r_forearm"),
+)  # fmt: skip
+
+
+def extra_kind(kind: str, robot: Robot, scene: Scene) -> tuple[Any, float, list[Any]]:
+    """The task (with its weight) or the constraint terms ``--kinds`` adds for ``kind``."""
+    from lqpscen.constraints.collision import Collision, robot_body
+    from lqpscen.constraints.com_support import ComSupport
+    from lqpscen.tasks.cop import CopTask
+    from lqpscen.tasks.force import ForceTask
+    from lqpscen.tasks.frame_pose import PoseReference
+    from lqpscen.tasks.gaze import GazeTask
+    from lqpscen.tasks.momentum import MomentumTask, StackedReference
+    from lqpscen.tasks.relative_frame import RelativeFrameTask
+
+    lf = scene.contacts[0]
+    if kind == "none":
+        return None, 0.0, []
+    if kind == "momentum":
+        return (
+            MomentumTask("m", robot, Fixed(np.zeros(6)), kp=10.0, mask=[0, 0, 0, 1, 1, 1]),
+            0.1,
+            [],
+        )
+    if kind == "relative_frame":
+        rel = robot.frame_pose("l_hand").actInv(robot.frame_pose("r_hand"))
+        ref = PoseReference(Fixed(rel.translation.copy()), FixedRotation(rel.rotation.copy()))
+        task = RelativeFrameTask("rel", robot, ref, frame="r_hand", relative_to="l_hand", kp=30.0)
+        return task, 0.5, []
+    if kind == "gaze":
+        target = robot.frame_pose("head").translation + [1.0, 0.2, -0.3]
+        return GazeTask("g", robot, Fixed(target), frame="head", axis=[0, 0, 1], kp=30.0), 0.5, []
+    if kind == "cop":
+        cop = CopTask("cop", robot, Fixed(np.zeros(3)), contact=lf.name, body_frame=lf.frame,
+                      points=lf.points, frame="l_sole")  # fmt: skip
+        return cop, 1e-3, []
+    if kind == "force":
+        weight = robot.total_mass * 9.81 / 2
+        ref = StackedReference(Fixed([0.0, 0.0, weight]), Fixed(np.zeros(3)))
+        force = ForceTask("f", robot, ref, block=f"f/{lf.name}", frame=lf.frame, points=lf.points,
+                          mask=[0, 0, 1, 0, 0, 0])  # fmt: skip
+        return force, 1e-3, []
+    if kind == "com_support":
+        return None, 0.0, [ComSupport("support", scene.contacts, margin=0.02, horizon=0.15)]
+    if kind == "collision":
+        bodies = {n: robot_body(robot, n, None) for pair in COLLISION_PAIRS for n in pair}
+        pairs = [(bodies[a], bodies[b]) for a, b in COLLISION_PAIRS]
+        term = Collision("avoid", pairs, d_safe=0.01, d_influence=0.1, speed=0.3, reaction=0.02)
+        return None, 0.0, [term]
+    raise SystemExit(f"unknown kind {kind!r}")
+
+
+def run(
+    mode: str, steps: int, dt: float, backend: str, sample: int, extra: str = "none"
+) -> dict[str, Any]:
     robot = Robot.icub()
     scene = Scene(robot)
+    extra_task, extra_weight, extra_terms = extra_kind(extra, robot, scene)
     # every setting the figures depend on, explicit: they must not move with the defaults
     settings = ControllerSettings(
         mode=mode,  # type: ignore[arg-type]
@@ -150,7 +215,7 @@ def run(mode: str, steps: int, dt: float, backend: str, sample: int) -> dict[str
         acceleration_regularisation=1e-6,
         solver=SolverSettings(backend=backend),  # type: ignore[arg-type]
     )
-    ctrl = Controller(robot, scene.contacts, settings=settings)
+    ctrl = Controller(robot, scene.contacts, settings=settings, terms=extra_terms)
     state: State = scene.state
     parts: dict[str, list[float]] = {
         k: [] for k in ("step", "update", "tasks", "assemble", "solve")
@@ -177,6 +242,8 @@ def run(mode: str, steps: int, dt: float, backend: str, sample: int) -> dict[str
         posture = scene.posture.evaluate(robot, t)
         if mode == "weighted":
             levels = [[(com, 10.0), (chest, 1.0), (hand, 1.0), (posture, 0.01)]]
+            if extra_task is not None:
+                levels[0].append((extra_task.evaluate(robot, t), extra_weight))
         else:
             levels = [[(com, 1.0)], [(chest, 1.0), (hand, 1.0)], [(posture, 1.0)]]
         t2 = time.perf_counter()
@@ -219,6 +286,7 @@ def run(mode: str, steps: int, dt: float, backend: str, sample: int) -> dict[str
         ),
         "foot_speed_max": max(foot_drift),
         "_kept": kept,
+        "_extra": (robot, state, extra_terms),
     }
 
 
@@ -278,7 +346,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dt", type=float, default=0.001)
     parser.add_argument("--cvxopt-sample", type=int, default=40)
     parser.add_argument("--backend", choices=("dense", "sparse"), default="dense")
+    parser.add_argument("--kinds", default="", help="comma list: see the module docstring")
     args = parser.parse_args(argv)
+    if args.kinds:
+        return per_kind(args.kinds.split(","), args.steps, args.dt, args.backend)
     out: dict[str, Any] = {
         "machine": {
             "python": sys.version.split()[0],
@@ -296,6 +367,57 @@ def main(argv: list[str] | None = None) -> int:
     out["cvxopt_speedup"] = {k: out[k]["cvxopt_speedup"] for k in ("weighted", "cascade")}
     print(json.dumps(out, indent=2))
     return 0
+
+
+def per_kind(kinds: list[str], steps: int, dt: float, backend: str) -> int:
+    """The weighted case with each kind added: step cost and the extra over none (ms)."""
+    out: dict[str, Any] = {"machine": {"load_average": list(os.getloadavg())}, "steps": steps}
+    base: float | None = None
+    for kind in ["none", *kinds]:
+        res = run("weighted", steps, dt, backend, 0, extra=kind)
+        res.pop("_kept")
+        robot, state, terms = res.pop("_extra")
+        step = res["step_ms"]
+        if base is None:
+            base = step["median"]
+        out[kind] = {
+            "step_ms": step,
+            "extra_ms_median": round(step["median"] - base, 4),
+            "qp_size": res["qp_size"],
+        }
+        if terms:  # a constraint: its own rows' cost per step, apart from the QP's growth
+            out[kind]["term_fill_ms"] = fill_cost(robot, state, terms)
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def fill_cost(robot: Robot, state: State, terms: list[Any]) -> dict[str, float]:
+    """The time of the terms' ``fill`` alone at ``state`` (ms; 300 repetitions)."""
+    from types import SimpleNamespace
+
+    from lqpscen.constraints.base import TermRows
+
+    robot.update(state)
+    nv = robot.nv
+    blocks = {
+        "vdot": slice(0, nv),
+        "f/l_foot": slice(nv, nv + 12),
+        "f/r_foot": slice(nv + 12, nv + 24),
+    }
+    step = SimpleNamespace(
+        robot=robot, state=state, workspace=SimpleNamespace(nv=nv, blocks=blocks)
+    )
+    times = []
+    for term in terms:
+        m = term.declare(None).inequalities
+        rows = TermRows(np.zeros((0, nv)), np.zeros(0), np.zeros((m, nv)), np.zeros(m),
+                        np.zeros(m), np.zeros((nv, 0)), slice(0, 0))  # fmt: skip
+        for i in range(320):
+            t0 = time.perf_counter()
+            term.fill(step, rows, None)
+            if i >= 20:
+                times.append((time.perf_counter() - t0) * 1e3)
+    return stats(times)
 
 
 if __name__ == "__main__":

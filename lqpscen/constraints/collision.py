@@ -30,9 +30,9 @@ level the QP's row asks the approach speed to reach the damper's bound within τ
     nᵀ (J_a − J_b) v̇ + nᵀ (J̇_a v − J̇_b v) ≥ (−ξ (d − d_s)/(d_i − d_s) − ḋ) / τ
 
 (one inequality row per pair, over v̇; the rotation of n is neglected, as usual). A
-pair farther than d_influence has a void row (``−1 ≤ 0 x ≤ 1``). ``distances`` holds
-each pair's distance at the last fill, and :meth:`Collision.distances_at` computes
-them at any state (for reports).
+pair farther than d_influence has a void row (``−1 ≤ 0 x ≤ 1``) and costs one GJK
+call. ``distances`` holds each pair's distance at the last fill, and
+:meth:`Collision.distances_at` computes them at any state (for reports).
 """
 
 from __future__ import annotations
@@ -113,6 +113,8 @@ class Body:
         if not parts:
             raise CompileError(f"collision: '{name}' has no geometry to measure distances to")
         self.name, self.frame, self.parts = name, frame, list(parts)
+        #: whether each part sits at its frame's origin (no product of placements)
+        self.at_origin = [place.isIdentity() for _, place in self.parts]
 
 
 def _shape_geometry(kind: str, size: Sequence[float]) -> Any:
@@ -192,7 +194,7 @@ class Collision(ConstraintTerm[None]):
         self.speed, self.reaction = float(speed), float(reaction)
         self._request = coal.DistanceRequest()
         self._result = coal.DistanceResult()
-        self._tf_a, self._tf_b = coal.Transform3s(), coal.Transform3s()
+        self._none = np.zeros(3)
         self._solvers = [
             [[coal.ComputeDistance(ga, gb) for gb, _ in b.parts] for ga, _ in a.parts]
             for a, b in self.pairs
@@ -208,43 +210,47 @@ class Collision(ConstraintTerm[None]):
         rows.upper[...] = 1.0
 
     def _closest(
-        self, k: int, placement: Callable[[str | None], pin.SE3]
+        self, k: int, transforms: Callable[[Body], list[Any]], witnesses: bool = True
     ) -> tuple[float, FloatArray, FloatArray]:
-        """Pair k's distance and witness points (world) over its geometries."""
+        """Pair k's distance and (if ``witnesses``) its witness points (world), over its
+        geometries; ``transforms(body)`` gives each part's coal transform this step."""
         a, b = self.pairs[k]
-        Ma, Mb = placement(a.frame), placement(b.frame)
-        best = (np.inf, np.zeros(3), np.zeros(3))
-        res, req = self._result, self._request
-        for i, (_, pa) in enumerate(a.parts):
-            Ta = Ma * pa
-            self._tf_a.setRotation(Ta.rotation)
-            self._tf_a.setTranslation(Ta.translation)
-            for j, (_, pb) in enumerate(b.parts):
-                Tb = Mb * pb
-                self._tf_b.setRotation(Tb.rotation)
-                self._tf_b.setTranslation(Tb.translation)
-                res.clear()
-                d = float(self._solvers[k][i][j](self._tf_a, self._tf_b, req, res))
-                if d < best[0]:
-                    best = (d, res.getNearestPoint1().copy(), res.getNearestPoint2().copy())
-        return best
+        Ta, Tb = transforms(a), transforms(b)
+        res, req, solvers = self._result, self._request, self._solvers[k]
+        best, best_ij = np.inf, (0, 0)
+        for i, ta in enumerate(Ta):
+            for j, tb in enumerate(Tb):
+                d = float(solvers[i][j](ta, tb, req, res))
+                if d < best:
+                    best, best_ij = d, (i, j)
+        if not witnesses:
+            return best, self._none, self._none
+        if len(Ta) * len(Tb) > 1:  # the last call was not the closest pair: redo it
+            i, j = best_ij
+            solvers[i][j](Ta[i], Tb[j], req, res)
+        return best, res.getNearestPoint1().copy(), res.getNearestPoint2().copy()
 
     def distances_at(self, robot: Any) -> FloatArray:
         """Every pair's distance (m) with the robot as last updated."""
-        place = _placements(robot)
-        return np.array([self._closest(k, place)[0] for k in range(len(self.pairs))])
+        transforms = _transforms(_placements(robot))
+        return np.array([self._closest(k, transforms, False)[0] for k in range(len(self.pairs))])
 
     def fill(self, step: Step, rows: TermRows, state: None = None) -> None:
         robot, nv = step.robot, step.workspace.nv
         G = rows.G
         place = _placements(robot)
+        transforms = _transforms(place)
         for k, (a, b) in enumerate(self.pairs):
-            d, pa, pb = self._closest(k, place)
+            d = self._closest(k, transforms, False)[0]
             self.distances[k] = d
             if d >= self.d_influence:
                 G[k, :nv] = 0.0
                 rows.lower[k], rows.upper[k] = -1.0, 1.0
                 continue
+            pa = self._result.getNearestPoint1().copy()  # the last GJK call was this pair's
+            pb = self._result.getNearestPoint2().copy()
+            if len(a.parts) * len(b.parts) > 1:
+                d, pa, pb = self._closest(k, transforms)
             gap = pa - pb
             norm = float(np.linalg.norm(gap))
             n = gap / norm if norm > 1e-9 else self._result.normal * -1.0
@@ -266,15 +272,37 @@ class Collision(ConstraintTerm[None]):
 
 
 def _placements(robot: Any) -> Callable[[str | None], pin.SE3]:
+    """World placements of frames for one step, each computed once (None: the world)."""
     cache: dict[str | None, pin.SE3] = {None: pin.SE3.Identity()}
+    model, data = robot.model, robot.data
 
     def place(frame: str | None) -> pin.SE3:
         M = cache.get(frame)
         if M is None:
-            M = cache[frame] = robot.frame_pose(frame)
+            M = cache[frame] = pin.updateFramePlacement(model, data, robot.frame_id(frame))
         return M
 
     return place
+
+
+def _transforms(place: Callable[[str | None], pin.SE3]) -> Callable[[Body], list[Any]]:
+    """Each body's parts as coal transforms for one step, each built once."""
+    import coal
+
+    cache: dict[int, list[Any]] = {}
+
+    def transforms(body: Body) -> list[Any]:
+        out = cache.get(id(body))
+        if out is None:
+            M = place(body.frame)
+            out = []
+            for (_, part), origin in zip(body.parts, body.at_origin, strict=True):
+                T = M if origin else M * part
+                out.append(coal.Transform3s(T.rotation, T.translation))
+            cache[id(body)] = out
+        return out
+
+    return transforms
 
 
 def _names(scenario: Any) -> tuple[dict[str, Any], dict[str, Any]]:

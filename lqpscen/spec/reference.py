@@ -122,4 +122,21 @@ def kinds_markdown() -> str:
         else:
             out += ["", "Events may not retarget it (no `set_target`)."]
         out += ["", f"Defined in `{kind.spec.__module__.replace('.', '/')}.py`.", ""]
+    constraints = kinds.constraint_kinds()
+    out += [
+        "# Constraint kinds",
+        "",
+        "Every `[constraints.<name>]` table has a `kind`, one of: "
+        + ", ".join(f"[`{n}`](#{n.replace('_', '-')}-constraint)" for n in constraints)
+        + ". A constraint holds in every QP (every level) for the whole run.",
+        "",
+    ]
+    for name, ckind in constraints.items():
+        doc = inspect.cleandoc(ckind.spec.__doc__ or "")
+        out += [f"## {name} (constraint)", "", doc, ""]
+        out += _fields_table(ckind.spec, {"kind"})
+        for key, sub in _nested(ckind.spec):
+            out += ["", f"`{key}`: {_paragraph(sub.__doc__)}", ""]
+            out += _fields_table(sub, set())
+        out += ["", f"Defined in `{ckind.spec.__module__.replace('.', '/')}.py`.", ""]
     return "\n".join(out).rstrip() + "\n"
