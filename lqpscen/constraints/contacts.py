@@ -92,7 +92,9 @@ class ContactSpec:
     are fixed in; ``friction`` Coulomb coefficient μ; ``facets`` N of the
     linearised cone (≥ 3); ``active`` whether it carries force initially (the
     state of a step that gives it none); ``normal`` the environment's surface
-    normal, world axes (normalised here). The arrays are read-only copies.
+    normal, world axes (normalised here); ``model`` "points" (a force per point,
+    eqs. 5–6) or "wrench" (one wrench in the surface's cone,
+    :mod:`lqpscen.constraints.wrench_contact`). The arrays are read-only copies.
     """
 
     name: str
@@ -102,8 +104,13 @@ class ContactSpec:
     facets: int = 4
     active: bool = True
     normal: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    model: str = "points"
 
     def __post_init__(self) -> None:
+        if self.model not in ("points", "wrench"):
+            raise CompileError(
+                f"contact '{self.name}': model must be 'points' or 'wrench', got {self.model!r}"
+            )
         points = np.atleast_2d(np.array(self.points, dtype=float))
         normal = np.array(self.normal, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:

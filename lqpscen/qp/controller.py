@@ -54,6 +54,7 @@ from lqpscen.constraints.joint_limits import (
     JointVelocityLimits,
 )
 from lqpscen.constraints.torque_limits import TorqueBounds, TorqueLimitTerm
+from lqpscen.constraints.wrench_contact import contact_term
 from lqpscen.errors import CompileError, unknown_name
 from lqpscen.qp.assembly import Level, regularisation, solve_weighted
 from lqpscen.qp.cascade import solve_cascade
@@ -116,7 +117,7 @@ class Controller:
         dynamics = DynamicsTerm(self.eom)
         lim = robot.limits
         built: list[ConstraintTerm[Any]] = [dynamics]
-        built += [ContactTerm(spec) for spec in contacts]
+        built += [contact_term(spec) for spec in contacts]
         built += [ClosureTerm(spec) for spec in closures]
         self.torque_bounds = TorqueBounds(lim.tau_max) if s.torque_limits else None
         if self.torque_bounds is not None:

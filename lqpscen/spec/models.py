@@ -451,6 +451,11 @@ class Contact(SpecModel):
         description="contact normal in the world frame (-), pointing into the robot",
     )
     active: bool = Field(default=True, description="active at t = 0")
+    model: Literal["points", "wrench"] = Field(
+        default="points",
+        description="'points': a force per point in its pyramid (eqs. 5–6); 'wrench': one "
+        "wrench in the surface's cone (≥ 3 coplanar points)",
+    )
 
     @model_validator(mode="after")
     def _points_or_sole(self) -> Contact:

@@ -123,8 +123,20 @@ class CopTask(Task):
         return FullTerm(self.rows(robot, ref.value), zero, zero, zero, zero, self.block)
 
 
+def _point_forces(contact: str, key: Key, checks: Checks) -> None:
+    """The task addresses point forces: a contact modelled as one wrench has none."""
+    model = getattr(checks.scenario.contacts[contact], "model", "points")
+    if model != "points":
+        checks.err(
+            (*key, "contact"),
+            f"contact '{contact}' is modelled as one wrench (model = '{model}'): this task "
+            "addresses point forces (model = 'points')",
+        )
+
+
 def _check(spec: CopSpec, key: Key, checks: Checks) -> None:
-    checks.contact((*key, "contact"), spec.contact)
+    if checks.contact((*key, "contact"), spec.contact):
+        _point_forces(spec.contact, key, checks)
     if spec.frame is not None:
         checks.frame((*key, "frame"), spec.frame)
     target = getattr(spec.position, "target", None)

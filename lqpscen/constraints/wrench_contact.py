@@ -1,0 +1,133 @@
+"""A planar contact as one wrench in its cone (6 force variables instead of 3 per point).
+
+Selected per contact (``[contacts.<name>] model = "wrench"``). The contact's points
+(≥ 3, on a plane whose normal is the contact's ``normal``) span a rectangle of
+half-sizes X, Y along their principal directions t₁, t₂ in that plane, about their
+centre c. The variables are the wrench
+``w = (f, τ)`` (N, N·m, world axes) the environment exerts at the contact frame's
+origin o; it enters eq. 1 as ``J_frameᵀ w`` and the motion rows are the frame's six
+(``J_frame v̇ + J̇_frame v = 0``, as for a planar point contact).
+
+In the contact's axes S = [t₁ t₂ n] at c — ``f_l = Sᵀ f``, ``τ_l = Sᵀ (τ − (c − o) × f)``
+— the wrench is in the cone of the corner pyramids (Caron, Pham and Nakamura,
+"Stability of surface contacts for humanoid robots", 2015), with μ' = μ cos(π/4),
+the 4-facet pyramid's inscribed coefficient (facets along ±t₁, ±t₂, whatever the
+contact's ``facets``)::
+
+    |f_x| ≤ μ' f_z,  |f_y| ≤ μ' f_z                       (friction, 4 rows)
+    |τ_x| ≤ Y f_z,   |τ_y| ≤ X f_z                        (CoP in the rectangle, 4 rows)
+    τ_min ≤ τ_z ≤ τ_max                                   (yaw, 8 rows)
+    τ_min = −μ'(X+Y) f_z + |Y f_x − μ' τ_x| + |X f_y − μ' τ_y|
+    τ_max =  μ'(X+Y) f_z − |Y f_x + μ' τ_x| − |X f_y + μ' τ_y|
+
+16 inequality rows on 6 variables, exactly the Minkowski sum of the four corners'
+4-facet pyramids when the points are the rectangle's corners and their pyramids'
+facets are along its edges (as a point contact's are for a sole aligned with the
+world axes) (so a standing solution
+is the point contacts' one up to the force regularisation, which weighs ‖w‖² instead
+of Σ‖fᵢ‖²). The solution's wrench is read back as point forces: the least-norm
+``fᵢ`` with ``W f = w`` (W the points' wrench map, eq. 1), which carry the same
+resultant wrench — what the trace's per-point columns show. The contact's force
+block (``f/<name>``) is then the wrench, not point forces: ``cop`` and ``force``
+tasks address point forces and refuse such a contact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lqpscen.constraints.base import Declaration, Reading, Step, TermRows, Workspace
+from lqpscen.constraints.contacts import ContactSpec, ContactState, ContactTerm, FloatArray
+from lqpscen.errors import CompileError
+
+
+def _skew(r: FloatArray) -> FloatArray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def wrench_cone(friction: float, half_x: float, half_y: float) -> FloatArray:
+    """U (16 × 6) with ``U [f_l; τ_l] ≤ 0`` the cone above, local axes."""
+    mu = friction * np.cos(np.pi / 4)
+    X, Y = half_x, half_y
+    rows = [
+        [1, 0, -mu, 0, 0, 0],
+        [-1, 0, -mu, 0, 0, 0],
+        [0, 1, -mu, 0, 0, 0],
+        [0, -1, -mu, 0, 0, 0],
+        [0, 0, -Y, 1, 0, 0],
+        [0, 0, -Y, -1, 0, 0],
+        [0, 0, -X, 0, 1, 0],
+        [0, 0, -X, 0, -1, 0],
+    ]
+    # yaw: τ_z ≥ τ_min and τ_z ≤ τ_max, each as 4 rows over the signs of the |·| terms
+    for s1 in (1.0, -1.0):
+        for s2 in (1.0, -1.0):
+            # τ_min ≤ τ_z ⇔ −μ'(X+Y) f_z + s1 (Y f_x − μ' τ_x) + s2 (X f_y − μ' τ_y) − τ_z ≤ 0
+            rows.append([s1 * Y, s2 * X, -mu * (X + Y), -s1 * mu, -s2 * mu, -1.0])
+            # τ_z ≤ τ_max ⇔ −μ'(X+Y) f_z + s1 (Y f_x + μ' τ_x) + s2 (X f_y + μ' τ_y) + τ_z ≤ 0
+            rows.append([s1 * Y, s2 * X, -mu * (X + Y), s1 * mu, s2 * mu, 1.0])
+    return np.asarray(rows, dtype=np.float64)
+
+
+class WrenchContactTerm(ContactTerm):
+    """One planar contact with a wrench in its cone (module docstring)."""
+
+    def __init__(self, spec: ContactSpec) -> None:
+        super().__init__(spec)
+        if not self.model.frame_rows:
+            raise CompileError(
+                f"contact '{spec.name}': a wrench contact needs ≥ 3 non-collinear points"
+            )
+        self._declaration = Declaration(
+            equalities=6, inequalities=16, forces=6, block=f"f/{spec.name}"
+        )
+        self._U = np.empty((16, 6))
+        self._pinv = np.empty((3 * spec.n_points, 6))
+
+    def constants(self, workspace: Workspace, rows: TermRows) -> None:
+        rows.upper[...] = 0.0
+
+    def axes(self, centred: FloatArray) -> FloatArray:
+        """S = [t₁ t₂ n] (world ← local): n the contact's normal, t₁ the principal
+        direction of the points (centred, world) in the plane normal to n."""
+        n = self.spec.normal
+        flat = centred - np.outer(centred @ n, n)
+        _, _, Vt = np.linalg.svd(flat)
+        t1 = Vt[0] - (Vt[0] @ n) * n
+        t1 /= np.linalg.norm(t1)
+        return np.stack((t1, np.cross(n, t1), n), axis=1)
+
+    def fill(self, step: Step, rows: TermRows, state: ContactState | None) -> None:
+        robot, s = step.robot, self.spec
+        pose = robot.frame_pose(s.frame)
+        J6 = robot.frame_jacobian(s.frame)
+        rows.A[:, : step.workspace.nv] = J6
+        np.negative(robot.frame_drift(s.frame), out=rows.b)
+        rows.force_map[...] = J6.T
+        r = s.points @ pose.rotation.T  # world offsets from o
+        self._points = r + pose.translation
+        centre = r.mean(axis=0)
+        S = self.axes(r - centre)
+        local = (r - centre) @ S
+        half_x = float(np.max(np.abs(local[:, 0])))
+        half_y = float(np.max(np.abs(local[:, 1])))
+        U = wrench_cone(s.friction, half_x, half_y)
+        # [f_l; τ_l] = T w with T = [Sᵀ 0; −Sᵀ[c]× Sᵀ] (c = centre − o, world)
+        T = np.zeros((6, 6))
+        T[:3, :3] = S.T
+        T[3:, :3] = -S.T @ _skew(centre)
+        T[3:, 3:] = S.T
+        rows.G[:, rows.columns] = U @ T
+        rows.lower[...] = -np.inf
+        self._pinv = np.asarray(np.linalg.pinv(self.model.wrench_map(r)), dtype=np.float64)
+
+    def read(self, forces: FloatArray | None, state: ContactState | None) -> Reading:
+        """Equivalent point forces (k, 3): the least-norm ones with the solved wrench."""
+        if forces is None:
+            return Reading(np.zeros((self.spec.n_points, 3)))
+        return Reading((self._pinv @ forces).reshape(-1, 3), self._points)
+
+
+def contact_term(spec: ContactSpec) -> ContactTerm:
+    """The term of a contact: per-point forces (eqs. 5–6), or one wrench in its cone."""
+    return WrenchContactTerm(spec) if spec.model == "wrench" else ContactTerm(spec)
