@@ -89,8 +89,9 @@ class GazeTask(Task):
     ) -> None:
         robot.frame_id(frame)
         a = np.asarray(axis, dtype=float).reshape(3)
+        a = a / max(float(np.abs(a).max()), 1e-300)  # scaled first: no overflow in the norm
         norm = float(np.linalg.norm(a))
-        if not norm > 1e-9:
+        if not norm > 1e-9 or float(np.abs(np.asarray(axis, dtype=float)).max()) < 1e-9:
             raise CompileError(f"task '{name}': the gaze axis must be a non-zero vector")
         self.frame = frame
         self.axis = a / norm
@@ -141,7 +142,7 @@ class GazeTask(Task):
 
 def _check(spec: GazeSpec, key: Key, checks: Checks) -> None:
     checks.frame((*key, "frame"), spec.frame)
-    if not float(np.linalg.norm(spec.axis)) > 1e-9:
+    if not float(np.max(np.abs(spec.axis))) > 1e-9:
         checks.err((*key, "axis"), "the gaze axis must be a non-zero vector")
 
 
