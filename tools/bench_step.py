@@ -383,6 +383,10 @@ def per_kind(kinds: list[str], steps: int, dt: float, backend: str) -> int:
         out[kind] = {
             "step_ms": step,
             "extra_ms_median": round(step["median"] - base, 4),
+            "tasks_ms": res["tasks_ms"],
+            "assemble_ms": res["assemble_ms"],
+            "solve_ms": res["solve_ms"],
+            "screened_fraction": res["screened_fraction"],
             "qp_size": res["qp_size"],
         }
         if terms:  # a constraint: its own rows' cost per step, apart from the QP's growth

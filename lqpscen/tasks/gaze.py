@@ -32,6 +32,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
@@ -64,7 +65,7 @@ class GazeSpec(TaskSpec):
 
 
 def _skew(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    return np.asarray(pin.skew(r), dtype=np.float64)
 
 
 class GazeTask(Task):
@@ -134,9 +135,11 @@ class GazeTask(Task):
         P_dot = -(np.outer(e_dot, e) + np.outer(e, e_dot)) / rho - eye_minus * (rho_dot / rho**2)
         J = -_skew(s) @ fk.jacobian[3:] + P @ fk.jacobian[:3]
         alpha, a_origin = fk.drift[3:], fk.drift[:3]
-        drift = np.cross(alpha, s) + np.cross(w, np.cross(w, s)) - P_dot @ r_dot + P @ a_origin
+        W = _skew(w)
+        ws = W @ s  # ω × s (np.cross costs several µs on 3-vectors)
+        drift = _skew(alpha) @ s + W @ ws - P_dot @ r_dot + P @ a_origin
         g = s - e
-        g_dot = np.cross(w, s) - e_dot
+        g_dot = ws - e_dot
         return FullTerm(J, drift, -g, -g_dot, P @ ref.acceleration)
 
 
