@@ -103,10 +103,10 @@ def test_leaning_on_the_table_reaches_farther(tmp_path: Path) -> None:
     no_support.write_text(
         text.replace(event, "").replace("[0.288, -0.17, 0.522]", "[0.288, -0.17, 0.58]")
     )
-    lean = _run(path, tmp_path / "lean", 2.3)
-    free = _run(no_support, tmp_path / "free", 2.3)
+    lean = _run(path, tmp_path / "lean", 2.0)
+    free = _run(no_support, tmp_path / "free", 2.0)
     t = lean.time
-    made = t > 1.3  # the contact is made at 0.9 s over 0.3 s
+    made = t > 1.05  # the contact is made at 0.7 s over 0.3 s
     assert lean.array("qp_force/right_hand/z")[made].min() >= 30.0
     # DART reports the table's force too; its contact flickers to 0 at isolated steps
     assert np.percentile(lean.array("sim_force/right_hand/z")[made], 5) >= 30.0
