@@ -7,7 +7,10 @@ To add a constraint kind: write one module with a subclass of
 :class:`ConstraintTerm` — ``declare`` its rows and force variables, ``fill``
 them into the views it is given each step (``constants`` for parts that never
 change), ``read`` its forces back — and pass an instance to
-``Controller(..., terms=[...])``; nothing else changes.
+``Controller(..., terms=[...])``; nothing else changes. Registered as a kind
+(:class:`lqpscen.spec.kinds.ConstraintKind`), a term is a ``[constraints.<name>]`` of
+the language: ``com_support`` (:mod:`.com_support`), ``collision`` (:mod:`.collision`).
+A contact is point forces (:mod:`.contacts`) or one wrench (:mod:`.wrench_contact`).
 """
 
 from lqpscen.constraints.base import (
@@ -35,6 +38,7 @@ from lqpscen.constraints.contacts import (
     PointContact,
     friction_pyramid,
 )
+from lqpscen.constraints.context import ConstraintContext
 from lqpscen.constraints.dynamics import DynamicsTerm, EquationOfMotion, TorqueMap
 from lqpscen.constraints.joint_limits import (
     Bounds,
@@ -52,6 +56,7 @@ __all__ = [
     "ClosureSpec",
     "ClosureState",
     "ClosureTerm",
+    "ConstraintContext",
     "ConstraintTerm",
     "ContactRows",
     "ContactSpec",

@@ -201,6 +201,8 @@ class Collision(ConstraintTerm[None]):
         ]
         #: each pair's distance (m) at the last fill
         self.distances = np.full(len(self.pairs), np.inf)
+        #: the one distance solver of a pair of single geometries, else None
+        self._single = [s[0][0] if len(s) == 1 and len(s[0]) == 1 else None for s in self._solvers]
 
     def declare(self, state: None = None) -> Declaration:
         return Declaration(inequalities=len(self.pairs))
@@ -240,12 +242,20 @@ class Collision(ConstraintTerm[None]):
         G = rows.G
         place = _placements(robot)
         transforms = _transforms(place)
+        # every row void first (three calls), then the pairs within d_influence
+        G[:, :nv] = 0.0
+        rows.lower[...] = -1.0
+        rows.upper[...] = 1.0
+        res, req, d_in = self._result, self._request, self.d_influence
+        distances = self.distances
         for k, (a, b) in enumerate(self.pairs):
-            d = self._closest(k, transforms, False)[0]
-            self.distances[k] = d
-            if d >= self.d_influence:
-                G[k, :nv] = 0.0
-                rows.lower[k], rows.upper[k] = -1.0, 1.0
+            single = self._single[k]
+            if single is not None:  # one geometry each (the usual case): one GJK call
+                d = float(single(transforms(a)[0], transforms(b)[0], req, res))
+            else:
+                d = self._closest(k, transforms, False)[0]
+            distances[k] = d
+            if d >= d_in:
                 continue
             pa = self._result.getNearestPoint1().copy()  # the last GJK call was this pair's
             pb = self._result.getNearestPoint2().copy()
