@@ -457,6 +457,11 @@ class Contact(SpecModel):
         description="contact normal in the world frame (-), pointing into the robot",
     )
     active: bool = Field(default=True, description="active at t = 0")
+    model: Literal["points", "wrench"] = Field(
+        default="points",
+        description="'points': a force per point in its pyramid (eqs. 5–6); 'wrench': one "
+        "wrench in the surface's cone (≥ 3 coplanar points)",
+    )
 
     @model_validator(mode="after")
     def _points_or_sole(self) -> Contact:
@@ -622,6 +627,14 @@ class TaskSpec(SpecModel):
         default=None, ge=0, description="Kd (1/s); omitted: critical damping 2·√Kp"
     )
     active: bool = Field(default=True, description="active at t = 0")
+
+
+class ConstraintSpec(SpecModel):
+    """Common to every constraint kind of the ``[constraints]`` table: it holds in every
+    QP (every level) while the run lasts. Each kind derives its model from this class
+    in its own module (:class:`lqpscen.spec.kinds.ConstraintKind`)."""
+
+    kind: str = Field(description="constraint kind")
 
 
 # --------------------------------------------------------------------------- conditions
@@ -837,6 +850,10 @@ class Scenario(SpecModel):
     # the union of the registered kinds' specs, completed by lqpscen.spec.kinds.ensure_language
     tasks: dict[Name, TaskSpecUnion] = Field(  # type: ignore[name-defined]  # noqa: F821
         default_factory=dict, description="tasks by name"
+    )
+    # the union of the registered constraint kinds, completed like the tasks'
+    constraints: dict[Name, ConstraintSpecUnion] = Field(  # type: ignore[name-defined]  # noqa: F821
+        default_factory=dict, description="extra constraints of every QP by name"
     )
     events: list[Event] = Field(default_factory=list, description="events, in any order")
     seed: int = Field(
