@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from lqpscen.constraints.closure import ClosureState
 from lqpscen.constraints.contacts import ContactState
+from lqpscen.spec.models import Push
 from lqpscen.tasks import ContactCommand, TaskTerm
 
 FloatArray = NDArray[np.float64]
@@ -26,18 +27,22 @@ class SimAction:
     """What the simulator must do for a fired event (the program cannot reach it; the
     loop executes these): ``kind`` 'grasp' — attach ``object`` to the robot link that
     carries frame ``frame``, with ball joints at ``points`` (world, m) or a weld when
-    ``points`` is None — or 'release' — detach ``object``."""
+    ``points`` is None —, 'release' — detach ``object`` — or 'push' — apply the external
+    wrench ``push`` (named ``object``) to the link that carries frame ``frame``, from
+    ``time`` (s) on (:mod:`lqpscen.sim.push`)."""
 
     kind: str
     object: str
     frame: str = ""
     points: tuple[tuple[float, float, float], ...] | None = None
+    push: Push | None = None
+    time: float = 0.0
 
 
 @dataclass(frozen=True)
 class FiredEvent:
     """An event that fired: when, its label, a text per action applied, and what the
-    simulator must do for it (grasps and releases, in order)."""
+    simulator must do for it (grasps, releases and pushes, in order)."""
 
     time: float
     name: str

@@ -7,11 +7,12 @@ below one, a contact's measured normal force above or below one, a time from
 which on, and ``all``/``any`` of these. Conditions are data, never code.
 
 Its actions apply at that time, in this order: release, grasp, deactivate,
-activate, set_level, set_weight, set_stiffness, set_target. Ramps start from the
+activate, set_level, set_weight, set_stiffness, set_target, push. Ramps start from the
 current value (:mod:`lqpscen.compile.schedule`), so weights — hence torques — stay
 continuous (paper §4.3). A grasp closes a kinematic loop (eq. 8) keeping the hand
 and the handle where they are, and asks the simulator to weld or pin them; a
-release opens it.
+release opens it. A push asks the simulator to apply an external wrench to a robot
+body from this step on (:mod:`lqpscen.sim.push`); the controller is not told.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from lqpscen.errors import CompileError
 from lqpscen.model import Robot
 from lqpscen.spec import models as sm
 from lqpscen.spec.kinds import task_kind
+from lqpscen.spec.pushes import event_label, scenario_pushes
 from lqpscen.tasks import BuildContext, Observation
 from lqpscen.tasks.behaviour import RELEASE_FORCE_WEIGHT
 
@@ -53,6 +55,8 @@ class _EventSlot:
     label: str
     spec: sm.Event
     fired: bool = False
+    #: the event's pushes with their names (:mod:`lqpscen.spec.pushes`)
+    pushes: tuple[tuple[str, sm.Push], ...] = ()
 
 
 @dataclass
@@ -63,7 +67,15 @@ class Events:
 
     @classmethod
     def of(cls, scenario: sm.Scenario) -> Events:
-        return cls([_EventSlot(e.name or f"event{i}", e) for i, e in enumerate(scenario.events)])
+        named: dict[int, list[tuple[str, sm.Push]]] = {}
+        for p in scenario_pushes(scenario):
+            named.setdefault(p.event, []).append((p.name, p.spec))
+        return cls(
+            [
+                _EventSlot(event_label(e, i), e, pushes=tuple(named.get(i, ())))
+                for i, e in enumerate(scenario.events)
+            ]
+        )
 
     def fire(self, target: EventTarget, t: float, observation: Observation) -> list[FiredEvent]:
         """Fire, once each, the events whose trigger holds at ``t``; apply their actions."""
@@ -78,7 +90,7 @@ class Events:
             if due:
                 ev.fired = True
                 pending: list[SimAction] = []
-                done = tuple(_apply(spec, target, t, pending))
+                done = tuple(_apply(spec, target, t, pending, ev.pushes))
                 fired.append(FiredEvent(t, ev.label, done, tuple(pending)))
         return fired
 
@@ -111,7 +123,13 @@ def holds(cond: Any, target: EventTarget, t: float, observation: Observation) ->
 # --------------------------------------------------------------------------- actions
 
 
-def _apply(ev: sm.Event, target: EventTarget, t: float, pending: list[SimAction]) -> list[str]:
+def _apply(
+    ev: sm.Event,
+    target: EventTarget,
+    t: float,
+    pending: list[SimAction],
+    pushes: tuple[tuple[str, sm.Push], ...] = (),
+) -> list[str]:
     done: list[str] = []
     for obj in ev.release or []:
         done.append(_release(target, obj, pending))
@@ -137,6 +155,12 @@ def _apply(ev: sm.Event, target: EventTarget, t: float, pending: list[SimAction]
     for name, change in (ev.set_target or {}).items():
         retarget(target, target.tasks[name], change, t)
         done.append(f"target {name}")
+    for name, push in pushes:
+        pending.append(SimAction("push", name, push.body, push=push, time=t))
+        done.append(
+            f"push {name} on {push.body}: force {push.force} N, torque {push.torque} N·m "
+            f"({push.frame} axes), {push.duration:g} s {push.profile}"
+        )
     return done
 
 

@@ -5,7 +5,7 @@ Each control step (period ``controller.dt``):
 1. read the simulator's state and contacts; ``robot.update(state)``;
 2. the program's :class:`~lqpscen.compile.command.StepCommand` for what was measured
    (objects, contact forces): events fired, levels, contacts, grasps;
-3. execute its simulator actions; solve the QP(s) → τ;
+3. execute its simulator actions (grasps, releases, pushes); solve the QP(s) → τ;
 4. record one trace row (state, τ, CoM, ZMP, forces, tasks, solver);
 5. hold τ over ``controller.dt / simulation.dt`` simulator steps.
 
@@ -39,7 +39,9 @@ from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.qp.controller import Controller, Solution
 from lqpscen.sim.protocol import Simulator
+from lqpscen.sim.push import ExternalWrench
 from lqpscen.sim.world import GROUND_NAME, ContactSample
+from lqpscen.spec.pushes import scenario_pushes
 from lqpscen.tasks import Observation
 from lqpscen.trace import columns as C
 from lqpscen.trace.recorder import TraceRecorder, TraceSchema
@@ -64,6 +66,7 @@ def trace_schema(program: Program) -> TraceSchema:
         objects=tuple(o.name for o in program.scenario.world.objects if not o.fixed),
         contacts={n: c.spec.n_points for n, c in program.contacts.items()},
         closures=tuple(program.closures),
+        pushes=tuple(p.name for p in scenario_pushes(program.scenario)),
     )
 
 
@@ -88,6 +91,13 @@ class ControlLoop:
         self.writer = writer_factory(list(schema.columns))
         self.recorder = TraceRecorder(schema, self.writer)
         self._body_of_contact = {n: c.body for n, c in program.contacts.items()}
+        # the pushes' (frame, point in it) by name, and the wrench of each that fired
+        self._push_at = {
+            p.name: (p.spec.body, np.asarray(p.spec.point, dtype=np.float64))
+            for p in scenario_pushes(program.scenario)
+        }
+        self._wrenches: dict[str, ExternalWrench] = {}
+        self._push_rows = np.zeros((len(self._push_at), 9))
         self._ground = program.scenario.simulation.ground.height
         placed = self.robot.fixed_base_placement  # a fixed base's pose, in the trace's base/*
         self._fixed_base = (
@@ -230,12 +240,72 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ pieces
     def _execute(self, action: SimAction) -> None:
-        """Grasp or release in the simulator, as a fired event asks."""
+        """Grasp, release or push in the simulator, as a fired event asks."""
         if action.kind == "release":
             self.sim.release(action.object)
             return
+        if action.kind == "push":
+            self._push(action)
+            return
         points = None if action.points is None else [np.asarray(p) for p in action.points]
         self.sim.grasp(self._link_of(action.frame), action.object, points)
+
+    def _push(self, action: SimAction) -> None:
+        """Hand a push to the simulator on the link that carries its frame: the point and,
+        in body axes, the force and torque are moved from the frame to the link (rigidly
+        attached: their relative placement is the models' at this step's state)."""
+        push = action.push
+        if push is None:  # pragma: no cover - the compiler always sets it
+            raise ValueError(f"push action '{action.object}' without its push")
+        link = self._link_of(push.body)
+        link_pose = self.robot.frame_pose(link)
+        frame_pose = self.robot.frame_pose(push.body)
+        R = link_pose.rotation.T @ frame_pose.rotation  # frame axes → link axes
+        point = R @ np.asarray(push.point) + link_pose.rotation.T @ (
+            frame_pose.translation - link_pose.translation
+        )
+        local = push.frame == "body"
+        force, torque = np.asarray(push.force), np.asarray(push.torque)
+        if local:
+            force, torque = R @ force, R @ torque
+
+        def vec(x: FloatArray) -> tuple[float, float, float]:
+            return (float(x[0]), float(x[1]), float(x[2]))
+
+        wrench = ExternalWrench(
+            action.object,
+            link,
+            vec(force),
+            vec(torque),
+            vec(point),
+            local,
+            action.time,
+            push.duration,
+            push.profile,
+        )
+        self.sim.push(wrench)
+        self._wrenches[action.object] = wrench
+
+    def _push_values(self, t: float) -> FloatArray:
+        """Per push (trace order): its force and torque (world axes), their mean over the
+        control step from ``t`` (zero when inactive), and its application point (world)."""
+        rows = self._push_rows
+        h = self.sim.time_step
+        n = self.program.substeps
+        robot = self.robot
+        for i, (name, (frame, point)) in enumerate(self._push_at.items()):
+            pose = robot.frame_pose(frame)
+            rows[i, 6:] = pose.translation + pose.rotation @ point
+            w = self._wrenches.get(name)
+            s = 0.0 if w is None or t >= w.end else w.mean_scale(t, n, h)
+            if w is None or s == 0.0:
+                rows[i, :6] = 0.0
+                continue
+            R = robot.frame_pose(w.link).rotation if w.local else None
+            for k, v in ((0, w.force), (3, w.torque)):
+                vec = np.asarray(v)
+                rows[i, k : k + 3] = s * (R @ vec if R is not None else vec)
+        return rows
 
     def _link_of(self, frame: str) -> str:
         """The simulator's robot link that carries the controller's frame ``frame``:
@@ -339,6 +409,7 @@ class ControlLoop:
                 else np.zeros(3)
                 for n in schema.closures
             ],
+            push=self._push_values(t) if self._push_at else None,
             status=status,
             iterations=solution.iterations if solution is not None else None,
             solve_ms=solution.solve_ms if solution is not None else None,

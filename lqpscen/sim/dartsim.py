@@ -71,6 +71,7 @@ from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix, quat_to_rotv
 from lqpscen.model.packages import Packages
 from lqpscen.model.state import State
 from lqpscen.sim.mapping import dart_to_pin, pin_to_dart
+from lqpscen.sim.push import ExternalWrench
 from lqpscen.sim.world import (
     COLLISION_DETECTORS,
     GROUND_NAME,
@@ -204,6 +205,7 @@ class DartSimulator:
             for second in self._fixed_bodies[i + 1 :]:
                 self._filter.addBodyNodePairToBlackList(first, second)
         self._grasps: dict[str, list[_Grasp]] = {}
+        self._pushes: list[ExternalWrench] = []
         self._labels: dict[Any, tuple[str, int]] = {}
         self._ignored: dict[tuple[str, str], int] = {}
 
@@ -366,6 +368,8 @@ class DartSimulator:
         self._check_open()
         for name in list(self._grasps):
             self.release(name)
+        self._pushes.clear()
+        self._robot.clearExternalForces()
         positions, velocities = self._to_dart(state)
         self._robot.resetAccelerations()
         self._robot.clearConstraintImpulses()
@@ -484,11 +488,43 @@ class DartSimulator:
             raise SimulationError(f"step count must be a non-negative integer, got {n!r}")
         world = self._world
         self._detector_used = self._detector_used or n > 0
+        if self._pushes:
+            for _ in range(int(n)):
+                self._apply_pushes()
+                world.step(False)
+                self._steps += 1
+            return
         for _ in range(int(n)):
             # resetCommand=False keeps the joint forces set by set_torques for the next
-            # step, so torques are held over the control period without per-step calls.
+            # step, so torques are held over the control period without per-step calls
+            # (and the links' external forces: pushes set theirs before every step).
             world.step(False)
         self._steps += int(n)
+
+    def push(self, wrench: ExternalWrench) -> None:
+        self._check_open()
+        if wrench.link not in self._link_names:
+            raise SimulationError(unknown_name("robot link", wrench.link, self._link_names))
+        self._pushes.append(wrench)
+
+    def _apply_pushes(self) -> None:
+        """Set each pushed link's external wrench for the coming step ``[t, t + h)``, the
+        profiles at its midpoint (:mod:`lqpscen.sim.push`); drop the pushes that are over
+        once their links are cleared."""
+        t, h = self.time, self._dt
+        links = {w.link for w in self._pushes}
+        for link in links:
+            self._robot.getBodyNode(link).clearExternalForces()
+        for w in self._pushes:
+            s = w.step_scale(t, h)
+            if s == 0.0:
+                continue
+            body = self._robot.getBodyNode(w.link)
+            # DART: the force at an offset in the link's frame, in link or world axes
+            body.addExtForce(s * np.asarray(w.force), np.asarray(w.point), w.local, True)
+            if any(w.torque):
+                body.addExtTorque(s * np.asarray(w.torque), w.local)
+        self._pushes = [w for w in self._pushes if w.end > t + 0.5 * h]
 
     # ------------------------------------------------------------------ contacts
     def contacts(self) -> list[ContactSample]:

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lqpscen.model.state import State
+from lqpscen.sim.push import ExternalWrench
 from lqpscen.sim.world import ContactSample
 
 Vector = NDArray[np.float64]
@@ -35,7 +36,7 @@ class Simulator(Protocol):
 
     def reset(self, state: State) -> None:
         """Restart at time 0: the robot at ``state``, objects at their initial poses and at
-        rest, torques zero, every grasp released."""
+        rest, torques zero, every grasp released, no push."""
         ...
 
     def set_torques(self, tau: Vector) -> None:
@@ -77,6 +78,12 @@ class Simulator(Protocol):
 
     def release(self, object_name: str) -> None:
         """Remove every attachment of ``object_name`` to the robot."""
+        ...
+
+    def push(self, wrench: ExternalWrench) -> None:
+        """Apply ``wrench`` to its robot link at every integration step whose midpoint
+        lies in ``[wrench.start, wrench.end)`` (:mod:`lqpscen.sim.push`); several
+        wrenches on one link add up."""
         ...
 
     def close(self) -> None:

@@ -756,10 +756,49 @@ class Grasp(SpecModel):
     )
 
 
+class Push(SpecModel):
+    """An external wrench on a robot body for a while: a push the controller does not
+    know of. The force ``force`` (N) acts at ``point`` (m, in the body's frame) and the
+    torque ``torque`` (N·m) about it, both expressed in ``frame`` ('world' axes, or the
+    body's own axes, turning with it), scaled by the profile over ``duration`` (s):
+    'constant' (impulse ``force · duration``, N·s) or 'half_sine' (``sin(π s)``,
+    s = elapsed / duration: the peak is ``force``, the impulse ``2/π · force · duration``).
+    The simulator applies it at every integration step from the control step the event
+    fires on; the trace records it as ``push/<name>/*``."""
+
+    name: Name | None = Field(
+        default=None,
+        description="label of the push (trace columns push/<name>/*); default: the event's "
+        "label, with '_<index>' when the event holds several pushes",
+    )
+    body: str = Field(description="robot frame (a link or any frame attached to one) pushed")
+    force: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="force (N)")
+    torque: Vec3 = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="torque about the point (N·m)"
+    )
+    point: Vec3 = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0],
+        description="application point in the body's frame (m); default: its origin",
+    )
+    frame: Literal["world", "body"] = Field(
+        default="world", description="axes of force and torque: 'world' or the body's own"
+    )
+    duration: float = Field(gt=0, description="how long the wrench acts (s)")
+    profile: Literal["constant", "half_sine"] = Field(
+        default="constant", description="time profile of the wrench over its duration"
+    )
+
+    @model_validator(mode="after")
+    def _some_wrench(self) -> Push:
+        if not any(self.force) and not any(self.torque):
+            raise ValueError("a push needs a non-zero 'force' (N) or 'torque' (N·m)")
+        return self
+
+
 class Event(SpecModel):
     """A trigger (``at`` a time, or ``when`` a condition first holds) and the actions it
     applies, once. Actions apply in this order: release, grasp, deactivate, activate,
-    set_level, set_weight, set_stiffness, set_target."""
+    set_level, set_weight, set_stiffness, set_target, push."""
 
     name: Name | None = Field(default=None, description="label shown in the trace and summary")
     at: float | None = Field(default=None, ge=0, description="firing time (s)")
@@ -782,6 +821,9 @@ class Event(SpecModel):
     set_target: dict[str, TargetChange] | None = Field(
         default=None, description="new references by task"
     )
+    push: list[Push] | None = Field(
+        default=None, description="external wrenches on robot bodies, from this event on"
+    )
 
     @model_validator(mode="after")
     def _trigger_and_action(self) -> Event:
@@ -801,6 +843,7 @@ ACTION_KEYS: tuple[str, ...] = (
     "set_weight",
     "set_stiffness",
     "set_target",
+    "push",
 )
 
 # --------------------------------------------------------------------------- root

@@ -28,6 +28,7 @@ from lqpscen.spec import models as m
 from lqpscen.spec.kinds import task_kind
 from lqpscen.spec.limits import MAX_STEPS_ENV, MIN_SIMULATION_DT_ENV, Limits
 from lqpscen.spec.loader import _message, _raw_path, dotted
+from lqpscen.spec.pushes import NamedPush, scenario_pushes
 from lqpscen.spec.robot_names import RobotNames
 from lqpscen.spec.source import Document, Key
 
@@ -474,7 +475,27 @@ class _Checker:
                 if self.task(k, task, at_key=True):
                     self.check_target_change(k, task, change)
                     span("target", task, 0.0, k)
+            for j, push in enumerate(ev.push or []):
+                k = (*key, "push", j)
+                self.frame((*k, "body"), push.body)
+                if at is not None:
+                    self.time((*k, "duration"), at + push.duration, "the push ends")
+        self.check_push_names()
         self.check_overlaps(intervals)
+
+    def check_push_names(self) -> None:
+        """Push names are unique: each names its trace columns ``push/<name>/*``."""
+        first: dict[str, NamedPush] = {}
+        for p in scenario_pushes(self.s):
+            seen = first.setdefault(p.name, p)
+            if seen is not p:
+                k: Key = ("events", p.event, "push", p.index)
+                where = f"events[{seen.event}].push[{seen.index}]"
+                self.err(
+                    (*k, "name") if p.spec.name else k,
+                    f"push name '{p.name}' is already used by {where}; give each push a "
+                    "distinct 'name'",
+                )
 
     def task(self, key: Key, name: str, at_key: bool = True) -> bool:
         if name not in self.s.tasks:

@@ -34,6 +34,10 @@ Columns
                                           NaN on a step the QP was not solved
 ``sim_force/<contact>/x|y|z``             total contact force in the simulator (N, world)
 ``closure/<name>/x|y|z``                  total force of a loop closure (N, world)
+``push/<name>/force_x|y|z``               an external push's force (N, world axes), its
+                                          mean over the control step; 0 when inactive
+``push/<name>/torque_x|y|z``              its torque (N·m, world axes), likewise
+``push/<name>/point_x|y|z``               its application point (m, world), at every step
 ``solver/status``                         solver status code (see :data:`SOLVER_STATUS`)
 ``solver/iterations``                     solver iterations, summed over the levels (NaN
                                           on a step the QP was not solved)
@@ -117,6 +121,7 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "com": ("com/*",),
     "zmp": ("zmp/*",),
     "forces": ("qp_force/*", "sim_force/*", "contact/*/fz", "closure/*"),
+    "push": ("push/*",),
     "task": ("task/*",),
     "frame": ("frame/*",),
     "object": ("object/*",),
@@ -169,6 +174,11 @@ def contact_columns(name: str, n_points: int) -> list[str]:
 
 def closure_columns(name: str) -> list[str]:
     return [f"closure/{name}/{a}" for a in _AXES]
+
+
+def push_columns(name: str) -> list[str]:
+    """A push's force, torque and application point (world)."""
+    return [f"push/{name}/{q}_{a}" for q in ("force", "torque", "point") for a in _AXES]
 
 
 def solver_columns() -> list[str]:

@@ -55,7 +55,8 @@ class TraceSchema:
     ``tasks`` the tasks (error norm, weight, level each); ``frames`` the frames whose
     world positions are recorded; ``objects`` the free world objects (position and
     quaternion); ``contacts`` contact name → its number of points; ``closures`` the
-    loop closures (force). Names are recorded in the order given.
+    loop closures (force); ``pushes`` the external pushes (force, torque, point).
+    Names are recorded in the order given.
     """
 
     joints: tuple[str, ...]
@@ -64,12 +65,13 @@ class TraceSchema:
     objects: tuple[str, ...] = ()
     contacts: Mapping[str, int] = field(default_factory=dict)
     closures: tuple[str, ...] = ()
+    pushes: tuple[str, ...] = ()
     #: the column names, derived from the fields
     columns: tuple[str, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # accept any sequence (a list from a caller), keep immutable copies
-        for name in ("joints", "tasks", "frames", "objects", "closures"):
+        for name in ("joints", "tasks", "frames", "objects", "closures", "pushes"):
             values = tuple(getattr(self, name))
             repeated = _repeated(values)
             if repeated:
@@ -97,6 +99,8 @@ class TraceSchema:
             cols += C.contact_columns(n, k)
         for n in self.closures:
             cols += C.closure_columns(n)
+        for n in self.pushes:
+            cols += C.push_columns(n)
         cols += C.solver_columns()
         object.__setattr__(self, "columns", tuple(cols))
 
@@ -141,6 +145,7 @@ class TraceRecorder:
         self._frames = block(schema.frames, C.frame_columns)
         self._objects = block(schema.objects, C.object_columns)  # x y z qx qy qz qw
         self._closures = block(schema.closures, C.closure_columns)
+        self._pushes = block(schema.pushes, C.push_columns)  # force, torque, point
         self._solver = block(("",), lambda _: C.solver_columns())[0]  # status, iter, ms, step
         # contacts differ in their number of points: index arrays over the row
         contacts = schema.contacts.items()
@@ -189,6 +194,7 @@ class TraceRecorder:
         qp_force: ArrayLike | None = None,
         sim_force: ArrayLike | None = None,
         closure_force: ArrayLike | None = None,
+        push: ArrayLike | None = None,
         status: int,
         iterations: float | None = None,
         solve_ms: float | None = None,
@@ -206,7 +212,8 @@ class TraceRecorder:
         schema order: ``contact_active`` (nc,) 1/0, ``contact_fz`` (nc,) the measured
         normal force, ``contact_points`` one (k, 3) array of world positions each,
         ``qp_force`` (nc, 3) the QP's total force (NaN without a solution),
-        ``sim_force`` (nc, 3) the simulator's. ``closure_force`` (ncl, 3). The
+        ``sim_force`` (nc, 3) the simulator's. ``closure_force`` (ncl, 3). ``push``
+        (np, 9): per push its force, torque and application point (world). The
         solver's ``status`` code (:data:`~lqpscen.trace.columns.SOLVER_STATUS`),
         ``iterations`` and ``solve_ms`` (None: NaN). A group left None is NaN.
         """
@@ -257,6 +264,10 @@ class TraceRecorder:
             self._closures[:] = np.nan
         else:
             self._closures[:] = closure_force
+        if push is None or not len(self._pushes):
+            self._pushes[:] = np.nan
+        else:
+            self._pushes[:] = push
         solver = self._solver
         solver[0] = status
         solver[1] = np.nan if iterations is None else iterations
