@@ -85,6 +85,9 @@ class RunResult:
     #: the trace's torque-continuity figures (:mod:`lqpscen.trace.continuity`), set once
     #: the trace is written; None without a trace
     continuity: dict[str, Any] | None = None
+    #: what each push did (:mod:`lqpscen.trace.disturbances`), set once the trace is
+    #: written; empty for a scenario without pushes
+    disturbances: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def real_time_factor(self) -> float:
@@ -117,6 +120,7 @@ class RunResult:
             ],
             "outputs": dict(self.outputs),
             "continuity": self.continuity,
+            "disturbances": list(self.disturbances),
         }
 
 

@@ -204,6 +204,7 @@ def write_run_directory(
     """Write trace, summary, plots and recording (see the module docstring for the order
     and what a signal or a failing recording does); ``stop`` the run's stop request."""
     from lqpscen.trace.continuity import continuity_of
+    from lqpscen.trace.disturbances import disturbances_of
     from lqpscen.trace.reader import Trace
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -231,6 +232,8 @@ def write_run_directory(
             write_text_atomically(out_dir / "traceback.txt", result.traceback)
         trace = Trace.load(trace_path)
         result.continuity = continuity_of(trace).to_dict()
+        failed_at = result.failure.time if result.failure is not None else None
+        result.disturbances = [d.to_dict() for d in disturbances_of(trace, failed_at=failed_at)]
         write_summary(result, summary_path)
         empty = len(trace.time) == 0
         for name, wanted in (("plots", plots), ("recording", recording)):
