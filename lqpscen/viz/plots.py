@@ -1,4 +1,5 @@
-"""PNG plots of a run: torques of chosen joints, task errors and task weights over time.
+"""PNG plots of a run: torques of chosen joints, task errors and task weights over time,
+and, when the run was pushed, the pushes' forces beside the CoM's horizontal motion.
 
 Each plot marks the times of the events that fired (dashed lines, named).
 """
@@ -56,7 +57,8 @@ def write_plots(
     joints: list[str] | None = None,
     tasks: list[str] | None = None,
 ) -> list[Path]:
-    """Write ``torques.png``, ``task_errors.png`` and ``task_weights.png`` into ``out_dir``.
+    """Write ``torques.png``, ``task_errors.png``, ``task_weights.png`` and, for a trace
+    with pushes, ``pushes.png`` into ``out_dir``.
 
     ``joints``: joints whose torques to plot (default: every joint with a
     ``tau/`` column); ``tasks``: tasks to plot (default: every task in the
@@ -94,4 +96,31 @@ def write_plots(
             written.append(
                 _line_plot(trace, weights, "weight", "task weights", out / "task_weights.png")
             )
+    pushes = names_with(trace.columns, "push", "force_x")
+    if pushes and "com/x" in trace:
+        written.append(_push_plot(trace, pushes, out / "pushes.png"))
     return written
+
+
+def _push_plot(trace: Trace, pushes: list[str], path: Path) -> Path:
+    """Top: each push's force components (N, world); bottom: the CoM's horizontal
+    displacement from its first recorded position (mm)."""
+    fig, (top, bottom) = new_figure(2, width=11, row_height=3.5)
+    t = trace.time
+    for name in pushes:
+        for a in "xyz":
+            f = trace.array(f"push/{name}/force_{a}")
+            if np.any(f != 0.0):
+                top.plot(t, f, linewidth=1.0, label=f"{name} f{a}")
+    for a in "xy":
+        c = trace.array(f"com/{a}")
+        bottom.plot(t, 1e3 * (c - c[0]), linewidth=1.0, label=f"com {a}")
+    for ax, label in ((top, "push force (N, world)"), (bottom, "CoM displacement (mm)")):
+        mark_events(ax, trace.events, label=ax is top)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        if ax.lines:
+            ax.legend(fontsize=7, loc="best")
+    bottom.set_xlabel("time (s)")
+    top.set_title("pushes and the CoM's response")
+    return save_png(fig, path)

@@ -227,3 +227,32 @@ def test_contact_arrows_draw_the_robot_weight_at_a_fixed_length(tmp_path: Path) 
     _, vec = _column(_chunks(path)["/world/contacts/left_foot/qp_force"], "vectors")
     f = np.stack([trace.array(f"qp_force/left_foot/{a}") for a in "xyz"], axis=1)
     np.testing.assert_allclose(vec.reshape(-1, 3), WEIGHT_ARROW / (90.3 * 9.81) * f, rtol=1e-6)
+
+
+def test_push_arrows_end_at_the_point_while_the_push_acts(tmp_path: Path) -> None:
+    base = synthetic_trace(steps=10)
+    n = len(base)
+    on = (np.arange(n) >= 3) & (np.arange(n) < 6)
+    force = np.column_stack([np.zeros(n), np.where(on, 40.0, 0.0), np.zeros(n)])
+    point = np.column_stack([np.linspace(0, 0.01, n), np.zeros(n), 0.6 * np.ones(n)])
+    data = {c: base.array(c) for c in base.columns}
+    for k, a in enumerate("xyz"):
+        data[f"push/shove/force_{a}"] = force[:, k]
+        data[f"push/shove/torque_{a}"] = np.zeros(n)
+        data[f"push/shove/point_{a}"] = point[:, k]
+    path = write_recording(Trace(data, base.metadata, base.events), tmp_path / "p.rrd", None)
+    chunks = _chunks(path)
+
+    def drawn(suffix: str) -> np.ndarray:  # the arrows of the steps that have one
+        for chunk in chunks["/world/pushes/shove"]:
+            rb = chunk.to_record_batch()  # type: ignore[attr-defined]
+            hits = [c for c in rb.schema.names if c.endswith(suffix)]
+            if hits and not chunk.is_static:  # type: ignore[attr-defined]
+                rows = rb.column(hits[0]).to_pylist()
+                return np.array([r[0] for r in rows if r], dtype=float)
+        raise AssertionError(suffix)
+
+    origins, vectors = drawn("origins"), drawn("vectors")
+    np.testing.assert_allclose(vectors, FORCE_SCALE * force[on], rtol=1e-6)
+    np.testing.assert_allclose(origins + vectors, point[on], rtol=1e-6, atol=1e-9)
+    assert "/plots/push/shove/force_y" in chunks

@@ -17,17 +17,20 @@ Entity tree (``sim_time`` timeline, seconds)::
                                       :data:`WEIGHT_ARROW` m long)
     world/closures/<name>             Arrows3D per step: closure force at the frame named
                                       by the ``closures`` metadata (JSON ``{closure: frame}``)
+    world/pushes/<name>               Arrows3D while a push acts: its force, ending at its point
     plots/tau/<joint>                 Scalars (N·m)
     plots/task/<name>/error|weight    Scalars
     plots/com/x|y|z, plots/zmp/x|y    Scalars (m)
     plots/contact/<name>/fz           Scalars (N)
+    plots/push/<name>/force_x|y|z     Scalars (N, world)
     plots/solver/<name>               Scalars (status, iterations, solve_ms, step_ms)
     events                            TextLog at each fired event
 
 One module per idea: :mod:`~lqpscen.viz.recording.urdf` (visuals and meshes of the
 URDF), :mod:`~lqpscen.viz.recording.kinematics` (link poses from the trace),
 :mod:`~lqpscen.viz.recording.robot`, :mod:`~lqpscen.viz.recording.world`,
-:mod:`~lqpscen.viz.recording.contacts` and :mod:`~lqpscen.viz.recording.series`
+:mod:`~lqpscen.viz.recording.contacts`, :mod:`~lqpscen.viz.recording.pushes` and
+:mod:`~lqpscen.viz.recording.series`
 (the entities above), :mod:`~lqpscen.viz.recording.write` (the file).
 """
 

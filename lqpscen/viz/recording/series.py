@@ -25,6 +25,9 @@ def log_series(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
             series[f"plots/{c}"] = c
     for name in names_with(trace.columns, "contact", "fz"):
         series[f"plots/contact/{name}/fz"] = f"contact/{name}/fz"
+    for name in names_with(trace.columns, "push", "force_x"):
+        for a in "xyz":
+            series[f"plots/push/{name}/force_{a}"] = f"push/{name}/force_{a}"
     for c in trace.columns:
         if c.startswith(("solver/", "closure/")) or c == "step_ms":
             series[f"plots/{c if '/' in c else 'solver/' + c}"] = c

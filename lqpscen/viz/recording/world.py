@@ -6,6 +6,7 @@ and the contacts (:mod:`lqpscen.viz.recording.contacts`).
     world/com, world/zmp         Points3D per step (the ZMP on the ground)
     world/closures/<name>        Arrows3D per step: closure force at the frame named
                                  by the ``closures`` metadata (JSON ``{closure: frame}``)
+    world/pushes/<name>          Arrows3D while a push acts (:mod:`lqpscen.viz.recording.pushes`)
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from lqpscen.trace.columns import names_with
 from lqpscen.trace.reader import Trace
 from lqpscen.viz.recording._rerun import force_scale, shape, time_index
 from lqpscen.viz.recording.contacts import contacts_of, ground_heights, log_contacts
+from lqpscen.viz.recording.pushes import log_pushes
 
 
 def _object_shapes(trace: Trace) -> dict[str, tuple[str, tuple[float, ...]]]:
@@ -94,6 +96,7 @@ def log_world(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
             f"{prefix}world/zmp", indexes=index, columns=rr.Points3D.columns(positions=zmp)
         )
     _log_closures(rec, trace, prefix)
+    log_pushes(rec, trace, prefix)
     if contacts.points:
         log_contacts(rec, trace, prefix, contacts, ground)
 
