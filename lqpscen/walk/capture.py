@@ -27,6 +27,11 @@ from ``e(0) = −d``, and ξ stays capturable iff ``e(T) ≤ 0``, i.e.
     I = F T ≤ m ω d · ωT e^{ωT} / (e^{ωT} − 1)               (N·s)   (finite-push bound)
 
 which tends to ``I_cp`` as ``T → 0`` (:func:`finite_push_bound`).
+
+A robot in motion (a walk) has ``ξ ≠ c``: an impulse moves ξ by ``I / (m ω)``, so the
+bound is ``m ω d`` with ``d`` measured from ξ instead of ``c₀`` (:func:`push_bound` with
+the CoM's velocity) — zero when ξ is already outside the polygon, which a walk's
+single support allows, since the next step catches it.
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import GeometryError
-from lqpscen.walk.support import convex_hull
+from lqpscen.walk.support import convex_hull, signed_distance
 
 FloatArray = NDArray[np.float64]
 
@@ -119,15 +124,19 @@ def push_bound(
     direction: ArrayLike,
     duration: float = 0.0,
     gravity: float = GRAVITY,
+    com_velocity: ArrayLike | None = None,
 ) -> PushBound:
     """The stance's capture-point bounds for a push along ``direction`` (module
-    docstring): ``m ω d`` with ``ω = √(g / (c_z − ground))`` and ``d`` from the CoM's
-    ground projection along the push to the polygon's edge."""
+    docstring): ``m ω d`` with ``ω = √(g / (c_z − ground))`` and ``d`` from the capture
+    point ``ξ = c + ċ/ω`` (``com_velocity`` None: at rest, ξ the CoM's ground projection)
+    along the push to the polygon's edge; ``d = 0`` when ξ is outside the polygon."""
     c = np.asarray(com, dtype=np.float64)
     w = omega(float(c[2]) - ground_height, gravity)
     u = np.asarray(direction, dtype=np.float64)[:2]
     u = u / float(np.linalg.norm(u))
-    d = edge_distance(c[:2], polygon, u)
+    xi = c[:2] if com_velocity is None else capture_point(c, com_velocity, w)
+    hull = convex_hull(np.asarray(polygon, dtype=np.float64)[:, :2])
+    d = edge_distance(xi, hull, u) if signed_distance(xi, hull) >= 0.0 else 0.0
     impulsive = mass * w * d
     return PushBound(
         (float(u[0]), float(u[1])),

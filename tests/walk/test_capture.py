@@ -33,6 +33,11 @@ def test_bound_by_hand() -> None:
     assert frontal.impulse == pytest.approx(11.95950668, rel=1e-8)
     backwards = push_bound(30.0, COM, 0.02, POLYGON, [-1.0, 0.0])
     assert backwards.distance == pytest.approx(0.06)
+    # moving at 0.1 m/s to the left: ξ is 0.1 / ω = 0.022576 m left of the CoM
+    moving = push_bound(30.0, COM, 0.02, POLYGON, [0.0, 1.0], com_velocity=[0.0, 0.1])
+    assert moving.distance == pytest.approx(0.1 - 0.1 / 4.429446918, rel=1e-8)
+    fast = push_bound(30.0, COM, 0.02, POLYGON, [0.0, 1.0], com_velocity=[0.0, 0.5])
+    assert fast.distance == 0.0 and fast.impulse == 0.0  # ξ beyond the edge already
     # diagonal: the edge x = 0.1 comes first, at 0.09 · √2
     assert edge_distance(COM, POLYGON, [1.0, 1.0]) == pytest.approx(0.09 * math.sqrt(2))
 
