@@ -233,7 +233,10 @@ def write_run_directory(
         trace = Trace.load(trace_path)
         result.continuity = continuity_of(trace).to_dict()
         failed_at = result.failure.time if result.failure is not None else None
-        result.disturbances = [d.to_dict() for d in disturbances_of(trace, failed_at=failed_at)]
+        result.disturbances = [
+            d.to_dict()
+            for d in disturbances_of(trace, failed_at=failed_at, com_task=com_task(loop.program))
+        ]
         write_summary(result, summary_path)
         empty = len(trace.time) == 0
         for name, wanted in (("plots", plots), ("recording", recording)):
@@ -309,6 +312,14 @@ def _remove_temporaries(out: Path) -> None:
     for tmp in out.parent.glob(f".{out.name}.*"):
         tmp.unlink(missing_ok=True)
     out.unlink(missing_ok=True)
+
+
+def com_task(program: Program) -> str | None:
+    """The first task that tracks the CoM (a com task, or a walk's CoM): the reference a
+    push's effect is measured against (:mod:`lqpscen.trace.disturbances`)."""
+    from lqpscen.tasks.com import ComTask
+
+    return next((n for n, s in program.tasks.items() if isinstance(s.task, ComTask)), None)
 
 
 def task_joints(program: Program) -> list[str]:

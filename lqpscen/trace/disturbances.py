@@ -27,6 +27,17 @@ horizontal velocity (central differences of ``c`` over the rows, m/s):
   window — the run's failure time is given by the caller — and the CoM settled
   (``recovery_time`` is not None).
 
+A robot in motion (a walk) moves its CoM anyway and its velocity sways with its steps:
+the figures above would measure the motion, not the push. Given ``com_task``, a task
+whose error is the CoM's distance from its reference (``task/<com_task>/error``, m: a
+``com`` task, or a walk's CoM), the excursion and the recovery are measured against that
+reference instead (``reference = "task:<name>"`` in the figures):
+
+- ``max_com_excursion``: the largest error over the window;
+- ``recovery_time``: from the push's end to the first time from which the error stays
+  within :data:`ERROR_TOLERANCE` of its mean over the :data:`BEFORE` s before the push,
+  to the end of the window.
+
 A push that never acted in the trace (its event did not fire, or the run stopped
 first) is listed with ``applied = False`` and no figures.
 """
@@ -50,6 +61,8 @@ FloatArray = NDArray[np.float64]
 BEFORE = 0.1
 #: Tolerance of the CoM velocity's return to its pre-push value (m/s).
 VELOCITY_TOLERANCE = 0.02
+#: Tolerance of the CoM's return to its reference, against a CoM task (m).
+ERROR_TOLERANCE = 0.005
 #: Share of a row's total normal force from which a contact is in the support polygon.
 LOADED = 0.02
 
@@ -69,6 +82,9 @@ class Disturbance:
     min_zmp_margin: float | None = None
     recovery_time: float | None = None
     recovered: bool | None = None
+    #: what excursion and recovery are measured against: "pre-push velocity" or
+    #: "task:<name>" (the CoM's reference, module docstring)
+    reference: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The figures as JSON values; times rounded to the ns (they are sums of steps)."""
@@ -89,9 +105,11 @@ def disturbances_of(
     *,
     failed_at: float | None = None,
     tolerance: float = VELOCITY_TOLERANCE,
+    com_task: str | None = None,
 ) -> list[Disturbance]:
     """Each push's figures (module docstring); ``failed_at``: when the run failed (s),
-    None if it did not."""
+    None if it did not; ``com_task``: a task whose error is the CoM's distance from its
+    reference (ignored when the trace has no such column)."""
     names = push_names(trace)
     if not names:
         return []
@@ -108,6 +126,8 @@ def disturbances_of(
     com = np.column_stack([trace.array("com/x"), trace.array("com/y")]) if n else np.zeros((0, 2))
     vel = np.gradient(com, dt, axis=0) if n > 1 else np.zeros_like(com)
     margins = _zmp_margins(trace, min(starts.values())) if starts else np.zeros(0)
+    error_column = f"task/{com_task}/error"
+    error = trace.array(error_column) if com_task and error_column in trace else None
     out: list[Disturbance] = []
     for name in names:
         if name not in starts:
@@ -122,11 +142,19 @@ def disturbances_of(
         )
         before = (t >= t[i0] - BEFORE - 1e-12) & (np.arange(n) < i0)
         v0 = vel[before].mean(axis=0) if before.any() else vel[0]
-        excursion = float(np.max(np.linalg.norm(com[i0:iw] - com[i0], axis=1)))
+        if error is None:
+            reference = "pre-push velocity"
+            excursion = float(np.max(np.linalg.norm(com[i0:iw] - com[i0], axis=1)))
+            off = np.linalg.norm(vel[i1:iw] - v0, axis=1) > tolerance
+        else:
+            reference = f"task:{com_task}"
+            e = np.nan_to_num(error, nan=np.inf)  # a task not evaluated has not recovered
+            e0 = float(np.mean(error[before])) if before.any() else float(error[i0])
+            excursion = float(np.max(e[i0:iw]))
+            off = e[i1:iw] > e0 + ERROR_TOLERANCE
         window_margins = margins[i0:iw]
         finite = window_margins[np.isfinite(window_margins)]
         margin = float(finite.min()) if finite.size else None
-        off = np.linalg.norm(vel[i1:iw] - v0, axis=1) > tolerance
         recovery: float | None
         if i1 >= iw:
             recovery = None
@@ -150,6 +178,7 @@ def disturbances_of(
                 min_zmp_margin=margin,
                 recovery_time=recovery,
                 recovered=bool(stayed_up and recovery is not None),
+                reference=reference,
             )
         )
     return out

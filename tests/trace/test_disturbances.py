@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from lqpscen.trace.disturbances import VELOCITY_TOLERANCE, disturbances_of
+from lqpscen.trace.disturbances import ERROR_TOLERANCE, VELOCITY_TOLERANCE, disturbances_of
 from lqpscen.trace.provenance import collect_provenance
 from lqpscen.trace.reader import Trace
 from lqpscen.trace.recorder import TraceRecorder, TraceSchema
@@ -30,7 +30,12 @@ ZMP = (0.01, 0.02)  # m
 
 
 def _trace(steps: int = 2000, lift_right_at: float | None = None) -> Trace:
-    schema = TraceSchema(joints=("j",), contacts={"left": 4, "right": 4}, pushes=("shove", "never"))
+    schema = TraceSchema(
+        joints=("j",),
+        tasks=("balance",),
+        contacts={"left": 4, "right": 4},
+        pushes=("shove", "never"),
+    )
     writer = TraceWriter(schema.columns, collect_provenance("", "t.toml", {"dt": repr(DT)}))
     rec = TraceRecorder(schema, writer)
     for k in range(steps):
@@ -52,6 +57,9 @@ def _trace(steps: int = 2000, lift_right_at: float | None = None) -> Trace:
             contact_fz=[150.0, right],
             contact_points=FEET,
             push=push,
+            task_error=[abs(y)],  # a CoM task holding the CoM where it started
+            task_weight=[1.0],
+            task_level=[0.0],
             status=0,
         )
         rec.commit(0.0)
@@ -87,6 +95,23 @@ def test_figures_match_the_closed_form() -> None:
     assert shove.recovery_time == pytest.approx(expected, abs=2 * DT)
     assert shove.recovered is True
     json.dumps(shove.to_dict())  # summary.json holds it as it is
+
+
+def test_against_a_com_task() -> None:
+    """With the CoM task's error (here |c_y|): the excursion is its largest value, the
+    recovery the last time it is beyond the tolerance, A s e^{-λ s} = 0.005 m past the peak."""
+    (shove, _) = disturbances_of(_trace(), com_task="balance")
+    assert shove.reference == "task:balance"
+    assert shove.max_com_excursion == pytest.approx(A / (LAM * math.e), rel=1e-4)
+    lo, hi = 1.0 / LAM, 3.0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if A * mid * math.exp(-LAM * mid) > ERROR_TOLERANCE else (lo, mid)
+    assert shove.recovery_time == pytest.approx(hi - DURATION, abs=2 * DT)
+    assert shove.recovered is True
+    # a task the trace does not have: the velocity definition
+    (plain, _) = disturbances_of(_trace(), com_task="nope")
+    assert plain.reference == "pre-push velocity"
 
 
 def test_single_support_margin_and_failure() -> None:
