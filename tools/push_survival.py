@@ -19,12 +19,6 @@ already work during the push, so it is higher). Prints one JSON object.
     uv run python tools/push_survival.py [--tol 0.2] \\
         scenarios/stand.toml:1.0 scenarios/walk_flat.toml:2.9:lateral
 
-``--release-lifted`` adds, for each contact of the scenario, two events: from the push
-on, the contact is deactivated once its measured load falls below 2 N (the foot has
-lifted: the controller stops holding it rigid, eqs. 5-6, which it cannot be) and
-activated again once it carries 30 N (landed). Events fire once: one lift per foot. For
-scenarios whose contacts a behaviour commands (a walk), leave it off.
-
 Each argument is ``SCENARIO[:AT[:DIRECTIONS]]`` (DIRECTIONS: ``lateral``, ``frontal``
 or ``lateral,frontal``, the default). Runs are sequential, one thread each.
 """
@@ -59,35 +53,12 @@ LOADED = 0.02  # share of the total normal force from which a contact supports
 
 
 CONTACT_LOST = {"time": 0.5}  # s, set from --contact-lost
-RELEASE_LIFTED = {"on": False}  # set from --release-lifted
-LIFTED, LANDED = 2.0, 30.0  # N
-
-
-def _release_lifted(scenario: sm.Scenario, at: float) -> None:
-    """Add the --release-lifted events (module docstring) to ``scenario``."""
-    for name in scenario.contacts:
-        lifted = sm.AllCondition(
-            all=[
-                sm.AfterCondition(after=at),
-                sm.ContactForceCondition(contact_force=name, below=LIFTED),
-            ]
-        )
-        landed = sm.AllCondition(
-            all=[
-                sm.AfterCondition(after=at + 0.06),
-                sm.ContactForceCondition(contact_force=name, above=LANDED),
-            ]
-        )
-        scenario.events.append(sm.Event(name=f"lifted_{name}", when=lifted, deactivate=[name]))
-        scenario.events.append(sm.Event(name=f"landed_{name}", when=landed, activate=[name]))
 
 
 def _run(scenario: sm.Scenario, duration: float, push: sm.Push | None, at: float) -> Any:
     sc = scenario.model_copy(deep=True)
     if push is not None:
         sc.events.append(sm.Event(name="probe", at=at, push=[push]))
-        if RELEASE_LIFTED["on"]:
-            _release_lifted(sc, at)
     with tempfile.TemporaryDirectory() as tmp:
         out = run_scenario(
             sc,
@@ -202,12 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--contact-lost", type=float, default=0.5, help="longest unloaded kept contact (s)"
     )
-    parser.add_argument(
-        "--release-lifted", action="store_true", help="release a contact while its foot is lifted"
-    )
     args = parser.parse_args(argv)
     CONTACT_LOST["time"] = args.contact_lost
-    RELEASE_LIFTED["on"] = args.release_lifted
     table: list[dict[str, Any]] = []
     for case in args.cases:
         parts = case.split(":")
@@ -230,7 +197,6 @@ def main(argv: list[str] | None = None) -> int:
                 "at": at,
                 "body": args.body,
                 "contact_lost_time": args.contact_lost,
-                "release_lifted": args.release_lifted,
                 "duration": PUSH_DURATION,
                 "survived": lo,
                 "failed": hi,
