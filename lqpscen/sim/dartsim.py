@@ -121,6 +121,17 @@ class _Grasp:
     ignored_pairs: list[tuple[Any, Any]] = field(default_factory=list)
 
 
+@dataclass
+class _Push:
+    """A push being applied: its wrench, the DART body node and its vectors as arrays."""
+
+    wrench: ExternalWrench
+    body: Any
+    force: Vector
+    torque: Vector | None
+    point: Vector
+
+
 class DartSimulator:
     """The robot and its world simulated in DART (see the module docstring for the model).
 
@@ -205,7 +216,7 @@ class DartSimulator:
             for second in self._fixed_bodies[i + 1 :]:
                 self._filter.addBodyNodePairToBlackList(first, second)
         self._grasps: dict[str, list[_Grasp]] = {}
-        self._pushes: list[ExternalWrench] = []
+        self._pushes: list[_Push] = []
         self._labels: dict[Any, tuple[str, int]] = {}
         self._ignored: dict[tuple[str, str], int] = {}
 
@@ -505,26 +516,36 @@ class DartSimulator:
         self._check_open()
         if wrench.link not in self._link_names:
             raise SimulationError(unknown_name("robot link", wrench.link, self._link_names))
-        self._pushes.append(wrench)
+        body = self._robot.getBodyNode(wrench.link)
+        torque = np.asarray(wrench.torque, dtype=np.float64)
+        self._pushes.append(
+            _Push(
+                wrench,
+                body,
+                np.asarray(wrench.force, dtype=np.float64),
+                torque if torque.any() else None,
+                np.asarray(wrench.point, dtype=np.float64),
+            )
+        )
 
     def _apply_pushes(self) -> None:
         """Set each pushed link's external wrench for the coming step ``[t, t + h)``, the
         profiles at its midpoint (:mod:`lqpscen.sim.push`); drop the pushes that are over
         once their links are cleared."""
         t, h = self.time, self._dt
-        links = {w.link for w in self._pushes}
-        for link in links:
-            self._robot.getBodyNode(link).clearExternalForces()
-        for w in self._pushes:
-            s = w.step_scale(t, h)
+        for p in self._pushes:
+            p.body.clearExternalForces()
+        for p in self._pushes:
+            s = p.wrench.step_scale(t, h)
             if s == 0.0:
                 continue
-            body = self._robot.getBodyNode(w.link)
+            local = p.wrench.local
             # DART: the force at an offset in the link's frame, in link or world axes
-            body.addExtForce(s * np.asarray(w.force), np.asarray(w.point), w.local, True)
-            if any(w.torque):
-                body.addExtTorque(s * np.asarray(w.torque), w.local)
-        self._pushes = [w for w in self._pushes if w.end > t + 0.5 * h]
+            p.body.addExtForce(s * p.force, p.point, local, True)
+            if p.torque is not None:
+                p.body.addExtTorque(s * p.torque, local)
+        if any(p.wrench.end <= t + 0.5 * h for p in self._pushes):
+            self._pushes = [p for p in self._pushes if p.wrench.end > t + 0.5 * h]
 
     # ------------------------------------------------------------------ contacts
     def contacts(self) -> list[ContactSample]:
