@@ -60,3 +60,53 @@ def test_two_pushed_runs_are_bit_identical(tmp_path: Path) -> None:
     for c in a.columns:
         if c not in C.TIMING_COLUMNS:
             np.testing.assert_array_equal(a.array(c), b.array(c), err_msg=c)
+
+
+class _Recorder:
+    """A simulator stand-in that knows DART's link names and keeps the pushes it gets."""
+
+    def __init__(self, links: list[str]) -> None:
+        self.link_names = links
+        self.pushes: list[object] = []
+
+    def push(self, wrench: object) -> None:
+        self.pushes.append(wrench)
+
+
+def test_a_push_on_a_frame_moves_to_its_link() -> None:
+    """A push on a frame that is not a simulator link (``l_sole`` on ``l_foot``) reaches
+    the simulator on the link, with its point and body-axes force and torque expressed in
+    the link's frame: the same world point and vectors."""
+    from lqpscen.compile.command import SimAction
+    from lqpscen.control.loop import ControlLoop
+    from lqpscen.control.run import compile_scenario
+    from lqpscen.trace.writer import TraceWriter
+
+    program = compile_scenario(spec.load(SCENARIOS / "stand_push.toml"))
+    robot = program.robot
+    links = [str(f.name) for f in robot.model.frames if f.name in ("l_foot", "r_foot", "root_link")]
+    sim = _Recorder(links)
+    loop = ControlLoop(program, sim, lambda cols: TraceWriter(cols, {}))  # type: ignore[arg-type]
+    robot.update(program.initial_state)
+    push = spec.models.Push(
+        body="l_sole",
+        force=[1.0, 2.0, 3.0],
+        torque=[0.3, -0.2, 0.1],
+        point=[0.02, -0.01, 0.005],
+        frame="body",
+        duration=0.1,
+    )
+    loop._execute(SimAction("push", "p", "l_sole", push=push, time=0.5))
+    (w,) = sim.pushes
+    assert w.link == "l_foot" and w.local and w.start == 0.5  # type: ignore[attr-defined]
+    link, frame = robot.frame_pose("l_foot"), robot.frame_pose("l_sole")
+    assert not np.allclose(link.translation, frame.translation)  # a real offset
+    np.testing.assert_allclose(
+        link.translation + link.rotation @ np.array(w.point),  # type: ignore[attr-defined]
+        frame.translation + frame.rotation @ np.array(push.point),
+        atol=1e-12,
+    )
+    for got, given in ((w.force, push.force), (w.torque, push.torque)):  # type: ignore[attr-defined]
+        np.testing.assert_allclose(
+            link.rotation @ np.array(got), frame.rotation @ np.array(given), atol=1e-12
+        )
