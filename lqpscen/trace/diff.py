@@ -238,6 +238,7 @@ DEFAULT_TOLERANCES = Tolerances(
         "object": Tolerance(atol=1e-5, rtol=0.0),  # m, quaternion
         "contact": Tolerance(atol=1e-5, rtol=0.0),  # m, active flag
         "solver": Tolerance(atol=0.5, rtol=0.0),  # status code, iterations: exact
+        "push": Tolerance(atol=1e-5, rtol=0.0),  # N, N·m (as given), m (point)
     },
 )
 
