@@ -99,6 +99,7 @@ class Program:
                 facets=c.facets,
                 active=c.active,
                 normal=np.asarray(c.normal, dtype=float),
+                damping=c.damping,
             )
             self.contacts[name] = ContactSlot(name, spec, c.body, c.active, ScalarSchedule(1.0))
         self._context = BuildContext(

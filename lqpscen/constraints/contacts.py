@@ -18,6 +18,15 @@ which, at the zero body velocity a persistent contact has, is exactly eq. 5 for
 every point (``a_i = a_o + α × rᵢ + ω × (ω × rᵢ)`` with ω = 0). Contacts with one
 point, two points, or collinear points keep the 3k point rows (rank 3k or 5).
 
+Contact damping ``K`` (1/s, :attr:`ContactSpec.damping`) adds ``K J v`` to the rows::
+
+    J v̇ + J̇ v = −K J v
+
+so that a contact point that moves — a foot that lifted off its edge under a push and
+comes down moving, or one that slipped — is brought to rest at the rate K instead of
+being held at its velocity (a Baumgarte stabilisation of eq. 5). At rest (``J v = 0``,
+a persistent contact as the paper has it) the rows are eq. 5 exactly.
+
 Forces stay per point, so the friction cone is exactly eq. 6: with the
 environment's normal ``n`` (world) and tangents ``t₁, t₂``, the cone
 ``‖f_t‖ ≤ μ f_n`` is replaced by the inscribed pyramid of ``N`` facets::
@@ -102,6 +111,7 @@ class ContactSpec:
     facets: int = 4
     active: bool = True
     normal: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    damping: float = 0.0
 
     def __post_init__(self) -> None:
         points = np.atleast_2d(np.array(self.points, dtype=float))
@@ -118,6 +128,10 @@ class ContactSpec:
         if int(self.facets) != self.facets or self.facets < 3:
             raise CompileError(
                 f"contact '{self.name}': facets must be an integer ≥ 3, got {self.facets!r}"
+            )
+        if not (np.isfinite(self.damping) and self.damping >= 0):
+            raise CompileError(
+                f"contact '{self.name}': damping must be finite and ≥ 0, got {self.damping!r}"
             )
         norm = float(np.linalg.norm(normal))
         if normal.shape != (3,) or not norm > 1e-9:
@@ -223,13 +237,18 @@ class PointContact:
         force_map = J6.T @ self.wrench_map(r)
         if self.frame_rows:
             J, drift = J6, a6
+            if s.damping:
+                drift = a6 + s.damping * robot.frame_velocity(s.frame)
         else:
             # J_ci = J_lin − [rᵢ]× J_ang ; a_i = a_o + α × rᵢ + ω × (ω × rᵢ)
             sk = skew_stack(r)
             k = s.n_points
             J = (J6[None, :3] - sk @ J6[None, 3:]).reshape(3 * k, -1)
-            w = robot.frame_velocity(s.frame)[3:]
+            v6 = robot.frame_velocity(s.frame)
+            w = v6[3:]
             drift = (a6[:3] + np.cross(a6[3:], r) + np.cross(w, np.cross(w, r))).reshape(-1)
+            if s.damping:  # the points' velocities v_o + ω × rᵢ
+                drift = drift + s.damping * (v6[:3] + np.cross(w, r)).reshape(-1)
         return ContactRows(J, drift, force_map, self.cone(), r + pose.translation)  # type: ignore[attr-defined]
 
 
@@ -293,7 +312,10 @@ class ContactTerm(ConstraintTerm[ContactState]):
         np.matmul(self._L_aug, self._r_aug, out=self._W.reshape(-1))
         np.matmul(J6.T, self._W, out=rows.force_map)
         J_out[...] = J6
-        np.negative(robot.frame_drift(s.frame), out=rows.b)
+        b = rows.b
+        np.negative(robot.frame_drift(s.frame), out=b)
+        if s.damping:
+            b -= s.damping * robot.frame_velocity(s.frame)
         self._points = r + pose.translation
 
     def force_weight(self, state: ContactState | None) -> float:

@@ -45,6 +45,10 @@ from lqpscen.spec.limits import (
     MIN_CONTROL_DT,
 )
 
+#: Default contact damping (1/s): none, eq. 5 as the paper has it (lqpscen/constraints/
+#: contacts.py). A standing scenario that is pushed sets it (scenarios/stand.toml).
+CONTACT_DAMPING = 0.0
+
 #: Largest gravity component (m/s²): a hundred times the Earth's.
 MAX_GRAVITY = 1000.0
 
@@ -451,6 +455,12 @@ class Contact(SpecModel):
         description="contact normal in the world frame (-), pointing into the robot",
     )
     active: bool = Field(default=True, description="active at t = 0")
+    damping: float = Field(
+        default=CONTACT_DAMPING,
+        ge=0,
+        description="rate (1/s) at which a moving contact point is brought to rest: "
+        "J v̇ + J̇ v = −damping · J v (0: eq. 5 as the paper has it)",
+    )
 
     @model_validator(mode="after")
     def _points_or_sole(self) -> Contact:

@@ -211,3 +211,37 @@ def test_state_defaults_to_the_spec_and_refuses_bad_weights(icub: Robot) -> None
     for bad in (-1.0, np.inf, np.nan):
         with pytest.raises(CompileError, match="contact 'foot': weight must be ≥ 0"):
             term.force_weight(ContactState(True, bad))
+
+
+@pytest.mark.parametrize("n_points", [4, 1])
+def test_damping_brings_a_moving_contact_to_rest(
+    icub: Robot, n_points: int, make_state: MakeState, term_rows: Callable[..., Any]
+) -> None:
+    """Damping K: any v̇ meeting the rows gives the frame (4 points: 6 rows) or each
+    point (1 point: two moving points cannot both, their distance is fixed) the acceleration −K times its velocity — the layout's rows and
+    PointContact.rows alike; K = 0 is eq. 5."""
+    state = make_state(icub, 40 + n_points)  # a moving foot: v not in J's null space
+    icub.update(state)
+    cps = icub.contact_points("r_foot")
+    K = 20.0
+    spec = ContactSpec("foot", cps.frame, cps.points[:n_points], damping=K)
+    layout, _ = term_rows(icub, [ContactTerm(spec)], [ContactState(True)], state)
+    rows = layout.rows[1]
+    J, b = rows.A[:, : icub.nv], rows.b
+    reference = PointContact(spec).rows(icub)
+    np.testing.assert_allclose(J, reference.J, atol=1e-12)
+    np.testing.assert_allclose(b, -reference.drift, atol=1e-9)
+    vdot = np.random.default_rng(n_points).normal(size=icub.nv)
+    vdot -= np.linalg.pinv(J) @ (J @ vdot - b)
+    if n_points == 4:
+        v6 = icub.frame_velocity(spec.frame)
+        acc6 = icub.frame_jacobian(spec.frame) @ vdot + icub.frame_drift(spec.frame)
+        np.testing.assert_allclose(acc6, -K * v6, atol=1e-8)
+        assert np.linalg.norm(v6) > 0.1  # the test moves the foot
+    else:
+        for p in spec.points:
+            acc = icub.point_jacobian(spec.frame, p) @ vdot + icub.point_drift(spec.frame, p)
+            vel = icub.point_velocity(spec.frame, p)
+            np.testing.assert_allclose(acc, -K * vel, atol=1e-8)
+    with pytest.raises(CompileError, match="damping"):
+        ContactSpec("foot", cps.frame, cps.points, damping=-1.0)
