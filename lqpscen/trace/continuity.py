@@ -22,7 +22,8 @@ by ``s`` has size ``≈ s``.
 *instant* where the physics changes: a row where a contact switches (its
 ``contact/<name>/active`` column changes value), or the row of a fired event (the
 trace's ``lqpscen.events``) with a grasp or a release action (a ``release … (not
-held)``, which lets go of nothing, is not one). Every other row is **elsewhere**.
+held)``, which lets go of nothing, is not one), or a row where a push starts or stops
+(its ``push/<name>/force_*`` or ``torque_*`` columns become non-zero or zero). Every other row is **elsewhere**.
 
 Per figure and region: the largest value, its time and joint (the first in time, then
 in column order, on a tie), and how many rows have some joint beyond the goal; the
@@ -228,6 +229,15 @@ def instants(trace: Trace) -> tuple[Instant, ...]:
             switched = (before != after) & ~np.isnan(before) & ~np.isnan(after)
         for k in np.flatnonzero(switched) + 1:
             what = f"contact {name} {'on' if after[k - 1] > 0.5 else 'off'}"
+            found.setdefault((int(k), what), Instant(float(time[k]), int(k), what))
+    for name in names_with(trace.columns, "push", "force_x"):
+        # a push starts or stops: an external force steps, like a grasp's
+        wrench = np.column_stack(
+            [trace.array(f"push/{name}/{q}_{a}") for q in ("force", "torque") for a in "xyz"]
+        )
+        on = np.any(wrench != 0.0, axis=1)
+        for k in np.flatnonzero(on[:-1] != on[1:]) + 1:
+            what = f"push {name} {'on' if on[k] else 'off'}"
             found.setdefault((int(k), what), Instant(float(time[k]), int(k), what))
     return tuple(sorted(found.values(), key=lambda i: (i.row, i.what)))
 

@@ -127,3 +127,10 @@ def test_no_pushes_no_disturbances() -> None:
     schema = TraceSchema(joints=("j",))
     writer = TraceWriter(schema.columns, collect_provenance("", "t.toml", {}))
     assert disturbances_of(Trace.from_table(writer.to_table())) == []
+
+
+def test_a_push_starting_and_stopping_are_continuity_instants() -> None:
+    from lqpscen.trace.continuity import instants
+
+    found = [(i.row, i.what) for i in instants(_trace()) if i.what.startswith("push")]
+    assert found == [(500, "push shove on"), (550, "push shove off")]
