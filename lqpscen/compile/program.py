@@ -104,6 +104,7 @@ class Program:
                 active=c.active,
                 normal=np.asarray(c.normal, dtype=float),
                 model=c.model,
+                damping=c.damping,
             )
             self.contacts[name] = ContactSlot(name, spec, c.body, c.active, ScalarSchedule(1.0))
         self._context = BuildContext(

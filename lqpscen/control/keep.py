@@ -81,10 +81,15 @@ class StepInputs:
 
     def arrays(self) -> dict[str, Any]:
         k = len(self._time)
+
+        def rows(values: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+            # a run stopped before its first step (interrupted at start-up) has none
+            return np.array(values, dtype=np.float64).reshape(k, -1) if k else np.zeros((0, 0))
+
         out: dict[str, Any] = {
             "time": np.array(self._time, dtype=np.float64),
-            "q": np.array(self._q, dtype=np.float64).reshape(k, -1),
-            "v": np.array(self._v, dtype=np.float64).reshape(k, -1),
+            "q": rows(self._q),
+            "v": rows(self._v),
             "contact_fz": np.array(self._fz, dtype=np.float64).reshape(k, len(self.contacts)),
         }
         if self.objects:

@@ -89,6 +89,9 @@ class RunResult:
     failures: list[dict[str, Any]] = field(default_factory=list)
     #: median and p95 (ms) of each part of the control step (:mod:`lqpscen.control.timing`)
     split_ms: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: what each push did (:mod:`lqpscen.trace.disturbances`), set once the trace is
+    #: written; empty for a scenario without pushes
+    disturbances: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def real_time_factor(self) -> float:
@@ -133,6 +136,7 @@ class RunResult:
             ],
             "outputs": dict(self.outputs),
             "continuity": self.continuity,
+            "disturbances": list(self.disturbances),
         }
         if self.failures:
             out["failures"] = self.failures

@@ -214,6 +214,7 @@ def write_run_directory(
     """Write trace, summary, plots and recording (see the module docstring for the order
     and what a signal or a failing recording does); ``stop`` the run's stop request."""
     from lqpscen.trace.continuity import continuity_of
+    from lqpscen.trace.disturbances import disturbances_of
     from lqpscen.trace.reader import Trace
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -242,6 +243,11 @@ def write_run_directory(
         write_replay_files(loop, result, out_dir)
         trace = Trace.load(trace_path)
         result.continuity = continuity_of(trace).to_dict()
+        failed_at = result.failure.time if result.failure is not None else None
+        result.disturbances = [
+            d.to_dict()
+            for d in disturbances_of(trace, failed_at=failed_at, com_task=com_task(loop.program))
+        ]
         write_summary(result, summary_path)
         empty = len(trace.time) == 0
         for name, wanted in (("plots", plots), ("recording", recording)):
@@ -340,6 +346,14 @@ def _remove_temporaries(out: Path) -> None:
     for tmp in out.parent.glob(f".{out.name}.*"):
         tmp.unlink(missing_ok=True)
     out.unlink(missing_ok=True)
+
+
+def com_task(program: Program) -> str | None:
+    """The first task that tracks the CoM (a com task, or a walk's CoM): the reference a
+    push's effect is measured against (:mod:`lqpscen.trace.disturbances`)."""
+    from lqpscen.tasks.com import ComTask
+
+    return next((n for n, s in program.tasks.items() if isinstance(s.task, ComTask)), None)
 
 
 def task_joints(program: Program) -> list[str]:

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import lqpscen.maths
 
-ALLOWED = {"__future__", "math", "numpy", "numpy.typing", "lqpscen.errors"}
+# the standard library's pure functions (zlib: the seeding streams' name hash) and numpy
+ALLOWED = {"__future__", "math", "zlib", "numpy", "numpy.typing", "lqpscen.errors"}
 
 
 def test_maths_imports_numpy_and_errors_only() -> None:
