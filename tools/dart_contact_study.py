@@ -9,9 +9,12 @@ Dantzig boxed LCP with PGS as its fallback, split impulse on, ODE collision dete
 without its PGS fallback), ``no-split`` (split impulse off),
 ``matrix-free`` (DART's matrix-free contact solver enabled), ``fcl`` and ``bullet``
 (collision detectors), ``dt-0.5ms`` and ``dt-2ms`` (simulation step; 2 ms is one
-control period of the walks). DART's contact error-reduction and constraint-force-mixing
-parameters are not exposed by dartpy 6.20 (no ``ContactConstraint`` binding), so they
-cannot be varied from Python.
+control period of the walks), ``allowance-0.1mm`` / ``allowance-1mm`` (DART's contact
+error allowance; the simulator's default is now ``simulation.contact_error_allowance``
+= 0.1 mm, so ``allowance-0`` is the old default), ``erp-0`` / ``erp-0.2`` (contact
+error-reduction parameter, DART's 0.01). dartpy 6.20 does not bind ``ContactConstraint``;
+:mod:`lqpscen.sim.dart_contact` sets these process-wide parameters through DART's own
+exported setters.
 
 Figures per run, from its trace: the largest torque step per control step away from
 contact switches (N·m) and how many exceed 1 N·m, the largest joint-velocity reversal
@@ -37,7 +40,7 @@ import dartpy as dart  # noqa: E402
 from fig8_walk import zmp_error  # noqa: E402
 
 from lqpscen.cli import main as lqpscen_main  # noqa: E402
-from lqpscen.sim import dartsim  # noqa: E402
+from lqpscen.sim import dart_contact, dartsim  # noqa: E402
 from lqpscen.trace.continuity import continuity_of  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
 
@@ -71,6 +74,16 @@ def _bullet(world: Any) -> None:
     world.getConstraintSolver().setCollisionDetector(dart.collision.BulletCollisionDetector())
 
 
+def _contact_static(name: str, value: float) -> Callable[[Any], None]:
+    """Set one of DART's ``ContactConstraint`` static parameters (process-wide) through
+    :mod:`lqpscen.sim.dart_contact`, restored to DART's default after the run."""
+
+    def change(world: Any) -> None:
+        dart_contact.set_parameter(name, value)
+
+    return change
+
+
 #: name → (change of the DART world after construction, change of the scenario text)
 VARIANTS: dict[str, tuple[Callable[[Any], None] | None, Callable[[str], str] | None]] = {
     "default": (None, None),
@@ -85,6 +98,13 @@ VARIANTS: dict[str, tuple[Callable[[Any], None] | None, Callable[[str], str] | N
         lambda s: s.replace("[simulation]\ndt = 0.001", "[simulation]\ndt = 0.0005"),
     ),
     "dt-2ms": (None, lambda s: s.replace("[simulation]\ndt = 0.001", "[simulation]\ndt = 0.002")),
+    "allowance-0": (_contact_static("error_allowance", 0.0), None),
+    "allowance-0.1mm": (_contact_static("error_allowance", 1e-4), None),
+    "allowance-1mm": (_contact_static("error_allowance", 1e-3), None),
+    "erp-0": (_contact_static("error_reduction", 0.0), None),
+    "cfm-1e-4": (_contact_static("constraint_force_mixing", 1e-4), None),
+    "cfm-1e-3": (_contact_static("constraint_force_mixing", 1e-3), None),
+    "erp-0.2": (_contact_static("error_reduction", 0.2), None),
 }
 
 
@@ -115,6 +135,7 @@ def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[s
         wall = time.perf_counter() - t0
     finally:
         dartsim.DartSimulator.__init__ = original  # type: ignore[method-assign]
+        dart_contact.reset()
     trace = Trace.load(out / "run")
     c = continuity_of(trace)
     ts, vr = c.torque_step.elsewhere, c.velocity_reversal.elsewhere

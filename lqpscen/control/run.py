@@ -154,6 +154,7 @@ def run_scenario(
                 ground_friction=true_ground_friction(scenario),
                 ground=sim_spec.ground.enabled,
                 collision_detector=sim_spec.collision_detector,
+                contact_error_allowance=sim_spec.contact_error_allowance,
             ),
             joint_names=robot.joint_names,
             package_dirs=robot.package_dirs,

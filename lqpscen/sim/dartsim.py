@@ -70,6 +70,7 @@ from lqpscen.errors import DivergenceError, ModelError, SimulationError, unknown
 from lqpscen.maths.rotations import matrix_to_quat, quat_to_matrix, quat_to_rotvec
 from lqpscen.model.packages import Packages
 from lqpscen.model.state import State
+from lqpscen.sim import dart_contact
 from lqpscen.sim.mapping import dart_to_pin, pin_to_dart
 from lqpscen.sim.world import (
     COLLISION_DETECTORS,
@@ -161,6 +162,10 @@ class DartSimulator:
         # shows as a spurious ~1 mm/s velocity of bodies at rest, which the controller
         # would read as motion.
         self._world.getConstraintSolver().setSplitImpulseEnabled(True)
+        # Resting contacts keep up to this depth uncorrected: with DART's 0 a sole corner
+        # driven to zero depth leaves the contact set for a step and the foot tips
+        # (lqpscen.sim.dart_contact, docs/simulation.md).
+        dart_contact.set_parameter("error_allowance", self._settings.contact_error_allowance)
         # DART puts bodies at rest to sleep, and a sleeping body's contacts report zero
         # force: the loop reads those forces (ZMP, contact checks), so nothing sleeps.
         deactivation = self._world.getDeactivationOptions()

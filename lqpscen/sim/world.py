@@ -139,6 +139,10 @@ class WorldObject:
         return self.mass is None
 
 
+#: Penetration (m) DART leaves uncorrected in resting contacts, so that they stay in
+#: the collision detector's contact set (measured in docs/simulation.md).
+DEFAULT_CONTACT_ERROR_ALLOWANCE = 1e-4
+
 COLLISION_DETECTORS: dict[str, str] = {
     "ode": "ODE's colliders (DART's OdeCollisionDetector): correct for every world shape "
     "(box, sphere, cylinder) against the robot's collision meshes and against each other; "
@@ -159,6 +163,9 @@ class SimSettings:
     multiple of it. ``gravity`` (m/s², world). ``ground`` adds a fixed ground whose top
     surface is the plane ``z = ground_height`` (m), with Coulomb ``ground_friction``.
     ``collision_detector`` is one of :data:`COLLISION_DETECTORS`.
+    ``contact_error_allowance`` (m) is the penetration DART's contacts leave uncorrected
+    (:mod:`lqpscen.sim.dart_contact`; a process-wide DART setting, applied when a
+    simulator is built).
     """
 
     time_step: float = 0.001
@@ -167,6 +174,7 @@ class SimSettings:
     ground_friction: float = 1.0
     ground: bool = True
     collision_detector: str = "ode"
+    contact_error_allowance: float = DEFAULT_CONTACT_ERROR_ALLOWANCE
 
     def __post_init__(self) -> None:
         if self.collision_detector not in COLLISION_DETECTORS:
@@ -181,6 +189,10 @@ class SimSettings:
             raise SimulationError(f"ground_height must be finite, got {self.ground_height!r}")
         if not (np.isfinite(self.ground_friction) and self.ground_friction >= 0.0):
             raise SimulationError(f"ground_friction must be >= 0, got {self.ground_friction!r}")
+        if not (np.isfinite(self.contact_error_allowance) and self.contact_error_allowance >= 0):
+            raise SimulationError(
+                f"contact_error_allowance must be >= 0, got {self.contact_error_allowance!r}"
+            )
 
 
 GROUND_NAME = "ground"

@@ -334,6 +334,14 @@ class SimulationSpec(SpecModel):
             "through the robot's collision meshes)"
         ),
     )
+    contact_error_allowance: float = Field(
+        default=1e-4,
+        ge=0,
+        le=0.01,
+        description="penetration (m) the simulator's contacts leave uncorrected: resting "
+        "contacts then stay in the collision detector's contact set (with 0 a sole corner "
+        "driven to zero depth drops out for a step and the foot tips; docs/simulation.md)",
+    )
     fall_height: float | None = Field(
         default=None,
         gt=0,

@@ -139,3 +139,20 @@ def test_the_acceptance_distance_comes_from_the_walk_plan() -> None:
         }
     )
     assert planned(footsteps, start, heading) == pytest.approx(0.3)
+
+
+def test_resting_sole_contacts_do_not_chatter(run: Path) -> None:
+    """With DART's contact error allowance (simulation.contact_error_allowance) the
+    corners of the stance sole stay in the contact set through the first single support
+    (1.0-1.6 s): no one-row joint-velocity reversal beyond the goal there (with an
+    allowance of 0 a corner drops out about every 0.1 s and the stance ankle reverses by
+    1.5 rad/s, docs/simulation.md)."""
+    from lqpscen.trace.continuity import VELOCITY_REVERSAL_GOAL, velocity_reversals
+
+    trace = Trace.load(run)
+    t = trace.time
+    v = np.stack([trace.array(c) for c in trace.columns if c.startswith("v/")], axis=1)
+    spikes = velocity_reversals(v).max(axis=1)  # rows 1 … n − 2
+    stance = (t[1:-1] > 1.0 + 0.02) & (t[1:-1] < 1.6 - 0.02)
+    assert stance.sum() > 250
+    assert spikes[stance].max() <= VELOCITY_REVERSAL_GOAL
