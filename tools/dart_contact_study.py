@@ -84,6 +84,16 @@ def _contact_static(name: str, value: float) -> Callable[[Any], None]:
     return change
 
 
+def _contact_statics(**values: float) -> Callable[[Any], None]:
+    """Several of DART's ``ContactConstraint`` static parameters at once."""
+
+    def change(world: Any) -> None:
+        for name, value in values.items():
+            dart_contact.set_parameter(name, value)
+
+    return change
+
+
 #: name → (change of the DART world after construction, change of the scenario text)
 VARIANTS: dict[str, tuple[Callable[[Any], None] | None, Callable[[str], str] | None]] = {
     "default": (None, None),
@@ -104,6 +114,11 @@ VARIANTS: dict[str, tuple[Callable[[Any], None] | None, Callable[[str], str] | N
     "erp-0": (_contact_static("error_reduction", 0.0), None),
     "cfm-1e-4": (_contact_static("constraint_force_mixing", 1e-4), None),
     "cfm-1e-3": (_contact_static("constraint_force_mixing", 1e-3), None),
+    "cfm-1e-2": (_contact_static("constraint_force_mixing", 1e-2), None),
+    "cfm-1e-2-allowance-1mm": (
+        _contact_statics(constraint_force_mixing=1e-2, error_allowance=1e-3),
+        None,
+    ),
     "erp-0.2": (_contact_static("error_reduction", 0.2), None),
 }
 

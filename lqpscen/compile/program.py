@@ -50,6 +50,7 @@ def controller_settings(ctrl: sm.ControllerSpec) -> ControllerSettings:
         mode=ctrl.mode,
         dt=ctrl.dt,
         horizon=ctrl.joint_limits.horizon,
+        joint_limit_damping=ctrl.joint_limits.damping,
         joint_limits=ctrl.joint_limits.enabled,
         velocity_limits=ctrl.velocity_limits.enabled,
         torque_regularisation=ctrl.regularisation.torque,

@@ -12,7 +12,8 @@ needs both at once.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import math
+from typing import Final, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +22,9 @@ from lqpscen.constraints.base import ConstraintTerm, Declaration, Step, TermRows
 from lqpscen.errors import CompileError
 
 FloatArray = NDArray[np.float64]
+
+#: how eq. 3 damps a joint's approach to its limit (JointPositionLimits)
+DAMPING: Final = ("critical", "paper")
 
 
 class Bounds(NamedTuple):
@@ -42,6 +46,30 @@ class JointPositionLimits:
     distance ``x`` to the limit obeys ``ẍ = −(2/h²) x − (2/h) ẋ``, an oscillator
     with damping ratio 1/√2, and a joint arriving fast overshoots its limit
     (by about 1 cm for 0.3 rad/s with h = 0.1 s, measured in the closed loop).
+
+    Critical damping (``damping="critical"``; the default is ``"paper"``). Bounding the
+    approach velocity harder, ::
+
+        v̇ ≤ 2 (q_max − q) / h² − (2/h) v − κ max(v, 0),   κ = (2√2 − 2) / h
+
+    (and the mirror image at ``q_min``), makes the bound, once it binds, the
+    critically damped ``ẍ = −(2/h²) x − (2√2/h) ẋ`` (natural period ``τ = h/√2``,
+    damping ratio 1). Where the two sides' damped bounds cross (a joint moving
+    towards one limit faster than ``k (q_max − q_min) / κ``), that joint keeps eq. 3 as
+    published, whose interval is never empty. Its solution ``x(t) = (x₀ + (ẋ₀ + x₀/τ) t) e^{−t/τ}`` stays
+    positive when ``v₀ ≤ x₀/τ`` at engagement, which holds whenever the bound
+    engages while the joint's wanted acceleration is above ``−2 x₀/h²`` (a joint
+    coasting or pushed towards its limit): the joint then comes to its limit
+    without overshoot, so the braking bound below never has to catch it. The bound
+    is a linear function of ``(q, v)`` (the ``max`` only drops the extra term for
+    motion away from the limit, where eq. 3 is kept as published), so from one
+    control period to the next it moves by ``(2/h²) |v| dt + (2√2/h) |v̇| dt``: it
+    engages and releases without a step in v̇, hence without a torque step. The
+    paper's eq. 3 alone (``damping="paper"``) has ``ζ = 1/√2``; the braking bound
+    then engages near the limit with a step from eq. 3's deceleration to ``b``
+    (measured on ``reach.toml``: a 6.5 N·m torque step in one control step, against
+    0.11 N·m critically damped; docs/figures/README.md, Fig. 4). The horizon keeps its meaning
+    in both: a short h brakes later and harder.
 
     Braking (viability) bound, added to eq. 3 so that limits are never crossed:
     with a braking deceleration ``b`` (rad/s², per joint) the joint must, after
@@ -77,6 +105,7 @@ class JointPositionLimits:
         horizon: float,
         dt: float,
         braking: FloatArray | None = None,
+        damping: str = "paper",
     ) -> None:
         if not dt > 0:
             raise CompileError(f"control period dt must be positive, got {dt!r} s")
@@ -85,6 +114,13 @@ class JointPositionLimits:
                 f"joint-limit horizon h = {horizon!r} s is shorter than the control period "
                 f"dt = {dt!r} s; use h ≥ dt (h ≥ 2 dt recommended)"
             )
+        if damping not in DAMPING:
+            raise CompileError(
+                f"joint-limit damping {damping!r} is not one of {', '.join(map(repr, DAMPING))}"
+            )
+        self.damping = damping
+        #: the extra approach-velocity gain κ of critical damping (1/s), 0 for "paper"
+        self.kappa = (2.0 * math.sqrt(2.0) - 2.0) / float(horizon) if damping == "critical" else 0.0
         self.q_min = np.asarray(q_min, dtype=float)
         self.q_max = np.asarray(q_max, dtype=float)
         self.horizon = float(horizon)
@@ -104,10 +140,17 @@ class JointPositionLimits:
             self._2b = np.stack((2.0 * self.braking, 2.0 * self.braking))
 
     def horizon_bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
-        """Eq. 3 alone, as bounds on v̇ⱼ (rad/s²)."""
+        """Eq. 3 alone, as bounds on v̇ⱼ (rad/s²), with the critical damping term when
+        ``damping="critical"`` (class docstring)."""
         h = self.horizon
         k = 2.0 / (h * h)
-        return Bounds(k * (self.q_min - q - v * h), k * (self.q_max - q - v * h))
+        lo, hi = k * (self.q_min - q - v * h), k * (self.q_max - q - v * h)
+        if not self.kappa:
+            return Bounds(lo, hi)
+        lo_d = lo + self.kappa * np.maximum(-v, 0.0)
+        hi_d = hi - self.kappa * np.maximum(v, 0.0)
+        crossed = lo_d > hi_d
+        return Bounds(np.where(crossed, lo, lo_d), np.where(crossed, hi, hi_d))
 
     def braking_bounds(self, q: FloatArray, v: FloatArray) -> Bounds | None:
         """The viability bounds on v̇ⱼ (rad/s²), or None without braking decelerations."""
@@ -141,6 +184,12 @@ class JointPositionLimits:
         sv = self._sgn * v
         U = self._lim_s - (sq + sv * self.horizon)
         U *= self._k
+        if self.kappa:
+            Ud = U - self.kappa * np.maximum(sv, 0.0)
+            crossed = Ud[0] < -Ud[1]
+            if crossed.any():  # a joint fast towards a near limit: eq. 3 as published
+                Ud[:, crossed] = U[:, crossed]
+            U = Ud
         if self.braking is not None:
             D = self._lim_s - sq
             np.maximum(D, 0.0, out=D)

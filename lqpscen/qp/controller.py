@@ -127,7 +127,12 @@ class Controller:
             raise CompileError(f"braking_time must be positive, got {braking_time!r} s")
         self.position_limits = (
             JointPositionLimits(
-                lim.q_min, lim.q_max, s.horizon, s.dt, braking=lim.v_max / braking_time
+                lim.q_min,
+                lim.q_max,
+                s.horizon,
+                s.dt,
+                braking=lim.v_max / braking_time,
+                damping=s.joint_limit_damping,
             )
             if s.joint_limits
             else None

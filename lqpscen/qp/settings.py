@@ -30,6 +30,8 @@ class ControllerSettings:
     bound that keeps eq. 3 from overshooting is ``v_max / braking_time``
     (default: the horizon h; see
     :class:`~lqpscen.constraints.joint_limits.JointPositionLimits`).
+    ``joint_limit_damping``: ``"critical"`` (eq. 3 with the approach critically
+    damped) or ``"paper"`` (eq. 3 as published), same class.
     ``solver`` the PIQP settings, shared by every level.
 
     The defaults of mode, dt, h, the switches of eqs. 3–4 and ατ, αf are the
@@ -45,6 +47,7 @@ class ControllerSettings:
     force_regularisation: float = defaults.FORCE_REGULARISATION
     acceleration_regularisation: float = 1e-6
     braking_time: float | None = None
+    joint_limit_damping: str = "paper"
     solver: SolverSettings = field(default_factory=SolverSettings)
 
     def __post_init__(self) -> None:

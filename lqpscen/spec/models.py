@@ -216,6 +216,16 @@ class JointLimitSettings(SpecModel):
     horizon: float = Field(
         default=defaults.JOINT_LIMIT_HORIZON, gt=0, description="anticipation horizon h (s)"
     )
+    damping: Literal["critical", "paper"] = Field(
+        default="paper",
+        description="'critical': eq. 3 with the approach velocity's gain raised from 2/h "
+        "to 2√2/h, so a joint comes to its limit critically damped, without overshoot "
+        "or a braking jolt (no torque step); 'paper': eq. 3 as published (damping "
+        "ratio 1/√2; a braking bound then stops the overshoot near the limit). "
+        "'critical' removes reach.toml's torque step at the shoulder's limit; in the "
+        "hierarchical walks, whose arms and torso ride their limits, it measured more "
+        "torque steps (docs/figures/README.md, Fig. 4)",
+    )
 
 
 class VelocityLimitSettings(SpecModel):

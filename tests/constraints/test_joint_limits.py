@@ -29,7 +29,7 @@ V_MAX = np.array([2.0, 5.0, 1.0])
 
 
 def test_bounds_are_the_preimage_of_the_limits() -> None:
-    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=0.2, dt=0.001)
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=0.2, dt=0.001, damping="paper")
     q = np.array([0.3, -0.1, 1.0])
     v = np.array([0.5, -0.2, 0.1])
     lo, hi = lim.bounds(q, v)
@@ -65,7 +65,7 @@ def test_cap_brakes_within_one_period_when_past_the_limit() -> None:
 
 def test_cap_is_inactive_inside_the_limits_for_long_horizons() -> None:
     dt, h = 0.001, 0.15
-    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt)
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, damping="paper")
     rng = np.random.default_rng(0)
     for _ in range(200):
         q = rng.uniform(Q_MIN, Q_MAX)
@@ -90,6 +90,8 @@ def test_combined_interval_is_never_empty(q: list[float], v: list[float], h: flo
     dt = 0.001
     qa, va = np.array(q), np.array(v)
     pos = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt).bounds(qa, va)
+    paper = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, damping="paper").bounds(qa, va)
+    assert np.all(combine(paper, None, 3).lo <= combine(paper, None, 3).hi)
     vel = JointVelocityLimits(V_MAX, dt).bounds(va)
     both = combine(pos, vel, 3)
     assert np.all(both.lo <= both.hi)
@@ -122,14 +124,50 @@ def greedy_run(lim: JointPositionLimits, q0: float, v0: float, steps: int) -> np
 
 def test_eq3_alone_overshoots_and_the_braking_bound_prevents_it() -> None:
     dt, h = 0.001, 0.1
-    plain = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt)
-    braked = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, braking=V_MAX / h)
+    plain = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, damping="paper")
+    braked = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, braking=V_MAX / h, damping="paper")
     # arriving at 1.5 rad/s, 0.1 rad before the limit
     q_plain = greedy_run(plain, 0.9, 1.5, 1500)
     q_braked = greedy_run(braked, 0.9, 1.5, 1500)
     assert q_plain.max() > Q_MAX[0] + 1e-3  # the paper's eq. 3: the limit is passed
     assert q_braked.max() <= Q_MAX[0] + 1e-12  # with braking: never
     assert q_braked[-1] > Q_MAX[0] - 1e-3  # and the joint still goes all the way
+
+
+def test_critical_damping_reaches_the_limit_without_overshoot_or_jolt() -> None:
+    """A joint pushed as hard as the bounds allow (greedy) towards its limit: with the
+    critically damped eq. 3 it comes to the limit from below, and the acceleration it
+    gets changes per period by no more than the bound's own rate,
+    (2/h²)|v⁺| dt + (2√2/h)|v̇| dt (a linear function of the state); eq. 3 as
+    published with the braking bound passes the limit's approach with a jolt."""
+    dt, h = 0.001, 0.1
+    x0, v0 = 0.5, 0.5  # engages with v0 ≤ x0/τ, τ = h/√2
+    runs = {}
+    for damping in ("critical", "paper"):
+        lim = JointPositionLimits(
+            Q_MIN, Q_MAX, horizon=h, dt=dt, braking=V_MAX / h, damping=damping
+        )
+        q, v = np.array([Q_MAX[0] - x0, 0.0, 1.0]), np.array([v0, 0.0, 0.0])
+        qs, vs, accs = [], [], []
+        for _ in range(2000):
+            _, hi = lim.bounds(q, v)
+            v = v + hi * dt
+            q = q + v * dt
+            qs.append(q[0]), vs.append(v[0]), accs.append(hi[0])
+        runs[damping] = (np.array(qs), np.array(vs), np.array(accs))
+    q, v, a = runs["critical"]
+    assert q.max() <= Q_MAX[0] + 1e-12 and q[-1] > Q_MAX[0] - 1e-4
+    assert np.all(np.diff(q) >= -1e-15)  # monotonic: no overshoot and back
+    rate = (2 / h**2) * np.abs(v[:-1]) * dt + (2 * np.sqrt(2) / h) * np.abs(a[:-1]) * dt
+    assert np.all(np.abs(np.diff(a)) <= rate + 1e-9)
+    _, v_p, a_p = runs["paper"]
+    rate_p = (2 / h**2) * np.abs(v_p[:-1]) * dt + (2 * np.sqrt(2) / h) * np.abs(a_p[:-1]) * dt
+    assert np.max(np.abs(np.diff(a_p)) - rate_p) > 1.0  # rad/s² in one period
+
+
+def test_unknown_damping_is_refused() -> None:
+    with pytest.raises(CompileError, match="critical"):
+        JointPositionLimits(Q_MIN, Q_MAX, horizon=0.1, dt=0.001, damping="critcal")
 
 
 @settings(max_examples=80, deadline=None)
