@@ -13,21 +13,34 @@ from lqpscen.sim.dartsim import DartSimulator
 from lqpscen.sim.world import SimSettings
 
 
+def _restore(values: dict[str, float]) -> None:
+    # the parameters are process-wide: leave them as this test found them (a simulator
+    # built earlier in the session set the allowance)
+    for name, value in values.items():
+        dart_contact.set_parameter(name, value)
+
+
 def test_each_parameter_reads_back_and_resets() -> None:
-    defaults = {name: dart_contact.get_parameter(name) for name in dart_contact.PARAMETERS}
+    before = {name: dart_contact.get_parameter(name) for name in dart_contact.PARAMETERS}
     try:
         for name in dart_contact.PARAMETERS:
-            value = 3.0 * defaults[name] + 1e-4
+            value = 3.0 * before[name] + 1e-4
             dart_contact.set_parameter(name, value)
             assert dart_contact.get_parameter(name) == value
-    finally:
         dart_contact.reset()
-    assert {n: dart_contact.get_parameter(n) for n in dart_contact.PARAMETERS} == defaults
-    assert defaults["error_allowance"] == 0.0  # DART's own default
+        # DART's own defaults
+        assert {n: dart_contact.get_parameter(n) for n in dart_contact.PARAMETERS} == {
+            "error_allowance": 0.0,
+            "error_reduction": 0.01,
+            "constraint_force_mixing": 1e-5,
+        }
+    finally:
+        _restore(before)
 
 
 def test_a_simulator_applies_its_allowance(icub: Robot) -> None:
     settings = SimSettings(ground=False, contact_error_allowance=2e-4)
+    before = {name: dart_contact.get_parameter(name) for name in dart_contact.PARAMETERS}
     try:
         sim = DartSimulator(
             icub.urdf_path, floating_base=True, settings=settings, joint_names=icub.joint_names
@@ -35,7 +48,7 @@ def test_a_simulator_applies_its_allowance(icub: Robot) -> None:
         sim.close()
         assert dart_contact.get_parameter("error_allowance") == 2e-4
     finally:
-        dart_contact.reset()
+        _restore(before)
 
 
 def test_unknown_parameter_and_negative_allowance_are_refused() -> None:
