@@ -1,0 +1,58 @@
+"""DART's ContactConstraint parameters set through ``lqpscen.sim.dart_contact``: each one
+reads back what was set, ``reset`` restores DART's defaults, a simulator applies its
+settings' allowance, and bad names or values are refused."""
+
+from __future__ import annotations
+
+import pytest
+
+from lqpscen.errors import SimulationError
+from lqpscen.model import Robot
+from lqpscen.sim import dart_contact
+from lqpscen.sim.dartsim import DartSimulator
+from lqpscen.sim.world import SimSettings
+
+
+def _restore(values: dict[str, float]) -> None:
+    # the parameters are process-wide: leave them as this test found them (a simulator
+    # built earlier in the session set the allowance)
+    for name, value in values.items():
+        dart_contact.set_parameter(name, value)
+
+
+def test_each_parameter_reads_back_and_resets() -> None:
+    before = {name: dart_contact.get_parameter(name) for name in dart_contact.PARAMETERS}
+    try:
+        for name in dart_contact.PARAMETERS:
+            value = 3.0 * before[name] + 1e-4
+            dart_contact.set_parameter(name, value)
+            assert dart_contact.get_parameter(name) == value
+        dart_contact.reset()
+        # DART's own defaults
+        assert {n: dart_contact.get_parameter(n) for n in dart_contact.PARAMETERS} == {
+            "error_allowance": 0.0,
+            "error_reduction": 0.01,
+            "constraint_force_mixing": 1e-5,
+        }
+    finally:
+        _restore(before)
+
+
+def test_a_simulator_applies_its_allowance(icub: Robot) -> None:
+    settings = SimSettings(ground=False, contact_error_allowance=2e-4)
+    before = {name: dart_contact.get_parameter(name) for name in dart_contact.PARAMETERS}
+    try:
+        sim = DartSimulator(
+            icub.urdf_path, floating_base=True, settings=settings, joint_names=icub.joint_names
+        )
+        sim.close()
+        assert dart_contact.get_parameter("error_allowance") == 2e-4
+    finally:
+        _restore(before)
+
+
+def test_unknown_parameter_and_negative_allowance_are_refused() -> None:
+    with pytest.raises(SimulationError, match="error_allowance"):
+        dart_contact.set_parameter("error_allowanse", 1e-4)
+    with pytest.raises(SimulationError, match="contact_error_allowance"):
+        SimSettings(contact_error_allowance=-1e-4)
