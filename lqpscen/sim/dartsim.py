@@ -113,6 +113,18 @@ def default_package_dirs(urdf: Path | None = None) -> dict[str, Path]:
     return {"iCub": Path(icub_models.get_models_path()).parent}
 
 
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    """A RuntimeWarning, once per process for each message."""
+    if message not in _WARNED:
+        import warnings
+
+        _WARNED.add(message)
+        warnings.warn(message, RuntimeWarning, stacklevel=3)
+
+
 @dataclass
 class _Grasp:
     """One grasp: its DART constraints and the collision pairs it switched off."""
@@ -177,7 +189,13 @@ class DartSimulator:
         # Resting contacts keep up to this depth uncorrected: with DART's 0 a sole corner
         # driven to zero depth leaves the contact set for a step and the foot tips
         # (lqpscen.sim.dart_contact, docs/simulation.md).
-        dart_contact.set_parameter("error_allowance", self._settings.contact_error_allowance)
+        # A dartpy build that does not export DART's setter (another platform's wheel) runs
+        # with DART's own 0, saying so once: the trace is then that of the default.
+        try:
+            dart_contact.set_parameter("error_allowance", self._settings.contact_error_allowance)
+        except dart_contact.DartContactParameterError as exc:
+            if self._settings.contact_error_allowance != 0.0:
+                _warn_once(f"simulation.contact_error_allowance not applied: {exc}")
         # DART puts bodies at rest to sleep, and a sleeping body's contacts report zero
         # force: the loop reads those forces (ZMP, contact checks), so nothing sleeps.
         deactivation = self._world.getDeactivationOptions()

@@ -12,6 +12,15 @@ from lqpscen.sim import dart_contact
 from lqpscen.sim.dartsim import DartSimulator
 from lqpscen.sim.world import SimSettings
 
+try:
+    dart_contact.get_parameter("error_allowance")
+    EXPORTED = True
+except dart_contact.DartContactParameterError:  # another platform's dartpy build
+    EXPORTED = False
+needs_symbols = pytest.mark.skipif(
+    not EXPORTED, reason="this dartpy build does not export ContactConstraint's setters"
+)
+
 
 def _restore(values: dict[str, float]) -> None:
     # the parameters are process-wide: leave them as this test found them (a simulator
@@ -20,6 +29,7 @@ def _restore(values: dict[str, float]) -> None:
         dart_contact.set_parameter(name, value)
 
 
+@needs_symbols
 def test_each_parameter_reads_back_and_resets() -> None:
     before = {name: dart_contact.get_parameter(name) for name in dart_contact.PARAMETERS}
     try:
@@ -38,6 +48,7 @@ def test_each_parameter_reads_back_and_resets() -> None:
         _restore(before)
 
 
+@needs_symbols
 def test_a_simulator_applies_its_allowance(icub: Robot) -> None:
     settings = SimSettings(ground=False, contact_error_allowance=2e-4)
     before = {name: dart_contact.get_parameter(name) for name in dart_contact.PARAMETERS}
@@ -56,3 +67,18 @@ def test_unknown_parameter_and_negative_allowance_are_refused() -> None:
         dart_contact.set_parameter("error_allowanse", 1e-4)
     with pytest.raises(SimulationError, match="contact_error_allowance"):
         SimSettings(contact_error_allowance=-1e-4)
+
+
+def test_a_build_without_the_setters_runs_with_dart_default_and_warns(
+    icub: Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def missing(name: str, value: float) -> None:
+        raise dart_contact.DartContactParameterError(f"no {name} here")
+
+    monkeypatch.setattr(dart_contact, "set_parameter", missing)
+    settings = SimSettings(ground=False, contact_error_allowance=3e-4)
+    with pytest.warns(RuntimeWarning, match="contact_error_allowance not applied: no error_"):
+        sim = DartSimulator(
+            icub.urdf_path, floating_base=True, settings=settings, joint_names=icub.joint_names
+        )
+    sim.close()
