@@ -42,7 +42,11 @@ environment, where both controllers run on placo's Pinocchio (``bench_step.py``
 times lqpscen on its own)::
 
     UV_PROJECT_ENVIRONMENT=.venv-bench uv run --no-dev --group bench \
-        python tools/bench_peer.py [--steps 500] [--backend dense]
+        python tools/bench_peer.py [--steps 500] [--backend dense] [--contact-model both]
+
+``--contact-model``: lqpscen's soles as 4 points each (62 QP variables), as one
+6-D wrench each in the surface cone (``lqpscen.constraints.wrench_contact``, 50
+variables, placo's own formulation), or both (the default; keys ``*_wrench``).
 
 Prints one JSON document on stdout. Not a test: figures depend on the machine.
 """
@@ -110,9 +114,9 @@ def _settings(mode: str, dt: float, backend: str) -> ControllerSettings:
 class Ours:
     """One lqpscen controller (weighted or cascade) with its own robot and tasks."""
 
-    def __init__(self, mode: str, dt: float, backend: str) -> None:
+    def __init__(self, mode: str, dt: float, backend: str, contact_model: str = "points") -> None:
         self.robot = Robot.icub()
-        self.scene = Scene(self.robot)
+        self.scene = Scene(self.robot, contact_model)
         for c in self.scene.contacts:
             if c.friction != FRICTION or c.facets != FACETS:
                 raise SystemExit("bench_step's contacts changed: update bench_peer")
@@ -315,7 +319,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dt", type=float, default=0.001)
     parser.add_argument("--backend", choices=("dense", "sparse"), default="dense")
     parser.add_argument("--check", type=int, default=5, help="states compared (agreement)")
+    parser.add_argument(
+        "--contact-model",
+        choices=("points", "wrench", "both"),
+        default="both",
+        help="lqpscen's sole contacts: 4 points each, one wrench each, or both timed",
+    )
     args = parser.parse_args(argv)
+    models = ("points", "wrench") if args.contact_model == "both" else (args.contact_model,)
     try:
         import placo  # noqa: F401
     except ImportError:
@@ -325,20 +336,22 @@ def main(argv: list[str] | None = None) -> int:
 
     warm = 20
     states = record_states(args.steps + warm, args.dt, args.backend)
-    weighted = Ours("weighted", args.dt, args.backend)
-    cascade = Ours("hierarchical", args.dt, args.backend)
-    peer = Peer(weighted, args.dt)
+    runners: list[tuple[str, Callable[[State, float], Any]]] = []
+    weighted: dict[str, Ours] = {}
+    for model in models:
+        suffix = "" if model == "points" else "_wrench"
+        weighted[model] = Ours("weighted", args.dt, args.backend, model)
+        cascade = Ours("hierarchical", args.dt, args.backend, model)
+        runners += [("weighted" + suffix, weighted[model].step), ("cascade" + suffix, cascade.step)]
+    peer = Peer(weighted[models[0]], args.dt)
     peer.place_feet()
-    runners: list[tuple[str, Callable[[State, float], Any]]] = [
-        ("weighted", weighted.step),
-        ("cascade", cascade.step),
-        ("placo", peer.step),
-    ]
+    runners.append(("placo", peer.step))
     times: dict[str, list[float]] = {name: [] for name, _ in runners}
     clock = time.perf_counter
+    n = len(runners)
     for k, (t, state) in enumerate(states):
-        for j in range(3):
-            name, fn = runners[(k + j) % 3]
+        for j in range(n):
+            name, fn = runners[(k + j) % n]
             t0 = clock()
             fn(state, t)
             elapsed = clock() - t0
@@ -357,12 +370,18 @@ def main(argv: list[str] | None = None) -> int:
         "steps": args.steps,
         "dt": args.dt,
         "backend": args.backend,
+        "contact_models": list(models),
         "step_ms": {k: stats(v) for k, v in times.items()},
-        "ratio_weighted_to_placo": round(med["weighted"] / med["placo"], 3),
-        "ratio_cascade_to_placo": round(med["cascade"] / med["placo"], 3),
-        "ratio_cascade_to_weighted": round(med["cascade"] / med["weighted"], 3),
-        "agreement": agreement(Ours("weighted", args.dt, args.backend), peer, check),
     }
+    for model in models:
+        sx = "" if model == "points" else "_wrench"
+        w, c = med["weighted" + sx], med["cascade" + sx]
+        out[f"ratio_weighted{sx}_to_placo"] = round(w / med["placo"], 3)
+        out[f"ratio_cascade{sx}_to_placo"] = round(c / med["placo"], 3)
+        out[f"ratio_cascade{sx}_to_weighted{sx}"] = round(c / w, 3)
+        out["agreement" + sx] = agreement(
+            Ours("weighted", args.dt, args.backend, model), peer, check
+        )
     print(json.dumps(out, indent=2))
     return 0
 

@@ -18,12 +18,17 @@ Times are wall clock; ``p10`` is given beside ``median``/``p95`` because on a
 shared machine the low percentile is the figure without preemption.
 
     uv run python tools/bench_step.py [--steps 500] [--cvxopt-sample 40] [--backend dense]
+    uv run python tools/bench_step.py --contact-model wrench
     uv run python tools/bench_step.py --kinds momentum,relative_frame,gaze,cop,force,com_support,collision
 
 ``--kinds``: the weighted case alone, once as it is and once with each listed kind
 added (a task at a small weight, or a constraint term), and the extra cost of each per
 step (ms, medians); ``collision`` is 10 body pairs of the URDF's geometry (meshes as
 convex hulls), ``com_support`` the support polygon of the two feet.
+
+``--contact-model wrench``: each sole one 6-D wrench in its surface cone
+(:mod:`lqpscen.constraints.wrench_contact`, 50 QP variables) instead of 4 points with
+a pyramid each (62 variables).
 
 Prints one JSON document on stdout. Not a test: figures depend on the machine.
 """
@@ -91,7 +96,7 @@ def stats(values: list[float]) -> dict[str, float]:
 class Scene:
     """The standing robot, its contacts and its four tasks."""
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, contact_model: str = "points") -> None:
         self.robot = robot
         self.state = robot.standing_state(POSTURE)
         robot.update(self.state)
@@ -100,7 +105,11 @@ class Scene:
         self.contacts = []
         for body in ("l_foot", "r_foot"):
             cps = robot.contact_points(body)
-            self.contacts.append(ContactSpec(body, cps.frame, cps.points, friction=0.8, facets=4))
+            self.contacts.append(
+                ContactSpec(
+                    body, cps.frame, cps.points, friction=0.8, facets=4, model=contact_model
+                )
+            )
         w_com, w_hand, r = 2 * np.pi * 0.5, 2 * np.pi * 0.4, 0.06
 
         def com_ref(t: float) -> RefSample:
@@ -197,10 +206,16 @@ def extra_kind(kind: str, robot: Robot, scene: Scene) -> tuple[Any, float, list[
 
 
 def run(
-    mode: str, steps: int, dt: float, backend: str, sample: int, extra: str = "none"
+    mode: str,
+    steps: int,
+    dt: float,
+    backend: str,
+    sample: int,
+    extra: str = "none",
+    contact_model: str = "points",
 ) -> dict[str, Any]:
     robot = Robot.icub()
-    scene = Scene(robot)
+    scene = Scene(robot, contact_model)
     extra_task, extra_weight, extra_terms = extra_kind(extra, robot, scene)
     # every setting the figures depend on, explicit: they must not move with the defaults
     settings = ControllerSettings(
@@ -347,6 +362,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cvxopt-sample", type=int, default=40)
     parser.add_argument("--backend", choices=("dense", "sparse"), default="dense")
     parser.add_argument("--kinds", default="", help="comma list: see the module docstring")
+    parser.add_argument(
+        "--contact-model",
+        choices=("points", "wrench"),
+        default="points",
+        help="the soles' contact model (lqpscen.constraints.wrench_contact)",
+    )
     args = parser.parse_args(argv)
     if args.kinds:
         return per_kind(args.kinds.split(","), args.steps, args.dt, args.backend)
@@ -360,9 +381,13 @@ def main(argv: list[str] | None = None) -> int:
         "steps": args.steps,
         "dt": args.dt,
         "backend": args.backend,
+        "contact_model": args.contact_model,
     }
     for mode, key in (("weighted", "weighted"), ("hierarchical", "cascade")):
-        res = run(mode, args.steps, args.dt, args.backend, args.cvxopt_sample)
+        res = run(
+            mode, args.steps, args.dt, args.backend, args.cvxopt_sample,
+            contact_model=args.contact_model,
+        )  # fmt: skip
         out[key] = baselines(res, args.backend)
     out["cvxopt_speedup"] = {k: out[k]["cvxopt_speedup"] for k in ("weighted", "cascade")}
     print(json.dumps(out, indent=2))

@@ -41,10 +41,6 @@ from lqpscen.constraints.contacts import ContactSpec, ContactState, ContactTerm,
 from lqpscen.errors import CompileError
 
 
-def _skew(r: FloatArray) -> FloatArray:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-
-
 def wrench_cone(friction: float, half_x: float, half_y: float) -> FloatArray:
     """U (16 × 6) with ``U [f_l; τ_l] ≤ 0`` the cone above, local axes."""
     mu = friction * np.cos(np.pi / 4)
@@ -81,21 +77,42 @@ class WrenchContactTerm(ContactTerm):
         self._declaration = Declaration(
             equalities=6, inequalities=16, forces=6, block=f"f/{spec.name}"
         )
+        # the cone is affine in the half-sizes: U(X, Y) = U₀ + X U_X + Y U_Y (exactly,
+        # up to rounding), so fill() builds it with two scaled adds into a buffer
+        U0 = wrench_cone(spec.friction, 0.0, 0.0)
+        self._U0 = U0
+        self._UX = wrench_cone(spec.friction, 1.0, 0.0) - U0
+        self._UY = wrench_cone(spec.friction, 0.0, 1.0) - U0
         self._U = np.empty((16, 6))
-        self._pinv = np.empty((3 * spec.n_points, 6))
+        self._T = np.zeros((6, 6))
+        self._skew_c = np.zeros((3, 3))
+        # an orthonormal basis (a, b = n × a) of the plane normal to n (world, constant)
+        n = np.asarray(spec.normal, dtype=np.float64)
+        seed = np.eye(3)[int(np.argmin(np.abs(n)))]
+        a = seed - (seed @ n) * n
+        a /= np.linalg.norm(a)
+        self._plane = np.stack((a, np.cross(n, a)), axis=1)  # 3 × 2
+        self._W = np.empty((6, 3 * spec.n_points))
+        self._S = np.empty((3, 3))
+        self._S[:, 2] = n
 
     def constants(self, workspace: Workspace, rows: TermRows) -> None:
         rows.upper[...] = 0.0
 
-    def axes(self, centred: FloatArray) -> FloatArray:
-        """S = [t₁ t₂ n] (world ← local): n the contact's normal, t₁ the principal
-        direction of the points (centred, world) in the plane normal to n."""
-        n = self.spec.normal
-        flat = centred - np.outer(centred @ n, n)
-        _, _, Vt = np.linalg.svd(flat)
-        t1 = Vt[0] - (Vt[0] @ n) * n
-        t1 /= np.linalg.norm(t1)
-        return np.stack((t1, np.cross(n, t1), n), axis=1)
+    def axes(self, centred: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """S = [t₁ t₂ n] (world ← local) and the points in (t₁, t₂): n the contact's
+        normal, t₁ the principal direction of the points (centred, world) in the plane
+        normal to n (the major axis of their 2 × 2 second moment, in closed form)."""
+        a, b = self._plane[:, 0], self._plane[:, 1]
+        uv = centred @ self._plane  # k × 2, in (a, b)
+        C = uv.T @ uv
+        theta = 0.5 * np.arctan2(2.0 * C[0, 1], C[0, 0] - C[1, 1])
+        c, s = np.cos(theta), np.sin(theta)
+        t1, t2 = c * a + s * b, c * b - s * a  # t₂ = n × t₁ (b = n × a, n × b = −a)
+        S = self._S
+        S[:, 0], S[:, 1] = t1, t2
+        rot = np.array([[c, -s], [s, c]])
+        return S, uv @ rot
 
     def fill(self, step: Step, rows: TermRows, state: ContactState | None) -> None:
         robot, s = step.robot, self.spec
@@ -104,28 +121,38 @@ class WrenchContactTerm(ContactTerm):
         rows.A[:, : step.workspace.nv] = J6
         np.negative(robot.frame_drift(s.frame), out=rows.b)
         rows.force_map[...] = J6.T
-        r = s.points @ pose.rotation.T  # world offsets from o
+        k = s.n_points
+        r = self._r_aug[: 3 * k].reshape(k, 3)
+        np.matmul(s.points, pose.rotation.T, out=r)  # world offsets from o
         self._points = r + pose.translation
-        centre = r.mean(axis=0)
-        S = self.axes(r - centre)
-        local = (r - centre) @ S
-        half_x = float(np.max(np.abs(local[:, 0])))
-        half_y = float(np.max(np.abs(local[:, 1])))
-        U = wrench_cone(s.friction, half_x, half_y)
+        centre = r.sum(axis=0) * (1.0 / k)
+        S, local = self.axes(r - centre)
+        absl = np.abs(local)
+        half_x, half_y = absl.max(axis=0)
+        U = self._U
+        np.multiply(self._UX, half_x, out=U)
+        U += self._U0
+        U += half_y * self._UY
         # [f_l; τ_l] = T w with T = [Sᵀ 0; −Sᵀ[c]× Sᵀ] (c = centre − o, world)
-        T = np.zeros((6, 6))
-        T[:3, :3] = S.T
-        T[3:, :3] = -S.T @ _skew(centre)
-        T[3:, 3:] = S.T
+        T, K = self._T, self._skew_c
+        St = S.T
+        T[:3, :3] = St
+        T[3:, 3:] = St
+        K[0, 1], K[0, 2], K[1, 2] = -centre[2], centre[1], -centre[0]
+        K[1, 0], K[2, 0], K[2, 1] = centre[2], -centre[1], centre[0]
+        np.matmul(St, K, out=T[3:, :3])
+        np.negative(T[3:, :3], out=T[3:, :3])
         rows.G[:, rows.columns] = U @ T
         rows.lower[...] = -np.inf
-        self._pinv = np.asarray(np.linalg.pinv(self.model.wrench_map(r)), dtype=np.float64)
+        # the points' wrench map W (eq. 1) for read()'s least-norm point forces
+        np.matmul(self._L_aug, self._r_aug, out=self._W.reshape(-1))
 
     def read(self, forces: FloatArray | None, state: ContactState | None) -> Reading:
         """Equivalent point forces (k, 3): the least-norm ones with the solved wrench."""
         if forces is None:
             return Reading(np.zeros((self.spec.n_points, 3)))
-        return Reading((self._pinv @ forces).reshape(-1, 3), self._points)
+        W = self._W  # f = Wᵀ (W Wᵀ)⁻¹ w: W has full row rank (≥ 3 non-collinear points)
+        return Reading((W.T @ np.linalg.solve(W @ W.T, forces)).reshape(-1, 3), self._points)
 
 
 def contact_term(spec: ContactSpec) -> ContactTerm:
