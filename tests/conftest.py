@@ -5,12 +5,18 @@ imports numpy, so in-process runs are as deterministic and as fast on 2 shared c
 as the CLI's (``lqpscen.cli``). For that reason the fixtures below import numpy,
 Pinocchio and the package only when first used.
 
+The names cache (``lqpscen.model.names_cache``) lives in a temporary directory of the
+test process (``XDG_CACHE_HOME``), never in the user's home.
+
 Fixtures shared by the test directories: the iCub (free-floating and fixed), loaded
 once per session, and seeded random states."""
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -18,6 +24,13 @@ import pytest
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+# lqpscen's on-disk caches (lqpscen.model.names_cache) go to a directory of this test
+# process, never the user's: set before any test runs, inherited by CLI subprocesses
+_cache_home = tempfile.mkdtemp(prefix="lqpscen-test-cache-")
+atexit.register(shutil.rmtree, _cache_home, ignore_errors=True)
+os.environ["XDG_CACHE_HOME"] = _cache_home
+os.environ.pop("LQPSCEN_NO_CACHE", None)
 
 if TYPE_CHECKING:
     from lqpscen.model import Robot, State

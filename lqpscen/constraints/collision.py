@@ -38,10 +38,9 @@ call. ``distances`` holds each pair's distance at the last fill, and
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 from pydantic import Field, model_validator
 
@@ -51,6 +50,9 @@ from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.spec.kinds import Checks, ConstraintKind, register_constraint_kind
 from lqpscen.spec.models import ConstraintSpec, SpecModel, Vec3
 from lqpscen.spec.source import Key
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 FloatArray = NDArray[np.float64]
 
@@ -103,7 +105,7 @@ class CollisionSpec(ConstraintSpec):
 
 #: one collidable: its robot frame (None for a world object) and its geometries, each
 #: with its placement in that frame (or in the world)
-Part = tuple[Any, pin.SE3]
+Part = tuple[Any, "pin.SE3"]
 
 
 class Body:
@@ -142,6 +144,8 @@ def _mesh_geometry(path: str, scale: Sequence[float]) -> Any:
 def robot_body(robot: Any, name: str, declared: DeclaredShape | None) -> Body:
     """The geometry of robot body ``name``: the declared shape, else its URDF's."""
     if declared is not None:
+        import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
         place = pin.SE3(rpy_to_matrix(*declared.rpy), np.asarray(declared.position, dtype=float))
         if declared.sphere is not None:
             return Body(name, name, [(_shape_geometry("sphere", [declared.sphere]), place)])
@@ -167,6 +171,8 @@ def world_body(obj: Any) -> Body:
         geom = _shape_geometry("sphere", [shape.sphere])
     else:
         geom = _shape_geometry("cylinder", [shape.cylinder.radius, shape.cylinder.length])
+    import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
     place = pin.SE3(rpy_to_matrix(*obj.pose.rpy), np.asarray(obj.pose.position, dtype=float))
     return Body(obj.name, None, [(geom, place)])
 
@@ -283,6 +289,8 @@ class Collision(ConstraintTerm[None]):
 
 def _placements(robot: Any) -> Callable[[str | None], pin.SE3]:
     """World placements of frames for one step, each computed once (None: the world)."""
+    import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
     cache: dict[str | None, pin.SE3] = {None: pin.SE3.Identity()}
     model, data = robot.model, robot.data
 

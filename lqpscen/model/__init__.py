@@ -1,12 +1,53 @@
-"""The robot model: a URDF in Pinocchio, its state, limits and contact geometry."""
+"""The robot model: a URDF in Pinocchio, its state, limits and contact geometry.
 
-from lqpscen.model.geometry import ContactPointSet
-from lqpscen.model.limits import JointLimits, LimitOverride
-from lqpscen.model.packages import PackageError, Packages
-from lqpscen.model.profiles import RobotProfile, robot_profile
-from lqpscen.model.profiles.icub import ICUB_LIMITS, icub_urdf_path
-from lqpscen.model.robot import FrameKinematics, PointsKinematics, Robot
-from lqpscen.model.state import State
+The names are imported on first use (PEP 562), so that a module of this package that
+needs no Pinocchio (:mod:`lqpscen.model.names` with a warm cache, ``docs/performance.md``)
+does not import it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from lqpscen.model.geometry import ContactPointSet
+    from lqpscen.model.limits import JointLimits, LimitOverride
+    from lqpscen.model.packages import PackageError, Packages
+    from lqpscen.model.profiles import RobotProfile, robot_profile
+    from lqpscen.model.profiles.icub import ICUB_LIMITS, icub_urdf_path
+    from lqpscen.model.robot import FrameKinematics, PointsKinematics, Robot
+    from lqpscen.model.state import State
+
+_WHERE = {
+    "ContactPointSet": "lqpscen.model.geometry",
+    "JointLimits": "lqpscen.model.limits",
+    "LimitOverride": "lqpscen.model.limits",
+    "PackageError": "lqpscen.model.packages",
+    "Packages": "lqpscen.model.packages",
+    "RobotProfile": "lqpscen.model.profiles",
+    "robot_profile": "lqpscen.model.profiles",
+    "ICUB_LIMITS": "lqpscen.model.profiles.icub",
+    "icub_urdf_path": "lqpscen.model.profiles.icub",
+    "FrameKinematics": "lqpscen.model.robot",
+    "PointsKinematics": "lqpscen.model.robot",
+    "Robot": "lqpscen.model.robot",
+    "State": "lqpscen.model.state",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'lqpscen.model' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))
+
 
 __all__ = [
     "ICUB_LIMITS",

@@ -25,13 +25,16 @@ import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.errors import ModelError
 from lqpscen.maths.rotations import rpy_to_matrix
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 
 @dataclass(frozen=True)
@@ -114,6 +117,8 @@ def read_collision_shapes(urdf: Path) -> dict[str, list[CollisionShape]]:
             origin = col.find("origin")
             xyz = _floats(origin.get("xyz") if origin is not None else None, 3)
             rpy = _floats(origin.get("rpy") if origin is not None else None, 3)
+            import pinocchio as pin  # lazily: validate reads names without Pinocchio
+
             placement = pin.SE3(rpy_to_matrix(*rpy), np.array(xyz))
             geometry = col.find("geometry")
             if geometry is None or len(geometry) == 0:

@@ -3,12 +3,15 @@ from a robot model.
 
 The :class:`Robot` builds the Pinocchio model only (no meshes: collision shapes
 are read from the URDF XML, and mesh files are only looked up), so this stays fast;
-it is cached per URDF and package roots within the process. DART is never imported here.
+it is cached per URDF and package roots within the process, and on disk between
+processes (:mod:`lqpscen.model.names_cache`: a warm validation imports no Pinocchio).
+DART is never imported here.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from lqpscen.errors import ModelError
 from lqpscen.model.packages import Packages
@@ -44,24 +47,45 @@ _CACHE_SIZE = 8
 
 
 def _load(urdf: str, floating_base: bool, builtin: str | None, pk: Packages) -> RobotNames:
-    from lqpscen.model import Robot
+    from lqpscen.model import names_cache as nc
 
     path = Path(urdf)
     if not path.is_file():
         raise ModelError(f"URDF not found: {urdf}")
-    if builtin is not None:
-        robot = Robot.builtin(builtin, floating_base=floating_base, packages=pk)
-    else:
-        robot = Robot.from_urdf(path, floating_base=floating_base, packages=pk)
-    lim = robot.limits
-    limits = {
-        n: (float(lo), float(hi)) for n, lo, hi in zip(lim.names, lim.q_min, lim.q_max, strict=True)
-    }
+
+    def build() -> Any:
+        from lqpscen.model.robot import Robot
+
+        if builtin is not None:
+            return Robot.builtin(builtin, floating_base=floating_base, packages=pk)
+        return Robot.from_urdf(path, floating_base=floating_base, packages=pk)
+
+    where = nc.cache_dir()
+    file: Path | None = None
+    record: dict[str, Any] | None = None
+    robot: Any = None
+    if where is not None:
+        srdf = None
+        if builtin is not None:
+            from lqpscen.model.profiles import robot_profile
+
+            getter = robot_profile(builtin).srdf
+            srdf = getter() if getter is not None else None
+        file = where / f"{nc.cache_key(path, floating_base, builtin, pk, srdf)}.json"
+        record = nc.read_record(file)
+        if record is not None:
+            pk.check_urdf(path)  # meshes are no part of the key: resolved every time
+    if record is None:
+        robot = build()
+        record = nc.record_of(robot)
+        if file is not None:
+            nc.write_record(file, record)
+    limits = {n: (float(v[0]), float(v[1])) for n, v in record["limits"].items()}
     return RobotNames(
         urdf=str(path),
-        joints=tuple(robot.joint_names),
-        frames=frozenset(robot.frame_names),
-        bodies=frozenset(robot.body_names),
+        joints=tuple(record["joints"]),
+        frames=frozenset(record["frames"]),
+        bodies=frozenset(record["bodies"]),
         limits=limits,
-        robot=robot,
+        robot=nc.CachedModel(record, file, builtin, build, robot),
     )

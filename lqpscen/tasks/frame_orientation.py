@@ -6,7 +6,6 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from lqpscen.tasks.base import FullTerm, Task
@@ -25,6 +24,8 @@ def orientation_error(R_ref: NDArray[np.float64], R: NDArray[np.float64]) -> NDA
     ``2 sign(w) · imag(q_e) = 2 sin(θ/2) u``: equal to the rotation vector θu to
     second order, bounded by 2, and pointing the way Kp · err must turn the frame.
     """
+    import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
     quat = pin.Quaternion(R_ref @ R.T).coeffs()  # x, y, z, w
     return (2.0 if quat[3] >= 0.0 else -2.0) * quat[:3]
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import CompileError
@@ -17,6 +16,8 @@ from lqpscen.tasks.references import (
 )
 
 if TYPE_CHECKING:
+    import pinocchio as pin
+
     from lqpscen.model.robot import Robot
 
 
@@ -56,6 +57,8 @@ class PoseReference:
 
 
 def _as_homogeneous(target: pin.SE3 | ArrayLike) -> NDArray[np.float64]:
+    import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
     if isinstance(target, pin.SE3):
         return np.asarray(target.homogeneous)
     T = np.asarray(target, dtype=float)

@@ -32,7 +32,6 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
@@ -65,6 +64,8 @@ class GazeSpec(TaskSpec):
 
 
 def _skew(r: NDArray[np.float64]) -> NDArray[np.float64]:
+    import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
     return np.asarray(pin.skew(r), dtype=np.float64)
 
 

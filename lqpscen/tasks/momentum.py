@@ -38,7 +38,6 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 from pydantic import Field, model_validator
 
@@ -125,6 +124,8 @@ class MomentumTask(Task):
     def _centroidal(self, robot: Robot) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(A_G (6, nv), Ȧ_G v (6,)) at the robot's current state."""
         data = self._data
+        import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
         pin.computeCentroidalMapTimeVariation(robot.model, data, robot.q, robot.v)
         return data.Ag, data.dAg @ robot.v
 

@@ -19,13 +19,15 @@ start, after t0 + T its target.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from lqpscen.errors import CompileError
+
+if TYPE_CHECKING:
+    pass
 
 PROFILES = ("min_jerk", "linear")
 WAYPOINT_PROFILES = ("spline", "min_jerk", "linear")
@@ -280,6 +282,8 @@ class RotationTrajectory(_Move):
         self.start = _rotation(start, "orientation trajectory start")
         self.target = _rotation(target, "orientation trajectory target")
         self._set_timing(t0, duration, profile)
+        import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
         self._u = pin.log3(self.start.T @ self.target)
         self._axis_world = self.start @ self._u
 
@@ -289,6 +293,8 @@ class RotationTrajectory(_Move):
 
     def sample(self, t: float) -> RefSample:
         s, ds, dds = self._scaling(t)
+        import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
         R = self.start @ pin.exp3(s * self._u)
         return RefSample(R, ds * self._axis_world, dds * self._axis_world)
 

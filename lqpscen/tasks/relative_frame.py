@@ -36,7 +36,6 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 from pydantic import Field, model_validator
 
@@ -80,6 +79,8 @@ class RelativeFrameSpec(TaskSpec):
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     """a × b (np.cross costs several µs on 3-vectors; this is one small product)."""
+    import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
     return np.asarray(pin.skew(a) @ b, dtype=np.float64)
 
 
@@ -132,6 +133,8 @@ class RelativeFrameTask(Task):
         wB, wA = B.velocity[3:], A.velocity[3:]
         dd = A.velocity[:3] - B.velocity[:3]
         u = dd - _cross(wB, d)
+        import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
+
         skew_d = pin.skew(d)
         J = np.empty((6, A.jacobian.shape[1]))
         J[:3] = RBt @ (A.jacobian[:3] - B.jacobian[:3] + skew_d @ B.jacobian[3:])
