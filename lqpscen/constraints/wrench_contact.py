@@ -34,6 +34,8 @@ tasks address point forces and refuse such a contact.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from lqpscen.constraints.base import Declaration, Reading, Step, TermRows, Workspace
@@ -92,7 +94,11 @@ class WrenchContactTerm(ContactTerm):
         a = seed - (seed @ n) * n
         a /= np.linalg.norm(a)
         self._plane = np.stack((a, np.cross(n, a)), axis=1)  # 3 × 2
-        self._W = np.empty((6, 3 * spec.n_points))
+        # least-norm point forces of a wrench, body axes (eq. 1's W at the points in
+        # the frame): world forces are R · pinv(W_body) · [Rᵀ f; Rᵀ τ], as W(R p) =
+        # diag(R, R) W(p) diag(Rᵀ, …) and rotations keep norms
+        self._pinv_body = np.linalg.pinv(self.model.wrench_map(np.asarray(spec.points)))
+        self._R = np.eye(3)
         self._S = np.empty((3, 3))
         self._S[:, 2] = n
 
@@ -106,8 +112,8 @@ class WrenchContactTerm(ContactTerm):
         a, b = self._plane[:, 0], self._plane[:, 1]
         uv = centred @ self._plane  # k × 2, in (a, b)
         C = uv.T @ uv
-        theta = 0.5 * np.arctan2(2.0 * C[0, 1], C[0, 0] - C[1, 1])
-        c, s = np.cos(theta), np.sin(theta)
+        theta = 0.5 * math.atan2(2.0 * float(C[0, 1]), float(C[0, 0] - C[1, 1]))
+        c, s = math.cos(theta), math.sin(theta)
         t1, t2 = c * a + s * b, c * b - s * a  # t₂ = n × t₁ (b = n × a, n × b = −a)
         S = self._S
         S[:, 0], S[:, 1] = t1, t2
@@ -144,15 +150,16 @@ class WrenchContactTerm(ContactTerm):
         np.negative(T[3:, :3], out=T[3:, :3])
         rows.G[:, rows.columns] = U @ T
         rows.lower[...] = -np.inf
-        # the points' wrench map W (eq. 1) for read()'s least-norm point forces
-        np.matmul(self._L_aug, self._r_aug, out=self._W.reshape(-1))
+        self._R[...] = pose.rotation
 
     def read(self, forces: FloatArray | None, state: ContactState | None) -> Reading:
         """Equivalent point forces (k, 3): the least-norm ones with the solved wrench."""
         if forces is None:
             return Reading(np.zeros((self.spec.n_points, 3)))
-        W = self._W  # f = Wᵀ (W Wᵀ)⁻¹ w: W has full row rank (≥ 3 non-collinear points)
-        return Reading((W.T @ np.linalg.solve(W @ W.T, forces)).reshape(-1, 3), self._points)
+        R = self._R
+        local = forces.reshape(2, 3) @ R  # rows Rᵀ f, Rᵀ τ
+        f = (self._pinv_body @ local.reshape(-1)).reshape(-1, 3) @ R.T
+        return Reading(f, self._points)
 
 
 def contact_term(spec: ContactSpec) -> ContactTerm:
