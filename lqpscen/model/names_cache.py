@@ -75,17 +75,30 @@ def read_record(path: Path) -> dict[str, Any] | None:
         return None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         return None
+
+    def strings(value: object) -> bool:
+        return isinstance(value, list) and all(isinstance(x, str) for x in value)
+
     try:
-        joints = data["joints"]
+        srdf = data["srdf"]
         ok = (
-            isinstance(joints, list)
-            and all(isinstance(j, str) for j in joints)
-            and isinstance(data["frames"], list)
-            and isinstance(data["bodies"], list)
+            strings(data["joints"])
+            and strings(data["frames"])
+            and strings(data["bodies"])
             and isinstance(data["limits"], dict)
-            and all(isinstance(v, list) and len(v) == 2 for v in data["limits"].values())
+            and all(
+                isinstance(v, list) and len(v) == 2 and all(isinstance(x, float) for x in v)
+                for v in data["limits"].values()
+            )
             and isinstance(data["contacts"], dict)
-            and (data["srdf"] is None or isinstance(data["srdf"], dict))
+            and all(v is None or isinstance(v, str) for v in data["contacts"].values())
+            and (
+                srdf is None
+                or isinstance(srdf, dict)
+                and isinstance(srdf["file"], str)
+                and isinstance(srdf["states"], dict)
+                and all(isinstance(v, dict) for v in srdf["states"].values())
+            )
         )
     except (KeyError, TypeError):
         return None

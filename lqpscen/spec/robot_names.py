@@ -21,7 +21,9 @@ class RobotNames:
     ``joints``: actuated joints in model order; ``frames``: every Pinocchio frame
     (links, joints, sensor frames); ``bodies``: links; ``limits``: joint → (lower,
     upper) position limits of the model and its built-in profile (rad); ``robot``:
-    the :class:`lqpscen.model.Robot` they come from."""
+    what else validation reads of the model — its ``profile``, ``srdf`` and
+    ``contact_points(body)`` (``lqpscen.model.names_cache.CachedModel``, which
+    answers from the on-disk cache without building the model when it can)."""
 
     urdf: str
     joints: tuple[str, ...]

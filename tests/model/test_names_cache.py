@@ -71,7 +71,14 @@ def test_corrupt_or_foreign_file_is_rebuilt(
 ) -> None:
     expected = _answers(_icub())
     (file,) = cache_home.glob("*.json")
-    for garbage in ("{not json", json.dumps({"format": names_cache.FORMAT, "joints": 3}), ""):
+    wrong_types = json.loads(file.read_text())
+    wrong_types["frames"] = [1, 2]
+    for garbage in (
+        "{not json",
+        json.dumps({"format": names_cache.FORMAT, "joints": 3}),
+        json.dumps(wrong_types),
+        "",
+    ):
         file.write_text(garbage)
         names._CACHE.clear()
         assert _answers(_icub()) == expected
