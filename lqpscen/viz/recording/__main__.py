@@ -42,7 +42,10 @@ def main(argv: list[str] | None = None) -> int:
         )
     except Exception as exc:  # reported to the parent run, which keeps its other outputs
         print(f"{ERROR_PREFIX}{type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
-        return 1
+        # rerun's stream, which could not write, would block the interpreter's exit on a
+        # last flush of its own (a full disk: until the parent's timeout); the temporary
+        # file is already gone, so leave without finalising
+        os._exit(1)
     return 0
 
 
