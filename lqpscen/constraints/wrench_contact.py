@@ -126,6 +126,9 @@ class WrenchContactTerm(ContactTerm):
         J6 = robot.frame_jacobian(s.frame)
         rows.A[:, : step.workspace.nv] = J6
         np.negative(robot.frame_drift(s.frame), out=rows.b)
+        if s.damping:  # J v̇ + J̇ v = −K J v, as for point contacts (lqpscen.constraints.contacts)
+            b = rows.b
+            b -= s.damping * robot.frame_velocity(s.frame)
         rows.force_map[...] = J6.T
         k = s.n_points
         r = self._r_aug[: 3 * k].reshape(k, 3)

@@ -75,3 +75,25 @@ def test_a_wrench_contact_needs_a_surface(icub: Robot) -> None:
     spec = ContactSpec("tip", "l_hand", np.zeros((1, 3)), model="wrench")
     with pytest.raises(CompileError, match="non-collinear points"):
         WrenchContactTerm(spec)
+
+
+def test_a_damped_wrench_contact_brings_its_frame_to_rest(icub: Robot) -> None:
+    """Contact damping K on a wrench contact: the solution's frame acceleration is
+    J v̇ + J̇ v = −K J v, as on point contacts (lqpscen.constraints.contacts)."""
+    state = icub.standing_state({"l_knee": -0.5, "r_knee": -0.5})
+    rng = np.random.default_rng(3)
+    state.v[:] = rng.normal(0.0, 0.05, icub.nv)  # the feet are moving
+    icub.update(state)
+    posture = PostureTask("p", icub, Fixed(icub.joint_positions(state)), kp=10.0)
+    levels = [[(posture.evaluate(icub, 0.0), 1.0)]]
+    K = 20.0
+    feet = [
+        ContactSpec(c.name, c.frame, c.points, friction=0.8, model="wrench", damping=K)
+        for c in _feet(icub, "points")
+    ]
+    sol = Controller(icub, feet).solve(state, levels)
+    assert sol.levels[0].status == "solved"
+    icub.update(state)
+    for c in feet:
+        acc = icub.frame_jacobian(c.frame) @ sol.vdot + icub.frame_drift(c.frame)
+        np.testing.assert_allclose(acc, -K * icub.frame_velocity(c.frame), atol=1e-6)
