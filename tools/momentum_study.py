@@ -53,10 +53,13 @@ VARIANTS = (
     "xy-w5-k2-r0.1",
     "xyz-w2-k2-r0.1",
     "xyz-w5-k2-r0.1",
+    "xyz-w3-k5-r0.1",
+    "xyz-w5-k3-r0.1",
     "xyz-w5-k5-r0.1",
     "xyz-w5-k10-r0.1",
     "xyz-w5-k0-r0.1",
     "xyz-w5-k5-r0.1-crit",
+    "xyz-w5-k3-r0.1-crit",
 )
 
 _NAME = re.compile(r"^(?:base|(?P<axes>x?y?z?)-w(?P<w>[\d.]+)-k(?P<k>[\d.]+))(?P<rest>.*)$")
