@@ -257,10 +257,31 @@ def _task(rp: Any, task: str) -> dict[str, Any]:
             "residual": costs[task][0],
             "share": levels[k]["tasks"][task]["share"],
             "error": float(np.linalg.norm(term.error)),
+            "unit": _error_unit(rp.program, task),
             "held_back_by": holds,
             "competing": dict(sorted(others.items(), key=lambda kv: -kv[1]["share"])),
         }
     return out
+
+
+def _error_unit(program: Any, task: str) -> str:
+    """The unit of ``task``'s error from its kind (:attr:`TaskKind.unit`), else ""."""
+    from lqpscen.spec.kinds import task_kind
+
+    spec = program.scenario.tasks.get(task)
+    if spec is None:
+        return ""
+    unit = task_kind(spec.kind).unit
+    return unit(spec) if unit is not None else ""
+
+
+def _with_unit(value: float, unit: str) -> str:
+    """``value`` in ``unit``, lengths below 1 m in mm or cm (as the README's examples)."""
+    if unit == "m" and abs(value) < 0.01:
+        return f"{value * 1e3:.3g} mm"
+    if unit == "m" and abs(value) < 1.0:
+        return f"{value * 1e2:.3g} cm"
+    return f"{value:.3g} {unit}"
 
 
 def render(result: dict[str, Any]) -> str:
@@ -287,8 +308,12 @@ def render(result: dict[str, Any]) -> str:
             )
     f = result.get("focus")
     if f is not None:
+        unit = f.get("unit") or ""
+        error = (
+            _with_unit(f["error"], unit) + " from its reference" if unit else f"{f['error']:.3g}"
+        )
         lines.append(
-            f"{result['task']}: error {f['error']:.3g}, residual {f['residual']:.3g} "
+            f"{result['task']}: error {error}, residual {f['residual']:.3g} "
             f"({100 * f['share']:.0f} % of {f['level']}'s cost)"
         )
         for h in f["held_back_by"][:5]:

@@ -92,7 +92,10 @@ class TaskKind:
     - ``retarget(task, refs, ctx, t)``: apply new references (validated specs by field)
       to a task built by ``build``, starting at time ``t``;
     - ``levels(spec)``: the priority levels the kind uses besides ``level``, as
-      (key path below the task, level) — a behaviour's own tasks (the walk's swing feet).
+      (key path below the task, level) — a behaviour's own tasks (the walk's swing feet);
+    - ``unit(spec)``: the unit of the task's error (err_p) for reports such as
+      ``lqpscen explain --task`` (``"m"``, ``"rad"``), ``""`` when its rows mix units or
+      it has no position error.
     """
 
     name: str
@@ -102,6 +105,7 @@ class TaskKind:
     targets: Mapping[str, str] = field(default_factory=dict)
     retarget: Callable[[Any, Mapping[str, Any], Any, float], None] | None = None
     levels: Callable[[Any], Iterable[tuple[Key, int]]] | None = None
+    unit: Callable[[Any], str] | None = None
 
     def __post_init__(self) -> None:
         literal = self.spec.model_fields.get("kind")

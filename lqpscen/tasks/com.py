@@ -101,5 +101,6 @@ KIND = register_task_kind(
         build=_build,
         targets={"position": "position"},
         retarget=_retarget,
+        unit=lambda spec: "m",
     )
 )

@@ -121,5 +121,9 @@ KIND = register_task_kind(
         check=_check,
         targets={"position": "position", "orientation": "orientation"},
         retarget=_retarget,
+        # one unit when the task has one part (a pose's rows mix m and rad)
+        unit=lambda spec: (
+            "m" if spec.orientation is None else "rad" if spec.position is None else ""
+        ),
     )
 )

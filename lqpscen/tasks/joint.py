@@ -74,5 +74,6 @@ KIND = register_task_kind(
         check=_check,
         targets={"position": "joint"},
         retarget=retarget_joints,
+        unit=lambda spec: "rad",
     )
 )

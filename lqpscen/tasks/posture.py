@@ -184,5 +184,6 @@ KIND = register_task_kind(
         check=_check,
         targets={"position": "posture"},
         retarget=retarget_joints,
+        unit=lambda spec: "rad",
     )
 )

@@ -41,6 +41,11 @@ def test_the_joint_limit_that_holds_a_reach_back_is_named(far_reach: Path) -> No
     assert result["kind"] == "task"
     focus = result["focus"]
     assert focus["level"] == "level 0" and focus["error"] > 0.01  # m short of the target
+    assert focus["unit"] == "m"  # the frame task has a position only: its kind's unit
+    from lqpscen.control.explain import render
+
+    cm = f"{focus['error'] * 100:.3g} cm from its reference"
+    assert f"reach: error {cm}" in render(result)  # "reach: 4.9 cm short"-style
     first = focus["held_back_by"][0]
     assert first["name"] == "panda_joint2 position limit (eq. 3)"
     assert first["multiplier"] > 0 and first["cost_drop"] > 0
