@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -90,9 +92,9 @@ def sweep_command(
     from lqpscen.sweep import parse_set
 
     params = [parse_set(s) for s in sets or []]
-    show = not quiet
-
-    if show:
+    live: AbstractContextManager[Any] = nullcontext()
+    progress: Callable[[Any], None] | None = None
+    if not quiet:
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn
 
@@ -110,7 +112,7 @@ def sweep_command(
         )
         task = bar.add_task("sweep", total=1, done=0, failed=0, running=0, left="--:--")
 
-        def progress(state: Any) -> None:
+        def show(state: Any) -> None:
             bar.update(
                 task,
                 total=max(1, state.total),
@@ -121,23 +123,8 @@ def sweep_command(
                 left=_clock(state.time_left()),
             )
 
-        with bar:
-            result = api.sweep(
-                file,
-                params,
-                out,
-                mode="random" if random is not None else None,
-                samples=random,
-                seed=seed,
-                duration=duration,
-                jobs=jobs,
-                backend=backend,
-                address=address,
-                resume=resume,
-                csv=csv,
-                progress=progress,
-            )
-    else:
+        live, progress = bar, show
+    with live:
         result = api.sweep(
             file,
             params,
@@ -151,6 +138,7 @@ def sweep_command(
             address=address,
             resume=resume,
             csv=csv,
+            progress=progress,
         )
     plots = api.sweep_plots(out)
     ok = sum(1 for r in result.rows if r.get("status") == "ok")
