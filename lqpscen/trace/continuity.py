@@ -320,24 +320,31 @@ def continuity_of(trace: Trace, window: int = EVENT_WINDOW_STEPS) -> Continuity:
 
     tau_joints, tau = _stack(trace, "tau")
     steps = torque_steps(tau) if n >= 2 else np.zeros((0, len(tau_joints)))
-    step_rows = np.arange(1, 1 + len(steps), dtype=np.intp)
-    torque = Figure(
-        TORQUE_STEP_GOAL,
-        "N·m",
-        *_peaks(steps, step_rows, at_event, time, tau_joints, TORQUE_STEP_GOAL),
-        undefined=int(np.count_nonzero(np.isnan(steps))),
-    )
+    torque = _figure(steps, TORQUE_STEP_GOAL, "N·m", at_event, time, tau_joints)
 
     v_joints, v = _stack(trace, "v")
     spikes = velocity_reversals(v) if n >= 3 else np.zeros((0, len(v_joints)))
-    spike_rows = np.arange(1, 1 + len(spikes), dtype=np.intp)
-    reversal = Figure(
-        VELOCITY_REVERSAL_GOAL,
-        "rad/s",
-        *_peaks(spikes, spike_rows, at_event, time, v_joints, VELOCITY_REVERSAL_GOAL),
-        undefined=int(np.count_nonzero(np.isnan(spikes))),
-    )
+    reversal = _figure(spikes, VELOCITY_REVERSAL_GOAL, "rad/s", at_event, time, v_joints)
     return Continuity(torque, reversal, found, n, window)
+
+
+def _figure(
+    values: FloatArray,
+    goal: float,
+    unit: str,
+    at_event: NDArray[np.bool_],
+    time: FloatArray,
+    joints: Sequence[str],
+) -> Figure:
+    """The figure of ``values`` (m × joints, NaN where undefined), whose i-th line belongs
+    to row i + 1 of the trace."""
+    rows = np.arange(1, 1 + len(values), dtype=np.intp)
+    return Figure(
+        goal,
+        unit,
+        *_peaks(values, rows, at_event, time, joints, goal),
+        undefined=int(np.count_nonzero(np.isnan(values))),
+    )
 
 
 # --- text ----------------------------------------------------------------------------
