@@ -31,7 +31,7 @@ from lqpscen.errors import LqpscenError, SpecError, TraceError
 from lqpscen.spec import Scenario, dumps, load, loads, to_data
 from lqpscen.spec.limits import Limits
 from lqpscen.spec.overrides import Origin, Override, parse_assignment, parse_value
-from lqpscen.spec.source import Format
+from lqpscen.spec.source import Format, detect_format
 
 if TYPE_CHECKING:
     from lqpscen.control.result import RunResult
@@ -68,8 +68,7 @@ def run_scenario_of(run_dir: str | Path, file: str | Path | None = None) -> Scen
     if not text:
         raise TraceError(f"{path}: the trace keeps no scenario text; give the scenario file")
     name = meta.get("scenario_path", "<run>")
-    fmt: Format = "yaml" if name.endswith((".yaml", ".yml")) else "toml"
-    return validate_text(text, name, fmt)
+    return validate_text(text, name, detect_format(name))
 
 
 def replay(run_dir: str | Path, at: float, file: str | Path | None = None) -> Any:
