@@ -75,30 +75,29 @@ def log_world(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
         )
     if "com/x" in trace:
         com = np.stack([trace.array(f"com/{a}") for a in "xyz"], axis=1)
-        rec.log(
-            f"{prefix}world/com",
-            rr.Points3D([[0, 0, 0]], radii=0.015, colors=(250, 200, 0)),
-            static=True,
-        )
-        rec.send_columns(
-            f"{prefix}world/com", indexes=index, columns=rr.Points3D.columns(positions=com)
-        )
+        _log_point(rec, f"{prefix}world/com", index, com, 0.015, (250, 200, 0))
     contacts = contacts_of(trace)
     ground = ground_heights(contacts, steps)
     if "zmp/x" in trace:
         zmp = np.stack([trace.array("zmp/x"), trace.array("zmp/y"), ground], axis=1)
-        rec.log(
-            f"{prefix}world/zmp",
-            rr.Points3D([[0, 0, 0]], radii=0.012, colors=(220, 0, 220)),
-            static=True,
-        )
-        rec.send_columns(
-            f"{prefix}world/zmp", indexes=index, columns=rr.Points3D.columns(positions=zmp)
-        )
+        _log_point(rec, f"{prefix}world/zmp", index, zmp, 0.012, (220, 0, 220))
     _log_closures(rec, trace, prefix)
     log_pushes(rec, trace, prefix)
     if contacts.points:
         log_contacts(rec, trace, prefix, contacts, ground)
+
+
+def _log_point(
+    rec: rr.RecordingStream,
+    path: str,
+    index: list[rr.TimeColumn],
+    positions: np.ndarray,
+    radius: float,
+    color: tuple[int, int, int],
+) -> None:
+    """One point per step at ``positions`` (steps × 3, m); its radius and colour static."""
+    rec.log(path, rr.Points3D([[0, 0, 0]], radii=radius, colors=color), static=True)
+    rec.send_columns(path, indexes=index, columns=rr.Points3D.columns(positions=positions))
 
 
 def _log_closures(rec: rr.RecordingStream, trace: Trace, prefix: str) -> None:
