@@ -176,33 +176,50 @@ _loaded = False
 _language_ready = False
 
 
-def register_task_kind(kind: TaskKind) -> TaskKind:
-    """Add ``kind`` to the registry (once per name); returns it."""
+def _register(registry: dict[str, Any], what: str, kind: Any) -> None:
+    """Add ``kind`` to ``registry`` (once per name); ``what`` names the registry in errors."""
     global _language_ready
     with _lock:
-        old = _KINDS.get(kind.name)
+        old = registry.get(kind.name)
         if old is not None and old is not kind:
             raise LqpscenError(
-                f"task kind '{kind.name}' is registered twice "
+                f"{what} '{kind.name}' is registered twice "
                 f"({old.spec.__module__} and {kind.spec.__module__})"
             )
-        _KINDS[kind.name] = kind
+        registry[kind.name] = kind
         _language_ready = False  # a kind added late: the next load rebuilds the union
+
+
+def _lookup(what: str, name: str, kinds: Mapping[str, Any]) -> Any:
+    """``kinds[name]``; an unknown name is a :class:`CompileError` listing the valid."""
+    if name not in kinds:
+        raise CompileError(
+            f"{unknown_name(what, name, kinds)}; valid: {', '.join(kinds) or 'none'}"
+        )
+    return kinds[name]
+
+
+def _tag(registry: Mapping[str, Any], value: Any) -> str | None:
+    """A union's discriminator: ``kind=<name>`` for a kind of ``registry``."""
+    kind = value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
+    return f"kind={kind}" if isinstance(kind, str) and kind in registry else None
+
+
+def _union(kinds: Mapping[str, Any], tag: Callable[[Any], str | None]) -> Any:
+    """The discriminated union of the specs of ``kinds``, tagged by ``tag``."""
+    members = tuple(Annotated[k.spec, Tag(f"kind={k.name}")] for k in kinds.values())
+    return Annotated[Union[members], Discriminator(tag)]  # type: ignore[valid-type]  # noqa: UP007
+
+
+def register_task_kind(kind: TaskKind) -> TaskKind:
+    """Add ``kind`` to the registry (once per name); returns it."""
+    _register(_KINDS, "task kind", kind)
     return kind
 
 
 def register_constraint_kind(kind: ConstraintKind) -> ConstraintKind:
     """Add a constraint ``kind`` to the registry (once per name); returns it."""
-    global _language_ready
-    with _lock:
-        old = _CONSTRAINTS.get(kind.name)
-        if old is not None and old is not kind:
-            raise LqpscenError(
-                f"constraint kind '{kind.name}' is registered twice "
-                f"({old.spec.__module__} and {kind.spec.__module__})"
-            )
-        _CONSTRAINTS[kind.name] = kind
-        _language_ready = False
+    _register(_CONSTRAINTS, "constraint kind", kind)
     return kind
 
 
@@ -214,18 +231,13 @@ def constraint_kinds() -> Mapping[str, ConstraintKind]:
 
 def constraint_kind(name: str) -> ConstraintKind:
     """The constraint kind called ``name``; an unknown one is a :class:`CompileError`."""
-    kinds = constraint_kinds()
-    if name not in kinds:
-        raise CompileError(
-            f"{unknown_name('constraint kind', name, kinds)}; valid: {', '.join(kinds) or 'none'}"
-        )
-    return kinds[name]
+    kind: ConstraintKind = _lookup("constraint kind", name, constraint_kinds())
+    return kind
 
 
 def constraint_tag(value: Any) -> str | None:
     """The discriminator of the constraint union: ``kind=<name>`` for a registered kind."""
-    kind = value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
-    return f"kind={kind}" if isinstance(kind, str) and kind in _CONSTRAINTS else None
+    return _tag(_CONSTRAINTS, value)
 
 
 def constraint_union() -> Any:
@@ -235,8 +247,7 @@ def constraint_union() -> Any:
         from lqpscen.spec.models import ConstraintSpec
 
         return ConstraintSpec
-    members = tuple(Annotated[k.spec, Tag(f"kind={k.name}")] for k in kinds.values())
-    return Annotated[Union[members], Discriminator(constraint_tag)]  # type: ignore[valid-type]  # noqa: UP007
+    return _union(kinds, constraint_tag)
 
 
 def _load() -> None:
@@ -266,23 +277,18 @@ def task_kinds() -> Mapping[str, TaskKind]:
 
 def task_kind(name: str) -> TaskKind:
     """The kind called ``name``; an unknown one is a :class:`CompileError` listing the valid."""
-    kinds = task_kinds()
-    if name not in kinds:
-        raise CompileError(f"{unknown_name('task kind', name, kinds)}; valid: {', '.join(kinds)}")
-    return kinds[name]
+    kind: TaskKind = _lookup("task kind", name, task_kinds())
+    return kind
 
 
 def task_tag(value: Any) -> str | None:
     """The discriminator of the task union: ``kind=<name>`` for a registered kind."""
-    kind = value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
-    return f"kind={kind}" if isinstance(kind, str) and kind in _KINDS else None
+    return _tag(_KINDS, value)
 
 
 def task_union() -> Any:
     """The discriminated union of every registered kind's spec."""
-    kinds = task_kinds()
-    members = tuple(Annotated[k.spec, Tag(f"kind={k.name}")] for k in kinds.values())
-    return Annotated[Union[members], Discriminator(task_tag)]  # type: ignore[valid-type]  # noqa: UP007
+    return _union(task_kinds(), task_tag)
 
 
 def ensure_language() -> None:
