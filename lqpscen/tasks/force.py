@@ -44,9 +44,8 @@ from lqpscen.errors import CompileError
 from lqpscen.spec.kinds import Checks, TaskKind, register_task_kind
 from lqpscen.spec.models import Axes, Grasp, PositionRef, TaskSpec
 from lqpscen.tasks.base import FullTerm, Task
-from lqpscen.tasks.momentum import StackedReference
-from lqpscen.tasks.references import Fixed, Reference
-from lqpscen.tasks.targets import vector_reference
+from lqpscen.tasks.references import Reference, StackedReference
+from lqpscen.tasks.targets import stacked_reference
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
@@ -180,17 +179,8 @@ def _check(spec: ForceSpec, key: Key, checks: Checks) -> None:
 
 
 def _reference(spec: Any, t0: float, old: Any = None) -> StackedReference:
-    parts: list[Reference] = []
-    for i, field in enumerate(("force", "torque")):
-        ref = spec.get(field) if isinstance(spec, Mapping) else getattr(spec, field)
-        if ref is not None:
-            start = old.sample(t0).value[3 * i : 3 * i + 3] if old is not None else np.zeros(3)
-            parts.append(vector_reference(ref, current=np.asarray(start), t0=t0))
-        elif old is not None:
-            parts.append(old.a if i == 0 else old.b)
-        else:
-            parts.append(Fixed(np.zeros(3)))
-    return StackedReference(parts[0], parts[1])
+    start = old.sample(t0).value if old is not None else np.zeros(6)
+    return stacked_reference(spec, ("force", "torque"), start, t0, old)
 
 
 def _build(name: str, spec: ForceSpec, ctx: BuildContext) -> ForceTask:

@@ -45,8 +45,8 @@ from lqpscen.errors import CompileError
 from lqpscen.spec.kinds import Checks, TaskKind, register_task_kind
 from lqpscen.spec.models import Axes, PositionRef, TaskSpec
 from lqpscen.tasks.base import FullTerm, Task
-from lqpscen.tasks.references import Fixed, Reference, RefSample
-from lqpscen.tasks.targets import vector_reference
+from lqpscen.tasks.references import Fixed, Reference, StackedReference
+from lqpscen.tasks.targets import stacked_reference
 
 if TYPE_CHECKING:
     from lqpscen.model.robot import Robot
@@ -73,25 +73,6 @@ class MomentumSpec(TaskSpec):
         if self.linear is None and self.angular is None:
             raise ValueError("a momentum task needs 'linear', 'angular' or both")
         return self
-
-
-class StackedReference:
-    """Two (3,) references as one (6,) reference: ``[a; b]``."""
-
-    def __init__(self, a: Reference, b: Reference) -> None:
-        self.a, self.b = a, b
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        return (6,)
-
-    def sample(self, t: float) -> RefSample:
-        a, b = self.a.sample(t), self.b.sample(t)
-        return RefSample(
-            np.concatenate((a.value, b.value)),
-            np.concatenate((a.velocity, b.velocity)),
-            np.concatenate((a.acceleration, b.acceleration)),
-        )
 
 
 class MomentumTask(Task):
@@ -153,17 +134,7 @@ def _check(spec: MomentumSpec, key: Key, checks: Checks) -> None:
 
 
 def _reference(spec: Any, current: NDArray[np.float64], t0: float, old: Any = None) -> Reference:
-    parts = []
-    for i, field in enumerate(("linear", "angular")):
-        ref = spec.get(field) if isinstance(spec, Mapping) else getattr(spec, field)
-        now = current[3 * i : 3 * i + 3].copy()
-        if ref is not None:
-            parts.append(vector_reference(ref, current=now, t0=t0))
-        elif old is not None:
-            parts.append(old.a if i == 0 else old.b)
-        else:
-            parts.append(Fixed(np.zeros(3)))
-    return StackedReference(parts[0], parts[1])
+    return stacked_reference(spec, ("linear", "angular"), current, t0, old)
 
 
 def _build(name: str, spec: MomentumSpec, ctx: BuildContext) -> MomentumTask:

@@ -332,3 +332,22 @@ class RotationWaypoints:
             np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self._segments) - 1)
         )
         return self._segments[i].sample(t)
+
+
+class StackedReference:
+    """Two (3,) references as one (6,) reference: ``[a; b]``."""
+
+    def __init__(self, a: Reference, b: Reference) -> None:
+        self.a, self.b = a, b
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (6,)
+
+    def sample(self, t: float) -> RefSample:
+        a, b = self.a.sample(t), self.b.sample(t)
+        return RefSample(
+            np.concatenate((a.value, b.value)),
+            np.concatenate((a.velocity, b.velocity)),
+            np.concatenate((a.acceleration, b.acceleration)),
+        )

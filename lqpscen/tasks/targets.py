@@ -35,6 +35,7 @@ from lqpscen.tasks.references import (
     RefSample,
     RotationTrajectory,
     RotationWaypoints,
+    StackedReference,
     Trajectory,
     Waypoints,
 )
@@ -173,3 +174,26 @@ def joint_reference(ref: Any, joints: Sequence[str], current: FloatArray, t0: fl
         return np.atleast_1d(np.asarray(value, dtype=float))
 
     return vector_reference(ref, current=current, t0=t0, convert=convert)
+
+
+def stacked_reference(
+    spec: Any,
+    fields: tuple[str, str],
+    start: FloatArray,
+    t0: float,
+    old: StackedReference | None = None,
+) -> StackedReference:
+    """A (6,) reference ``[a; b]`` from the two (3,) references ``fields`` of ``spec`` (a
+    spec or an event's mapping): each given one starts from its rows of ``start`` (6,) at
+    ``t0``; an omitted one keeps ``old``'s part when retargeting, else is zero."""
+    parts: list[Reference] = []
+    for i, field in enumerate(fields):
+        ref = spec.get(field) if isinstance(spec, Mapping) else getattr(spec, field)
+        if ref is not None:
+            now = np.array(start[3 * i : 3 * i + 3], dtype=float)
+            parts.append(vector_reference(ref, current=now, t0=t0))
+        elif old is not None:
+            parts.append(old.a if i == 0 else old.b)
+        else:
+            parts.append(Fixed(np.zeros(3)))
+    return StackedReference(parts[0], parts[1])

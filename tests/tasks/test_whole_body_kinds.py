@@ -19,8 +19,8 @@ from lqpscen.tasks.cop import CopTask
 from lqpscen.tasks.force import ForceTask
 from lqpscen.tasks.frame_pose import PoseReference
 from lqpscen.tasks.gaze import GazeTask
-from lqpscen.tasks.momentum import MomentumTask, StackedReference
-from lqpscen.tasks.references import FixedRotation
+from lqpscen.tasks.momentum import MomentumTask
+from lqpscen.tasks.references import FixedRotation, StackedReference
 from lqpscen.tasks.relative_frame import RelativeFrameTask
 
 RS = Callable[[Robot, int], State]
