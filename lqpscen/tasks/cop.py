@@ -40,6 +40,7 @@ from pydantic import Field
 from lqpscen.spec.kinds import Checks, TaskKind, register_task_kind
 from lqpscen.spec.models import PositionRef, TaskSpec
 from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.checks import point_force_contact
 from lqpscen.tasks.references import Fixed, Reference
 from lqpscen.tasks.targets import vector_reference
 
@@ -123,20 +124,8 @@ class CopTask(Task):
         return FullTerm(self.rows(robot, ref.value), zero, zero, zero, zero, self.block)
 
 
-def _point_forces(contact: str, key: Key, checks: Checks) -> None:
-    """The task addresses point forces: a contact modelled as one wrench has none."""
-    model = getattr(checks.scenario.contacts[contact], "model", "points")
-    if model != "points":
-        checks.err(
-            (*key, "contact"),
-            f"contact '{contact}' is modelled as one wrench (model = '{model}'): this task "
-            "addresses point forces (model = 'points')",
-        )
-
-
 def _check(spec: CopSpec, key: Key, checks: Checks) -> None:
-    if checks.contact((*key, "contact"), spec.contact):
-        _point_forces(spec.contact, key, checks)
+    point_force_contact(key, spec.contact, checks)
     if spec.frame is not None:
         checks.frame((*key, "frame"), spec.frame)
     target = getattr(spec.position, "target", None)

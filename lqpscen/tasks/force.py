@@ -44,6 +44,7 @@ from lqpscen.errors import CompileError
 from lqpscen.spec.kinds import Checks, TaskKind, register_task_kind
 from lqpscen.spec.models import Axes, Grasp, PositionRef, TaskSpec
 from lqpscen.tasks.base import FullTerm, Task
+from lqpscen.tasks.checks import point_force_contact
 from lqpscen.tasks.references import Reference, StackedReference
 from lqpscen.tasks.targets import stacked_reference
 
@@ -147,20 +148,9 @@ class ForceTask(Task):
         return FullTerm(self.wrench_map(robot), zero, zero, zero, ref.value, self.block)
 
 
-def _point_forces(contact: str, key: Key, checks: Checks) -> None:
-    """The task addresses point forces: a contact modelled as one wrench has none."""
-    model = getattr(checks.scenario.contacts[contact], "model", "points")
-    if model != "points":
-        checks.err(
-            (*key, "contact"),
-            f"contact '{contact}' is modelled as one wrench (model = '{model}'): this task "
-            "addresses point forces (model = 'points')",
-        )
-
-
 def _check(spec: ForceSpec, key: Key, checks: Checks) -> None:
-    if spec.contact is not None and checks.contact((*key, "contact"), spec.contact):
-        _point_forces(spec.contact, key, checks)
+    if spec.contact is not None:
+        point_force_contact(key, spec.contact, checks)
     if spec.grasp is not None:
         g = spec.grasp
         grasps = [
