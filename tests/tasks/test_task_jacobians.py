@@ -25,8 +25,9 @@ from lqpscen.tasks import (
     Trajectory,
 )
 
+from .conftest import check_drift, check_jacobian, rows  # type: ignore[import-not-found]
+
 RS = Callable[[Robot, int], State]
-EPS = 1e-6
 SEEDS = [0, 1, 2]
 R_REF = pin.rpy.rpyToMatrix(0.2, -0.1, 0.4)
 
@@ -86,42 +87,12 @@ KINDS = [
 ]
 
 
-def _tangent(task: Task, robot: Robot, s_plus: State, s_minus: State, eps: float) -> np.ndarray:
-    """Central difference of the task's measured quantity, in the task's tangent space."""
-    robot.update(s_plus)
-    x_plus = task.current(robot)
-    robot.update(s_minus)
-    x_minus = task.current(robot)
-    if x_plus.shape == (3, 3):
-        return pin.log3(x_plus @ x_minus.T) / (2 * eps)
-    if x_plus.shape == (4, 4):
-        lin = x_plus[:3, 3] - x_minus[:3, 3]
-        ang = pin.log3(x_plus[:3, :3] @ x_minus[:3, :3].T)
-        return np.concatenate((lin, ang)) / (2 * eps)
-    return (x_plus - x_minus) / (2 * eps)
-
-
-def _rows(task: Task) -> np.ndarray:
-    return np.arange(task.full_dim) if task.mask is None else np.flatnonzero(task.mask)
-
-
-def _moved(robot: Robot, s: State, dq: np.ndarray, eps: float) -> State:
-    return State(pin.integrate(robot.model, s.q, dq * eps), s.v)
-
-
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("kind", KINDS)
 def test_jacobian_matches_finite_differences(
     icub: Robot, random_state: RS, kind: str, seed: int
 ) -> None:
-    task = _builders(icub)[kind]()
-    s = random_state(icub, seed)
-    dq = np.random.default_rng(seed + 11).normal(size=icub.nv)
-    icub.update(s)
-    term = task.evaluate(icub, 0.0)
-    assert term.J.shape == (task.dim, icub.nv)
-    fd = _tangent(task, icub, _moved(icub, s, dq, EPS), _moved(icub, s, dq, -EPS), EPS)
-    np.testing.assert_allclose(term.J @ dq, fd[_rows(task)], atol=1e-6)
+    check_jacobian(_builders(icub)[kind](), icub, random_state(icub, seed), seed)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -129,17 +100,7 @@ def test_jacobian_matches_finite_differences(
 def test_drift_is_the_derivative_of_J_along_v(
     icub: Robot, random_state: RS, kind: str, seed: int
 ) -> None:
-    task = _builders(icub)[kind]()
-    s = random_state(icub, seed)
-    icub.update(s)
-    drift = task.evaluate(icub, 0.0).drift
-    icub.update(_moved(icub, s, s.v, EPS))
-    Jp = task.evaluate(icub, 0.0).J
-    icub.update(_moved(icub, s, s.v, -EPS))
-    Jm = task.evaluate(icub, 0.0).J
-    np.testing.assert_allclose(
-        drift, (Jp - Jm) @ s.v / (2 * EPS), atol=2e-5 * max(1.0, np.abs(drift).max())
-    )
+    check_drift(_builders(icub)[kind](), icub, random_state(icub, seed))
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -173,7 +134,7 @@ def test_errors_and_desired_acceleration_follow_eq_11(
         theta = np.linalg.norm(full[rot])
         full[rot] *= 2 * np.sin(theta / 2) / theta
         expected = full
-    np.testing.assert_allclose(term.error, np.asarray(expected)[_rows(task)], atol=1e-10)
+    np.testing.assert_allclose(term.error, np.asarray(expected)[rows(task)], atol=1e-10)
 
 
 def test_trajectory_reference_feeds_forward_its_acceleration(icub: Robot, random_state: RS) -> None:
