@@ -74,41 +74,15 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_step import Scene  # noqa: E402
+from bench_step import FORCE_REG, TORQUE_REG, Scene, settings, stats  # noqa: E402
 
 from lqpscen.model import Robot, State  # noqa: E402
-from lqpscen.qp import Controller, ControllerSettings  # noqa: E402
-from lqpscen.solve import SolverSettings  # noqa: E402
+from lqpscen.qp import Controller  # noqa: E402
 
 FRICTION = 0.8
 FACETS = 4
-TORQUE_REG, FORCE_REG, ACC_REG = 1e-4, 1e-5, 1e-6
 WEIGHTS = {"com": 10.0, "chest": 1.0, "hand": 1.0, "posture": 0.01}
 GAINS = {"com": 50.0, "chest": 30.0, "hand": 60.0, "posture": 10.0}
-
-
-def stats(values: list[float]) -> dict[str, float]:
-    a = np.asarray(values, dtype=float)
-    return {
-        "median": round(float(np.median(a)), 4),
-        "p95": round(float(np.percentile(a, 95)), 4),
-        "p10": round(float(np.percentile(a, 10)), 4),
-    }
-
-
-def _settings(mode: str, dt: float, backend: str) -> ControllerSettings:
-    return ControllerSettings(
-        mode=mode,  # type: ignore[arg-type]
-        dt=dt,
-        horizon=0.15,
-        joint_limits=True,
-        velocity_limits=True,
-        torque_limits=True,
-        torque_regularisation=TORQUE_REG,
-        force_regularisation=FORCE_REG,
-        acceleration_regularisation=ACC_REG,
-        solver=SolverSettings(backend=backend),  # type: ignore[arg-type]
-    )
 
 
 class Ours:
@@ -122,7 +96,7 @@ class Ours:
                 raise SystemExit("bench_step's contacts changed: update bench_peer")
         self.mode = mode
         self.ctrl = Controller(
-            self.robot, self.scene.contacts, settings=_settings(mode, dt, backend)
+            self.robot, self.scene.contacts, settings=settings(mode, dt, backend)
         )
 
     def step(self, state: State, t: float) -> Any:

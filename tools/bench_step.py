@@ -93,6 +93,25 @@ def stats(values: list[float]) -> dict[str, float]:
     }
 
 
+TORQUE_REG, FORCE_REG, ACC_REG = 1e-4, 1e-5, 1e-6
+
+
+def settings(mode: str, dt: float, backend: str) -> ControllerSettings:
+    """Every setting the figures depend on, explicit: they must not move with the defaults."""
+    return ControllerSettings(
+        mode=mode,  # type: ignore[arg-type]
+        dt=dt,
+        horizon=0.15,
+        joint_limits=True,
+        velocity_limits=True,
+        torque_limits=True,
+        torque_regularisation=TORQUE_REG,
+        force_regularisation=FORCE_REG,
+        acceleration_regularisation=ACC_REG,
+        solver=SolverSettings(backend=backend),  # type: ignore[arg-type]
+    )
+
+
 class Scene:
     """The standing robot, its contacts and its four tasks."""
 
@@ -217,20 +236,9 @@ def run(
     robot = Robot.icub()
     scene = Scene(robot, contact_model)
     extra_task, extra_weight, extra_terms = extra_kind(extra, robot, scene)
-    # every setting the figures depend on, explicit: they must not move with the defaults
-    settings = ControllerSettings(
-        mode=mode,  # type: ignore[arg-type]
-        dt=dt,
-        horizon=0.15,
-        joint_limits=True,
-        velocity_limits=True,
-        torque_limits=True,
-        torque_regularisation=1e-4,
-        force_regularisation=1e-5,
-        acceleration_regularisation=1e-6,
-        solver=SolverSettings(backend=backend),  # type: ignore[arg-type]
+    ctrl = Controller(
+        robot, scene.contacts, settings=settings(mode, dt, backend), terms=extra_terms
     )
-    ctrl = Controller(robot, scene.contacts, settings=settings, terms=extra_terms)
     state: State = scene.state
     parts: dict[str, list[float]] = {
         k: [] for k in ("step", "update", "tasks", "assemble", "solve")
