@@ -341,6 +341,7 @@ def cvxopt_solve(qp: QP) -> tuple[np.ndarray, float]:
 
 def baselines(result: dict[str, Any], backend: str) -> dict[str, Any]:
     kept: list[tuple[QP, float]] = result.pop("_kept")
+    result.pop("_extra")  # per_kind's; the robot is no JSON
     cvx_ms, our_ms, piqp_ms, dx = [], [], [], []
     piqp_only: dict[str, Solver] = {}
     for qp, ours in kept:
