@@ -36,9 +36,12 @@ from lqpscen.control.run import run_scenario  # noqa: E402
 from lqpscen.trace.writer import TraceWriter  # noqa: E402
 
 
-def _timed(
+def timed(
     fn: Callable[..., Any], into: list[float], last: list[Any] | None = None
 ) -> Callable[..., Any]:
+    """``fn`` that appends each call's wall time (µs) to ``into`` and, with ``last``,
+    keeps the last call's arguments."""
+
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         if last is not None:
             last[:] = [args, kwargs]
@@ -70,8 +73,8 @@ def main() -> None:
     append: list[float] = []
     last: list[Any] = []
     original = ControlLoop._record
-    ControlLoop._record = _timed(original, record, last)  # type: ignore[method-assign]
-    TraceWriter.append = _timed(TraceWriter.append, append)  # type: ignore[method-assign]
+    ControlLoop._record = timed(original, record, last)  # type: ignore[method-assign]
+    TraceWriter.append = timed(TraceWriter.append, append)  # type: ignore[method-assign]
     with tempfile.TemporaryDirectory() as tmp:
         run_scenario(
             spec.load(Path(args.scenario)),
