@@ -32,6 +32,7 @@ from lqpscen import api  # noqa: E402
 from lqpscen.control.run import run_scenario  # noqa: E402
 from lqpscen.model import Robot  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
+from lqpscen.viz._figures import save_png  # noqa: E402
 
 JOINTS = ("l_shoulder_pitch", "l_shoulder_roll")
 
@@ -107,10 +108,7 @@ def main() -> None:
             ax.set_ylim(lo, hi)
     fig.suptitle("Reach with joint-limit anticipation (paper Fig. 4)")
     fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp_png = args.out.with_name(args.out.name + ".tmp.png")
-    fig.savefig(tmp_png, dpi=110)
-    tmp_png.replace(args.out)
+    save_png(fig, args.out, dpi=110)
     report["figure"] = {"path": str(args.out)}
     print(json.dumps(report, indent=2))
 

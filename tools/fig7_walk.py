@@ -27,6 +27,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 from lqpscen import spec  # noqa: E402
 from lqpscen.compile.setup import load_robot  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
+from lqpscen.viz._figures import save_png  # noqa: E402
 
 #: Frames drawn as the ends of the limbs, when the model has them.
 END_FRAMES = ("l_sole", "r_sole", "l_hand", "r_hand", "head")
@@ -107,11 +108,8 @@ def draw(run_dir: Path, out: Path, times: tuple[float, ...] = DEFAULT_TIMES) -> 
         fontsize=10,
     )
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp.png")
-    fig.savefig(tmp, dpi=120)
+    save_png(fig, out, dpi=120)
     plt.close(fig)
-    tmp.replace(out)
     return out
 
 

@@ -30,6 +30,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from lqpscen import spec  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
+from lqpscen.viz._figures import save_png  # noqa: E402
 from lqpscen.walk import FootPose, convex_hull  # noqa: E402
 from lqpscen.walk.behaviour import WalkSpec, build_plan, profile_foot_frame  # noqa: E402
 
@@ -157,11 +158,8 @@ def draw(run_dir: Path, out: Path) -> Path:
             ax.set_title("CoM and ZMP against time")
     fig.suptitle(f"{scenario.scenario.name}: ZMP preview walk (paper Fig. 8)")
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp.png")
-    fig.savefig(tmp, dpi=120)
+    save_png(fig, out, dpi=120)
     plt.close(fig)
-    tmp.replace(out)
     return out
 
 
