@@ -23,19 +23,20 @@ COM = (0.01, 0.0, 0.52)  # m, 0.5 m above a ground at 0.02 m
 
 
 def test_bound_by_hand() -> None:
-    # ω = √(9.81 / 0.5) = 4.429446918 1/s; lateral: d = 0.1 m → 30 · 4.4294 · 0.1 = 13.2883
+    # ω = √(9.81 / 0.5) = 4.4294 1/s; lateral: d = 0.1 m → I = m ω d = 30 · 4.4294 · 0.1 = 13.2883
+    w = math.sqrt(9.81 / 0.5)
     lateral = push_bound(30.0, COM, 0.02, POLYGON, [0.0, 2.0])
-    assert lateral.omega == pytest.approx(4.429446918, rel=1e-9)
+    assert lateral.omega == pytest.approx(w, rel=1e-9)
     assert lateral.distance == pytest.approx(0.1)
-    assert lateral.impulse == pytest.approx(13.28834075, rel=1e-8)
+    assert lateral.impulse == pytest.approx(30.0 * w * 0.1, rel=1e-8)
     frontal = push_bound(30.0, COM, 0.02, POLYGON, [1.0, 0.0])
     assert frontal.distance == pytest.approx(0.09)
-    assert frontal.impulse == pytest.approx(11.95950668, rel=1e-8)
+    assert frontal.impulse == pytest.approx(30.0 * w * 0.09, rel=1e-8)
     backwards = push_bound(30.0, COM, 0.02, POLYGON, [-1.0, 0.0])
     assert backwards.distance == pytest.approx(0.06)
     # moving at 0.1 m/s to the left: ξ is 0.1 / ω = 0.022576 m left of the CoM
     moving = push_bound(30.0, COM, 0.02, POLYGON, [0.0, 1.0], com_velocity=[0.0, 0.1])
-    assert moving.distance == pytest.approx(0.1 - 0.1 / 4.429446918, rel=1e-8)
+    assert moving.distance == pytest.approx(0.1 - 0.1 / w, rel=1e-8)
     fast = push_bound(30.0, COM, 0.02, POLYGON, [0.0, 1.0], com_velocity=[0.0, 0.5])
     assert fast.distance == 0.0 and fast.impulse == 0.0  # ξ beyond the edge already
     # diagonal: the edge x = 0.1 comes first, at 0.09 · √2
