@@ -45,6 +45,7 @@ import dartpy as dart  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
+from lqpscen.api import validate  # noqa: E402
 from lqpscen.errors import SimulationError  # noqa: E402
 from lqpscen.model import Robot, State  # noqa: E402
 from lqpscen.sim import Box, Cylinder, DartSimulator, SimSettings, Sphere, WorldObject  # noqa: E402
@@ -64,20 +65,10 @@ ARMS = {  # rad: the left forearm horizontal, pointing forward
     "r_shoulder_roll": 0.4,
     "r_elbow": 0.7,
 }
-STANDING = {
-    "l_hip_pitch": 0.3,
-    "r_hip_pitch": 0.3,
-    "l_knee": -0.55,
-    "r_knee": -0.55,
-    "l_ankle_pitch": -0.25,
-    "r_ankle_pitch": -0.25,
-    "l_shoulder_pitch": -0.4,
-    "r_shoulder_pitch": -0.4,
-    "l_shoulder_roll": 0.4,
-    "r_shoulder_roll": 0.4,
-    "l_elbow": 0.7,
-    "r_elbow": 0.7,
-}
+#: scenarios/stand.toml's standing posture (knees and hips bent, arms out)
+STANDING = validate(
+    Path(__file__).resolve().parents[1] / "scenarios" / "stand.toml"
+).robot.initial_posture
 TARGETS = {"forearm": "l_forearm", "shoulder": "l_shoulder_3", "head": "head"}
 HALF = 0.04  # m, half height of every object
 SHAPES = {
