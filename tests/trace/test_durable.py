@@ -105,8 +105,12 @@ def test_a_failing_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) ->
 def test_directory_fsync_is_skipped_where_unsupported(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    tried: list[object] = []
+
     def refuse(path: object, flags: int, *args: object) -> int:
+        tried.append(path)
         raise PermissionError("directories cannot be opened here")
 
     monkeypatch.setattr(durable.os, "open", refuse)
     durable.fsync_directory(tmp_path)  # no error: nothing to do on such a system
+    assert tried == [tmp_path]  # it did try to open the directory
