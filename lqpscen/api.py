@@ -154,12 +154,21 @@ class Run:
         return self.summary.get("failure")
 
     @property
+    def failed_outputs(self) -> dict[str, str]:
+        """The optional outputs (plots, recording) that could not be written, with why."""
+        outputs = self.summary.get("outputs") or {}
+        return {k: str(v) for k, v in outputs.items() if str(v).startswith("failed")}
+
+    @property
     def exit_code(self) -> int:
-        """The command line's exit code for this run (0 ok; README)."""
+        """The command line's exit code for this run (README): the failure's code for a
+        run that stopped early, else 7 if an optional output could not be written, else 0."""
         from lqpscen.control.result import FAILURE_EXIT_CODES
 
         failure = self.failure
-        return 0 if failure is None else FAILURE_EXIT_CODES.get(str(failure.get("kind")), 6)
+        if failure is not None:
+            return FAILURE_EXIT_CODES.get(str(failure.get("kind")), 6)
+        return FAILURE_EXIT_CODES["output"] if self.failed_outputs else 0
 
     @property
     def trace(self) -> Trace:

@@ -122,11 +122,6 @@ def run_command(
                 f"(lqpscen explain {output.directory})",
                 file=sys.stderr,
             )
-    failed = {k: v for k, v in summary["outputs"].items() if v.startswith("failed")}
-    for name, what in failed.items():
+    for name, what in output.failed_outputs.items():
         print(f"{file}: {name} {what}; the trace and summary.json are kept", file=sys.stderr)
-    if failed and output.exit_code == 0:
-        from lqpscen.control.result import FAILURE_EXIT_CODES
-
-        return FAILURE_EXIT_CODES["output"]
     return output.exit_code

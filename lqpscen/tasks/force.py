@@ -116,6 +116,7 @@ class ForceTask(Task):
         self.block, self.frame = block, frame
         self.points = None if points is None else np.asarray(points, dtype=float).reshape(-1, 3)
         self._zero = np.zeros(6)
+        self._last_t = 0.0
         super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
 
     @property
@@ -139,10 +140,12 @@ class ForceTask(Task):
         return J
 
     def current(self, robot: Robot) -> NDArray[np.float64]:
-        """The reference wrench now (the force variables are known only after the solve)."""
-        return np.asarray(self.reference.sample(0.0).value, dtype=np.float64)
+        """The reference wrench at the last evaluated time (0 s before the first): the
+        force variables are known only after the solve, so this is what was asked."""
+        return np.asarray(self.reference.sample(self._last_t).value, dtype=np.float64)
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
+        self._last_t = t
         ref = self._sample(t)
         zero = self._zero
         return FullTerm(self.wrench_map(robot), zero, zero, zero, ref.value, self.block)

@@ -510,3 +510,9 @@ def test_plots_that_cannot_be_written_end_with_exit_7_keeping_trace_and_summary(
     assert summary["status"] == "ok"
     assert summary["outputs"]["plots"] == "failed: [Errno 28] No space left on device"
     assert len(Trace.load(out).time) == summary["steps"]
+    # the public API reports the command line's code, from the run directory alone
+    from lqpscen import api
+
+    reopened = api.open_run(out)
+    assert reopened.failed_outputs == {"plots": summary["outputs"]["plots"]}
+    assert reopened.exit_code == 7

@@ -20,7 +20,7 @@ from lqpscen.tasks.force import ForceTask
 from lqpscen.tasks.frame_pose import PoseReference
 from lqpscen.tasks.gaze import GazeTask
 from lqpscen.tasks.momentum import MomentumTask
-from lqpscen.tasks.references import FixedRotation, StackedReference
+from lqpscen.tasks.references import FixedRotation, StackedReference, Trajectory
 from lqpscen.tasks.relative_frame import RelativeFrameTask
 
 from .conftest import check_drift, check_jacobian, rows  # type: ignore[import-not-found]
@@ -189,6 +189,20 @@ def test_force_rows_are_the_resultant_wrench(icub: Robot, random_state: RS) -> N
     torque = np.cross(world - pose.translation, f).sum(axis=0)
     np.testing.assert_allclose(term.J @ f.ravel(), [*f.sum(axis=0), *torque], atol=1e-12)
     np.testing.assert_allclose(term.vdot_des, [1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
+
+
+def test_a_force_task_reports_the_reference_of_its_last_evaluation(icub: Robot) -> None:
+    icub.update(icub.standing_state({}))
+    foot = _feet(icub)[1]
+    ref = StackedReference(
+        Trajectory([0.0, 0.0, 0.0], [0.0, 0.0, 40.0], 0.0, 1.0), Fixed([0.0] * 3)
+    )
+    task = ForceTask("f", icub, ref, block="f/r_foot", frame=foot.frame, points=foot.points)
+    np.testing.assert_allclose(task.current(icub), 0.0)  # before any evaluation: t = 0
+    task.evaluate(icub, 0.5)
+    np.testing.assert_allclose(task.current(icub), [0.0, 0.0, 20.0, 0.0, 0.0, 0.0], atol=1e-12)
+    task.evaluate(icub, 2.0)
+    np.testing.assert_allclose(task.current(icub)[2], 40.0)
 
 
 def _standing(robot: Robot) -> tuple[State, list[ContactSpec], list]:
