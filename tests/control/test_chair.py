@@ -2,7 +2,7 @@
 thighs on the seat and the feet on the ground over-constrain the legs (their contact
 rows are dependent, reduced by :mod:`lqpscen.qp.reduction`); every QP must still be
 solved, the seat and the feet must carry the robot's weight in the simulator as the
-controller asks, and nothing may slide."""
+controller asks (from the first step), and nothing may slide."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import pytest
 
 from lqpscen.cli import main
 from lqpscen.model import Robot
+from lqpscen.trace.continuity import TORQUE_STEP_GOAL
 from lqpscen.trace.reader import Trace
 
 from .conftest import SCENARIOS  # type: ignore[import-not-found]
@@ -50,6 +51,21 @@ def test_the_seat_and_the_feet_carry_the_weight_as_the_controller_asks(seated: T
     for c in CONTACTS:
         gap = np.abs(sim[c][late] - qp[c][late])
         assert np.nanmedian(gap) < 0.05 * weight, c
+
+
+def test_every_support_carries_its_share_from_the_first_step(seated: Trace) -> None:
+    """The seat and the soles start inside DART's contact set (scenarios/walk.toml's seat
+    comment): from the first simulated step each carries the force the controller asked
+    for at that step, so the torques start without a step (the continuity goal). A seat
+    started above the thighs left it unloaded for 6 ms while the robot dropped onto it."""
+    weight = Robot.icub().total_mass * 9.81
+    first = slice(1, 26)  # rows 1-25: the first 50 ms (row 0 precedes any simulated step)
+    for c in CONTACTS:
+        sim = seated.array(f"sim_force/{c}/z")[first]
+        qp = seated.array(f"qp_force/{c}/z")[first]
+        assert np.max(np.abs(sim - qp)) < 0.02 * weight, c
+    tau = np.stack([seated.array(col) for col in seated.columns if col.startswith("tau/")], axis=1)
+    assert np.max(np.abs(np.diff(tau[:26], axis=0))) <= TORQUE_STEP_GOAL
 
 
 def test_nothing_slides_on_the_seat(seated: Trace) -> None:
