@@ -25,17 +25,6 @@ trace's ``lqpscen.events``) with a grasp or a release action (a ``release … (n
 held)``, which lets go of nothing, is not one), or a row where a push starts or stops
 (its ``push/<name>/force_*`` or ``torque_*`` columns become non-zero or zero). Every other row is **elsewhere**.
 
-Why these and no more. Each instant is a row where an external force or a constraint of
-the simulated world changes by a step — a weld made or undone, a contact the controller
-switches, a push's force applied or removed — so that the torques that balance it may
-step too (§5.2). A push counts at its start and its end only: while its force stays
-constant nothing in the world steps, and the controller's answer to the motion it causes
-(a joint braking onto its limit, a foot rocking) must be as continuous as anywhere else.
-Nothing is an instant that the trace cannot date by itself: a foot that lands early or
-late against the plan, or a start whose supports are not yet in the simulator's contact
-set, shows in the rows it steps, elsewhere — it is the scenario's or the walk's to fix
-(docs/simulation.md, "Continuity of the bundled scenarios").
-
 Per figure and region: the largest value, its time and joint (the first in time, then
 in column order, on a tie), and how many rows have some joint beyond the goal; the
 goals (:data:`TORQUE_STEP_GOAL`, :data:`VELOCITY_REVERSAL_GOAL`) are for elsewhere —

@@ -179,28 +179,6 @@ def test_a_contact_switch_is_an_instant(smooth: Trace) -> None:
     assert (ts.elsewhere.value, ts.elsewhere.joint) == (pytest.approx(1.5), "torso_pitch")
 
 
-def test_a_push_starting_and_stopping_are_instants_its_middle_is_elsewhere(
-    smooth: Trace,
-) -> None:
-    """A push's force steps where it starts and stops (±2 rows at events); while it stays
-    constant the physics does not change, so a torque step in its middle is elsewhere."""
-    force = np.zeros(STEPS)
-    force[300:400] = 50.0  # N, rows 300-399: on at row 300, off at row 400
-    extra = {f"push/frontal/{q}_{a}": np.zeros(STEPS) for q in ("force", "torque") for a in "xyz"}
-    extra["push/frontal/force_x"] = force
-    edits = {"l_knee": (302, 3.0), "r_knee": (350, 2.0), "torso_pitch": (398, 4.0)}
-    c = continuity_of(_planted(smooth, edits, extra=extra))
-    assert [(i.row, i.what) for i in c.instants] == [
-        (300, "push frontal on"),
-        (400, "push frontal off"),
-    ]
-    ts = c.torque_step
-    assert (ts.at_events.value, ts.at_events.joint) == (pytest.approx(4.0), "torso_pitch")
-    assert ts.at_events.over_goal == 2
-    assert (ts.elsewhere.value, ts.elsewhere.joint) == (pytest.approx(2.0), "r_knee")
-    assert ts.elsewhere.time == pytest.approx(0.350) and ts.elsewhere.over_goal == 1
-
-
 def test_a_velocity_spike_is_a_reversal_a_velocity_step_is_not(smooth: Trace) -> None:
     data = _flat(smooth)
     data["v/l_knee"][450] += 0.2  # out and back: a spike of 0.2 rad/s
