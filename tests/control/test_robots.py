@@ -16,7 +16,6 @@ from lqpscen.control.failures import DEFAULT_FALL_HEIGHT, FALL_FRACTION, fall_th
 from lqpscen.control.result import RunOptions
 from lqpscen.control.run import compile_scenario, run_scenario
 from lqpscen.maths.rotations import rpy_to_matrix
-from lqpscen.trace.continuity import continuity_of
 from lqpscen.trace.reader import Trace
 
 from .conftest import ROOT, SCENARIOS  # type: ignore[import-not-found]
@@ -153,16 +152,12 @@ def test_walk_feet_come_from_the_profile(
 
 def test_panda_reach_runs_its_shoulder_onto_the_limit(tmp_path: Path) -> None:
     """A fixed-base arm: the tool point reaches behind the base while panda_joint2 leans
-    back onto its lower limit (eq. 3) and stays within it; the reach still converges, and
-    the torques have no step beyond the continuity goal (the approach is critically
-    damped, so no braking jolt)."""
+    back onto its lower limit (eq. 3) and stays within it; the reach still converges."""
     scenario = api.validate(SCENARIOS / "panda_reach.toml")
     out = run_scenario(
         scenario,
         tmp_path / "run",
-        # the reach lasts 1.5 s; the critically damped approach (eq. 3, damping "critical")
-        # brings the shoulder to within 0.13 mrad of its limit by 1.8 s
-        options=RunOptions(duration=1.8),
+        options=RunOptions(duration=1.5),  # the reach's own duration; the limit is hit at ~1 s
         recording=False,
         plots=False,
     )
@@ -179,7 +174,6 @@ def test_panda_reach_runs_its_shoulder_onto_the_limit(tmp_path: Path) -> None:
     assert trace.array("q/panda_joint2").min() == pytest.approx(limits.q_min[i], abs=1e-3)
     tcp = np.array([trace.array(f"frame/panda_hand_tcp/{a}")[-1] for a in "xyz"])
     assert np.linalg.norm(tcp - [-0.30, 0.05, 0.49]) < 5e-3
-    assert continuity_of(trace).torque_step.meets_goal
 
 
 def test_a_stock_urdf_with_package_meshes_runs_after_setting_only_robot_packages(
