@@ -16,6 +16,7 @@ from lqpscen.control.failures import DEFAULT_FALL_HEIGHT, FALL_FRACTION, fall_th
 from lqpscen.control.result import RunOptions
 from lqpscen.control.run import compile_scenario, run_scenario
 from lqpscen.maths.rotations import rpy_to_matrix
+from lqpscen.trace.continuity import continuity_of
 from lqpscen.trace.reader import Trace
 
 from .conftest import ROOT, SCENARIOS  # type: ignore[import-not-found]
@@ -39,7 +40,15 @@ def test_stands_without_falling(name: str, height: float, tmp_path: Path) -> Non
     assert z[0] == pytest.approx(height, abs=0.01) and z.min() > z[0] - 0.01
     robot = compile_scenario(scenario).robot
     fz = trace.array("contact/left_foot/fz") + trace.array("contact/right_foot/fz")
-    assert np.median(fz[len(fz) // 2 :]) == pytest.approx(robot.total_mass * 9.81, rel=0.05)
+    weight = robot.total_mass * 9.81
+    assert np.median(fz[len(fz) // 2 :]) == pytest.approx(weight, rel=0.05)
+    # both soles start in the simulator's contact set: from the first simulated step
+    # (row 1) each carries a share of the weight, and no torque steps beyond the goal
+    # (a sole started above the ground drops onto it: talos_stand from the SRDF's
+    # half_sitting, docs/simulation.md "Continuity of the bundled scenarios")
+    for foot in ("left_foot", "right_foot"):
+        assert trace.array(f"contact/{foot}/fz")[1:26].min() > 0.3 * weight, foot
+    assert continuity_of(trace).meets_goal
 
 
 def test_the_fall_threshold_follows_the_robot() -> None:
