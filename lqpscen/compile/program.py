@@ -71,6 +71,17 @@ def controller_settings(ctrl: sm.ControllerSpec) -> ControllerSettings:
     )
 
 
+#: the status of an inactive task, by level (immutable, so shared by every step)
+_IDLE: dict[int, TaskStatus] = {}
+
+
+def _idle(level: int) -> TaskStatus:
+    status = _IDLE.get(level)
+    if status is None:
+        status = _IDLE[level] = TaskStatus(level, 0.0, None)
+    return status
+
+
 class Program:
     """The compiled scenario; see the module docstring for the per-step protocol."""
 
@@ -282,11 +293,11 @@ class Program:
                 w_owned = behaviour_weights.get(slot.name)
                 slot.active = w_owned is not None
                 if w_owned is None:
-                    status[slot.name] = TaskStatus(slot.level, 0.0, None)
+                    status[slot.name] = _idle(slot.level)
                     continue
                 w = w_owned
             elif not slot.is_active(t):
-                status[slot.name] = TaskStatus(slot.level, 0.0, None)
+                status[slot.name] = _idle(slot.level)
                 continue
             else:
                 slot.task.kp = slot.stiffness.value(t)
@@ -327,7 +338,8 @@ class Program:
             if cmd is not None:  # a behaviour drives this contact (the walk's feet)
                 c.active = cmd.active
                 # kept in the slot: once the behaviour stops, the contact stays as it left it
-                c.weight = ScalarSchedule(cmd.weight)
+                if c.weight.ramps or c.weight.initial != cmd.weight:
+                    c.weight = ScalarSchedule(cmd.weight)
                 carries = cmd.carries_load and c.deactivate_at is None
                 out[c.name] = ContactCommand(cmd.active, cmd.weight, carries)
                 continue

@@ -209,8 +209,8 @@ class Robot:
         # arrays cannot desynchronise it from the cached kinematics).
         self.q: NDArray[np.float64] = pin.neutral(model)
         self.v: NDArray[np.float64] = np.zeros(self.nv)
-        self._M_buf = np.zeros((self.nv, self.nv))
-        self._strict_upper = np.triu(np.ones((self.nv, self.nv)), 1)
+        self._strict_lower = np.tril(np.ones((self.nv, self.nv), dtype=bool), -1)
+        self._acceleration = pin.KinematicLevel.ACCELERATION
         self._updated = False
 
     # ------------------------------------------------------------------ construction
@@ -536,13 +536,13 @@ class Robot:
         q, v = full.q, full.v
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)
-        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
+        pin.centerOfMass(model, data, self._acceleration, False)
         # Pinocchio fills only M's upper triangle (the lower one holds stale values):
-        # mirror it with preallocated buffers (np.triu allocates and is 4x slower).
+        # copy it, then mirror the strict upper triangle into the lower one (two
+        # preallocated copies; np.triu allocates and is 4x slower).
         A = data.M
-        np.multiply(A, self._strict_upper, out=self._M_buf)
-        np.add(self._M_buf, self._M_buf.T, out=self.M)
-        self.M.flat[:: self.nv + 1] = A.flat[:: self.nv + 1]
+        np.copyto(self.M, A)
+        np.copyto(self.M, A.T, where=self._strict_lower)
         np.copyto(self.h, data.nle)
         np.copyto(self.q, q)
         np.copyto(self.v, v)
@@ -624,11 +624,13 @@ class Robot:
         w = pin.getFrameVelocity(self.model, self.data, fid, _LWA).angular
         return acc[:3] + _cross(acc[3:], r) + _cross(w, _cross(w, r))
 
-    def frame_kinematics(self, name: str) -> FrameKinematics:
+    def frame_kinematics(self, frame: str | int) -> FrameKinematics:
         """Pose, velocity, Jacobian and drift of a frame in one call (the same values as
-        ``frame_pose``, ``frame_velocity``, ``frame_jacobian``, ``frame_drift``)."""
+        ``frame_pose``, ``frame_velocity``, ``frame_jacobian``, ``frame_drift``).
+        ``frame``: its name, or its id from :meth:`frame_id` (a task looks it up once)."""
         self._check_updated()
-        model, data, fid = self.model, self.data, self.frame_id(name)
+        model, data = self.model, self.data
+        fid = frame if isinstance(frame, int) else self.frame_id(frame)
         pose = pin.SE3(pin.updateFramePlacement(model, data, fid))
         return FrameKinematics(
             pose,
@@ -637,15 +639,17 @@ class Robot:
             pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector,
         )
 
-    def points_kinematics(self, frame: str, offsets: NDArray[np.float64]) -> PointsKinematics:
+    def points_kinematics(self, frame: str | int, offsets: NDArray[np.float64]) -> PointsKinematics:
         """World positions, velocities, stacked Jacobian and drift of k points fixed in ``frame``.
 
-        ``offsets`` (k, 3) in m, in the frame. Returns positions (k, 3), velocities
-        (k, 3), J (3k, nv) with rows ``[x0 y0 z0 x1 ...]`` and drift (3k,) — the same
-        values as the single-point accessors, in one vectorised pass (contacts use it).
+        ``frame``: its name or its id (:meth:`frame_id`); ``offsets`` (k, 3) in m, in
+        the frame. Returns positions (k, 3), velocities (k, 3), J (3k, nv) with rows
+        ``[x0 y0 z0 x1 ...]`` and drift (3k,) — the same values as the single-point
+        accessors, in one vectorised pass (contacts use it).
         """
         self._check_updated()
-        model, data, fid = self.model, self.data, self.frame_id(frame)
+        model, data = self.model, self.data
+        fid = frame if isinstance(frame, int) else self.frame_id(frame)
         off = np.asarray(offsets, dtype=float).reshape(-1, 3)
         k = off.shape[0]
         oMf = pin.updateFramePlacement(model, data, fid)
@@ -712,6 +716,21 @@ class Robot:
         """(3,) CoM acceleration at v̇ = 0 (m/s²)."""
         self._check_updated()
         return self._robot_only(self.data.acom[0], 3)
+
+    def com_kinematics(
+        self,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(com(), com_velocity(), com_jacobian(), com_drift())`` in one call (copies)."""
+        self._check_updated()
+        data = self.data
+        if not self.objects:
+            return data.com[0].copy(), data.vcom[0].copy(), data.Jcom.copy(), data.acom[0].copy()
+        return (
+            self._robot_only(data.com[0], 0),
+            self._robot_only(data.vcom[0], 1),
+            self._robot_only(data.Jcom, 2),
+            self._robot_only(data.acom[0], 3),
+        )
 
     @property
     def total_mass(self) -> float:

@@ -13,6 +13,7 @@ unless it was set explicitly. A mask keeps a subset of the rows (axes).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, NamedTuple
@@ -91,7 +92,8 @@ class Task(ABC):
         self.name = name
         self._kp = _gain(kp, "stiffness kp", name)
         self._kd: float | None = None if kd is None else _gain(kd, "damping kd", name)
-        self._rows: NDArray[np.intp] | None = None
+        self._kd_value = self._damping()
+        self._rows: NDArray[np.intp] | slice | None = None
         self.mask: tuple[bool, ...] | None = None
         if mask is not None:
             self.set_mask(mask)
@@ -106,17 +108,24 @@ class Task(ABC):
 
     @kp.setter
     def kp(self, value: float) -> None:
+        if value == self._kp and type(value) is float:  # the program sets it every step
+            return
         self._kp = _gain(value, "stiffness kp", self.name)
+        self._kd_value = self._damping()
+
+    def _damping(self) -> float:
+        return 2.0 * math.sqrt(self._kp) if self._kd is None else self._kd
 
     @property
     def kd(self) -> float:
         """Damping Kd (1/s); critical (2 √Kp) unless set explicitly."""
-        return 2.0 * float(np.sqrt(self._kp)) if self._kd is None else self._kd
+        return self._kd_value
 
     @kd.setter
     def kd(self, value: float | None) -> None:
         """Set Kd; ``None`` returns to critical damping."""
         self._kd = None if value is None else _gain(value, "damping kd", self.name)
+        self._kd_value = self._damping()
 
     @property
     def frames(self) -> tuple[str, ...]:
@@ -135,12 +144,22 @@ class Task(ABC):
         if not any(m):
             raise CompileError(f"task '{self.name}': mask selects no axis")
         self.mask = m
-        self._rows = None if all(m) else np.flatnonzero(m)
+        rows = np.flatnonzero(m)
+        self._rows = None
+        if not all(m):
+            # consecutive rows (axes "xy", a momentum's angular part) are a slice: the
+            # same entries, without the copies of fancy indexing
+            consecutive = rows[-1] - rows[0] + 1 == len(rows)
+            self._rows = slice(int(rows[0]), int(rows[-1]) + 1) if consecutive else rows
 
     @property
     def dim(self) -> int:
         """Number of rows m of the task after masking."""
-        return self.full_dim if self._rows is None else len(self._rows)
+        if self._rows is None:
+            return self.full_dim
+        if isinstance(self._rows, slice):
+            return self._rows.stop - self._rows.start
+        return len(self._rows)
 
     # ------------------------------------------------------------------ reference
     expected_shape: tuple[int, ...] = ()
@@ -156,7 +175,9 @@ class Task(ABC):
 
     def _sample(self, t: float) -> RefSample:
         ref = self.reference.sample(t)
-        if np.shape(ref.value) != self.expected_shape:
+        value = ref.value
+        shape = value.shape if type(value) is np.ndarray else np.shape(value)
+        if shape != self.expected_shape:
             raise CompileError(
                 f"task '{self.name}': reference value at t={t:.6g} s has shape "
                 f"{np.shape(ref.value)}, expected {self.expected_shape}"
@@ -175,7 +196,7 @@ class Task(ABC):
     def evaluate(self, robot: Robot, t: float) -> TaskTerm:
         """J, J̇v, v̇des (eq. 11), err_p, err_d at time t; ``robot.update`` already called."""
         f = self._full(robot, t)
-        vdot_des = f.acc_ref + self._kp * f.error + self.kd * f.error_dot
+        vdot_des = f.acc_ref + self._kp * f.error + self._kd_value * f.error_dot
         rows = self._rows
         if rows is None:
             return TaskTerm(f.J, f.drift, vdot_des, f.error, f.error_dot, f.block)
@@ -202,10 +223,13 @@ class FramePointTask(Task):
         kd: float | None = None,
         mask: Sequence[bool] | None = None,
     ) -> None:
-        robot.frame_id(frame)  # fail now, with did-you-mean, on an unknown frame
+        #: the frame's id (an unknown frame fails now, with did-you-mean)
+        self._frame_id = robot.frame_id(frame)
         self.frame = frame
         self.offset = np.array(offset, dtype=float).reshape(3)
         self._offsets = self.offset.reshape(1, 3)
+        #: the point is the frame's origin: its rows are the frame's own (no lever arm)
+        self._at_origin = not self.offset.any()
         super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
 
     @property

@@ -73,9 +73,8 @@ class ComTask(Task):
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
         ref = self._sample(t)
-        err = ref.value - robot.com()
-        err_d = ref.velocity - robot.com_velocity()
-        return FullTerm(robot.com_jacobian(), robot.com_drift(), err, err_d, ref.acceleration)
+        c, c_dot, J, drift = robot.com_kinematics()
+        return FullTerm(J, drift, ref.value - c, ref.velocity - c_dot, ref.acceleration)
 
 
 def _build(name: str, spec: ComSpec, ctx: BuildContext) -> ComTask:

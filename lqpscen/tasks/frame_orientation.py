@@ -26,8 +26,9 @@ def orientation_error(R_ref: NDArray[np.float64], R: NDArray[np.float64]) -> NDA
     """
     import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
 
-    quat = pin.Quaternion(R_ref @ R.T).coeffs()  # x, y, z, w
-    return (2.0 if quat[3] >= 0.0 else -2.0) * quat[:3]
+    x, y, z, w = pin.Quaternion(R_ref @ R.T).coeffs().tolist()
+    s = 2.0 if w >= 0.0 else -2.0  # a power of two: the products are exact
+    return np.array((s * x, s * y, s * z))
 
 
 class FrameOrientationTask(Task):
@@ -55,7 +56,7 @@ class FrameOrientationTask(Task):
         kd: float | None = None,
         mask: Sequence[bool] | None = None,
     ) -> None:
-        robot.frame_id(frame)
+        self._frame_id = robot.frame_id(frame)
         self.frame = frame
         super().__init__(name, reference, kp=kp, kd=kd, mask=mask)
 
@@ -69,7 +70,7 @@ class FrameOrientationTask(Task):
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
         ref = self._sample(t)
-        fk = robot.frame_kinematics(self.frame)
+        fk = robot.frame_kinematics(self._frame_id)
         err = orientation_error(ref.value, fk.pose.rotation)
         err_d = ref.velocity - fk.velocity[3:]
         return FullTerm(fk.jacobian[3:], fk.drift[3:], err, err_d, ref.acceleration)

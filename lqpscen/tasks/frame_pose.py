@@ -91,8 +91,17 @@ class FramePoseTask(FramePointTask):
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
         ref = self._sample(t)
-        fk = robot.frame_kinematics(self.frame)
-        pk = robot.points_kinematics(self.frame, self._offsets)
+        fk = robot.frame_kinematics(self._frame_id)
+        if self._at_origin:
+            # the frame's origin (a sole, a hand): the point's rows are the frame's own
+            # linear rows, so J, J̇v and the velocity are the frame's, stacked as they are
+            err = np.empty(6)
+            np.subtract(ref.value[:3, 3], fk.pose.translation, out=err[:3])
+            err[3:] = orientation_error(ref.value[:3, :3], fk.pose.rotation)
+            return FullTerm(
+                fk.jacobian, fk.drift, err, ref.velocity - fk.velocity, ref.acceleration
+            )
+        pk = robot.points_kinematics(self._frame_id, self._offsets)
         err = np.concatenate(
             (
                 ref.value[:3, 3] - pk.positions[0],

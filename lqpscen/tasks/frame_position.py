@@ -32,7 +32,7 @@ class FramePositionTask(FramePointTask):
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
         ref = self._sample(t)
-        pk = robot.points_kinematics(self.frame, self._offsets)
+        pk = robot.points_kinematics(self._frame_id, self._offsets)
         err = ref.value - pk.positions[0]
         err_d = ref.velocity - pk.velocities[0]
         return FullTerm(pk.jacobian, pk.drift, err, err_d, ref.acceleration)

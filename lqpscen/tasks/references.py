@@ -96,6 +96,13 @@ def _rotation(R: ArrayLike, what: str) -> NDArray[np.float64]:
     return a
 
 
+def _frozen(sample: RefSample) -> RefSample:
+    """``sample`` with its arrays made read-only (a sample shared by several steps)."""
+    for a in sample:
+        a.setflags(write=False)
+    return sample
+
+
 class _Move:
     """The timing shared by :class:`Trajectory` and :class:`RotationTrajectory`: a move
     starting at ``t0`` (s) and lasting ``duration`` (s, >= 0; 0 steps at t0) with the
@@ -158,14 +165,26 @@ class Trajectory(_Move):
             )
         self._set_timing(t0, duration, profile)
         self._delta = self.target - self.start
+        #: the samples held before t0 (s = 0) and after the end (s = 1), computed once
+        self._held: dict[tuple[float, float, float], RefSample] = {}
 
     @property
     def shape(self) -> tuple[int, ...]:
         return self.start.shape
 
-    def sample(self, t: float) -> RefSample:
-        s, ds, dds = self._scaling(t)
+    def _at(self, s: float, ds: float, dds: float) -> RefSample:
         return RefSample(self.start + s * self._delta, ds * self._delta, dds * self._delta)
+
+    def sample(self, t: float) -> RefSample:
+        scaling = self._scaling(t)
+        if scaling[1] == 0.0 and scaling[2] == 0.0:
+            # at rest at one end (before t0 or after t0 + duration): the same sample at
+            # every step, computed the first time (read-only: it is shared)
+            held = self._held.get(scaling)
+            if held is None:
+                held = self._held[scaling] = _frozen(self._at(*scaling))
+            return held
+        return self._at(*scaling)
 
 
 class Waypoints:
@@ -206,6 +225,9 @@ class Waypoints:
 
             self._spline = CubicSpline(self.times, self.values, bc_type="clamped", axis=0)
         self._zero = np.zeros(self.values.shape[1])
+        # held before the first and after the last waypoint (read-only: shared by the steps)
+        self._first = _frozen(RefSample(self.values[0].copy(), self._zero, self._zero))
+        self._last = _frozen(RefSample(self.values[-1].copy(), self._zero, self._zero))
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -213,9 +235,9 @@ class Waypoints:
 
     def sample(self, t: float) -> RefSample:
         if t <= self.times[0]:
-            return RefSample(self.values[0].copy(), self._zero.copy(), self._zero.copy())
+            return self._first
         if t >= self.times[-1]:
-            return RefSample(self.values[-1].copy(), self._zero.copy(), self._zero.copy())
+            return self._last
         if self._spline is not None:
             sp = self._spline
             return RefSample(sp(t), sp(t, 1), sp(t, 2))
@@ -339,6 +361,7 @@ class StackedReference:
 
     def __init__(self, a: Reference, b: Reference) -> None:
         self.a, self.b = a, b
+        self._last: tuple[RefSample, RefSample, RefSample] | None = None
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -346,8 +369,17 @@ class StackedReference:
 
     def sample(self, t: float) -> RefSample:
         a, b = self.a.sample(t), self.b.sample(t)
-        return RefSample(
-            np.concatenate((a.value, b.value)),
-            np.concatenate((a.velocity, b.velocity)),
-            np.concatenate((a.acceleration, b.acceleration)),
+        last = self._last
+        if last is not None and last[0] is a and last[1] is b:
+            # both parts gave the very samples of the last call (held ones: fixed
+            # references, trajectories at rest), so the stack is the same too
+            return last[2]
+        out = _frozen(
+            RefSample(
+                np.concatenate((a.value, b.value)),
+                np.concatenate((a.velocity, b.velocity)),
+                np.concatenate((a.acceleration, b.acceleration)),
+            )
         )
+        self._last = (a, b, out)
+        return out

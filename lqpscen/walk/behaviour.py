@@ -95,7 +95,7 @@ from lqpscen.tasks.behaviour import (
 from lqpscen.tasks.com import ComTask
 from lqpscen.tasks.frame_pose import FramePoseTask
 from lqpscen.tasks.references import RefSample, Trajectory
-from lqpscen.walk.footsteps import Footstep, FootstepPlan
+from lqpscen.walk.footsteps import Footstep, FootstepPlan, Phase
 from lqpscen.walk.pose import FEET, Foot, FootPose
 from lqpscen.walk.preview import CartTableState, PreviewController, PreviewStep, PreviewTracker
 
@@ -363,37 +363,45 @@ class _FootReference:
 
     Samples the plan's ``foot_reference``; before the plan exists the foot's pose
     at construction, at rest; after a late touch-down, the landing pose lowered by
-    ``DESCENT_SPEED (t − t_td)`` until the runtime sees the foot land."""
+    ``DESCENT_SPEED (t − t_td)`` until the runtime sees the foot land. The sample is
+    built from the swing's values as floats (the same numbers as
+    ``plan.foot_reference``, in three arrays instead of a dozen small ones)."""
 
     def __init__(self, runtime: WalkBehaviour, foot: Foot, initial: FloatArray) -> None:
         self.runtime = runtime
         self.foot = foot
         self.initial = initial
         self._zero = np.zeros(6)
+        self._zero.setflags(write=False)
+        self._yaw = math.nan
+        self._cos_sin = (1.0, 0.0)
 
     @property
     def shape(self) -> tuple[int, ...]:
         return (4, 4)
 
     def sample(self, t: float) -> RefSample:
-        plan = self.runtime.plan
-        if plan is None:
+        runtime = self.runtime
+        if runtime.plan is None:
             return RefSample(self.initial, self._zero, self._zero)
-        s = plan.foot_reference(self.foot, t)
-        T = np.eye(4)
-        T[:3, :3] = s.rotation
-        T[:3, 3] = s.position
-        late = self.runtime.late_since(self.foot)
+        phase = runtime.phase_at(t)
+        if phase.swing is not None and phase.swing_foot == self.foot:
+            (x, y, z), v, a, yaw, yaw_rate, yaw_acc = phase.swing.values(t)
+        else:  # at rest where the phase has it
+            pose = phase.poses[self.foot]
+            x, y, z = pose.position.tolist()
+            v = a = (0.0, 0.0, 0.0)
+            yaw, yaw_rate, yaw_acc = pose.yaw, 0.0, 0.0
+        if yaw != self._yaw:  # rotation_z(yaw)'s entries, once per yaw
+            self._yaw, self._cos_sin = yaw, (math.cos(yaw), math.sin(yaw))
+        c, s = self._cos_sin
+        late = runtime.late_since(self.foot)
         if late is not None:
-            T[2, 3] -= DESCENT_SPEED * max(0.0, t - late)
-            vel = np.zeros(6)
-            vel[2] = -DESCENT_SPEED
-            return RefSample(T, vel, self._zero)
-        return RefSample(
-            T,
-            np.concatenate((s.velocity, s.angular_velocity)),
-            np.concatenate((s.acceleration, s.angular_acceleration)),
-        )
+            z -= DESCENT_SPEED * max(0.0, t - late)
+        T = np.array(((c, -s, 0.0, x), (s, c, 0.0, y), (0.0, 0.0, 1.0, z), (0.0, 0.0, 0.0, 1.0)))
+        if late is not None:
+            return RefSample(T, np.array((0.0, 0.0, -DESCENT_SPEED, 0.0, 0.0, 0.0)), self._zero)
+        return RefSample(T, np.array((*v, 0.0, 0.0, yaw_rate)), np.array((*a, 0.0, 0.0, yaw_acc)))
 
 
 class WalkBehaviour(Behaviour):
@@ -426,6 +434,9 @@ class WalkBehaviour(Behaviour):
         self.sole_centre = self._sole_centre(ctx)
         self.active = False
         self.plan: FootstepPlan | None = None
+        #: the plan's phase at the last time asked (:meth:`phase_at`): index, phase
+        self._phase_t = math.nan
+        self._phase: tuple[int, Phase] | None = None
         self.tracker: PreviewTracker | None = None
         self.com_height = 0.0
         #: when the walk task last became active (s); the plan's times are absolute
@@ -528,6 +539,7 @@ class WalkBehaviour(Behaviour):
         previous[0] -= vel[:2] * self.dt  # moving at the measured velocity one period ago
         state = CartTableState(x, previous, np.zeros(2))
         self.plan = plan
+        self._phase_t, self._phase = math.nan, None
         self._touch_downs = {
             f: [
                 sw.time
@@ -587,6 +599,27 @@ class WalkBehaviour(Behaviour):
         z = float(self.robot.frame_pose(self.sole[foot]).translation[2])
         return z <= landing + TOUCH_DOWN_TOLERANCE
 
+    def _lookup(self, t: float) -> tuple[int, Phase]:
+        """Index and phase of the plan at ``t`` (the plan must exist), looked up once per
+        time: the contacts, the swing tasks and their references ask it every step."""
+        cached = self._phase
+        if cached is not None and t == self._phase_t:
+            return cached
+        plan = self.plan
+        if plan is None:
+            raise CompileError(f"walk '{self.name}': no plan before the walk starts")
+        i = plan.phase_index(t)
+        self._phase_t, self._phase = t, (i, plan.phases[i])
+        return self._phase
+
+    def phase_index(self, t: float) -> int:
+        """Index in the plan's phases of the phase at ``t`` (the plan must exist)."""
+        return self._lookup(t)[0]
+
+    def phase_at(self, t: float) -> Phase:
+        """The plan's phase at ``t`` (the plan must exist)."""
+        return self._lookup(t)[1]
+
     def late_since(self, foot: Foot) -> float | None:
         """Planned touch-down time of ``foot`` if it has not landed yet, else ``None``."""
         return self._late.get(foot)
@@ -596,7 +629,7 @@ class WalkBehaviour(Behaviour):
         walk task is active (once deactivated, its plan no longer drives the feet)."""
         if self.plan is None or not self.active:
             return False
-        return foot in self._late or foot not in self.plan.support_feet(t)
+        return foot in self._late or foot not in self.phase_at(t).support_feet
 
     def contact_commands(self, t: float) -> dict[str, ContactCommand]:
         """Each foot's contact: on unless the foot swings; force weight from its load share
@@ -607,14 +640,15 @@ class WalkBehaviour(Behaviour):
             return {}
         out: dict[str, ContactCommand] = {}
         ramp = self.spec.swing.contact_ramp
+        phase_i = self.phase_index(t)
+        phase = plan.phases[phase_i]
         for foot in FEET:
             name = self.contact[foot]
             if self.swinging(foot, t):
                 out[name] = ContactCommand(False, RELEASE_FORCE_WEIGHT, False)
                 continue
-            w = force_weight(plan.load_share(foot, t))
+            w = force_weight(plan.share_in(phase, foot, t))
             if ramp > 0.0:
-                phase_i = plan.phase_index(t)
                 nxt = plan.phases[phase_i + 1] if phase_i + 1 < len(plan.phases) else None
                 if nxt is not None and nxt.swing_foot == foot:  # lifts off at nxt.t_begin
                     w = max(w, log_ramp(1.0 - (nxt.t_begin - t) / ramp))

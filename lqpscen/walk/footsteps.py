@@ -29,6 +29,7 @@ with :meth:`FootstepPlan.zmp_reference`.
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -124,7 +125,7 @@ class Phase:
     swing: SwingTrajectory | None = None
     step_index: int | None = None
 
-    @property
+    @functools.cached_property
     def support_feet(self) -> tuple[Foot, ...]:
         """Feet in contact with the ground during the phase."""
         return tuple(f for f in FEET if f != self.swing_foot)
@@ -418,9 +419,12 @@ class FootstepPlan:
         Shares of the two feet sum to 1; the swing foot's is 0. Use it to ramp the
         contact force weights over double support.
         """
-        name = check_foot(foot)
-        phase = self.phase_at(t)
-        a, b = phase.share_begin[name], phase.share_end[name]
+        return self.share_in(self.phase_at(t), check_foot(foot), t)
+
+    def share_in(self, phase: Phase, foot: Foot, t: float) -> float:
+        """:meth:`load_share` of ``foot`` at ``t`` within ``phase`` (the phase containing
+        ``t``, already looked up: the walk asks once per control step)."""
+        a, b = phase.share_begin[foot], phase.share_end[foot]
         if a == b:
             return a
         s = progress_scalar(self.zmp_transition, (t - phase.t_begin) / phase.duration)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -103,6 +104,10 @@ class SwingTrajectory:
         self.lift_fraction = float(lift_fraction)
         self._delta = end.position - start.position
         self._delta_yaw = wrap_angle(end.yaw - start.yaw)
+        x0, y0, z0 = start.position.tolist()
+        dx, dy, dz = self._delta.tolist()
+        self._start_xyz: tuple[float, float, float] = (x0, y0, z0)
+        self._delta_xyz: tuple[float, float, float] = (dx, dy, dz)
 
     @property
     def duration(self) -> float:
@@ -116,6 +121,15 @@ class SwingTrajectory:
 
     def sample(self, t: float) -> SwingSample:
         """Position, velocity, acceleration and yaw of the swing foot at ``t`` (s)."""
+        v = self.values(t)
+        return SwingSample(
+            np.array(v.position), np.array(v.velocity), np.array(v.acceleration),
+            v.yaw, v.yaw_rate, v.yaw_acceleration,
+        )  # fmt: skip
+
+    def values(self, t: float) -> SwingValues:
+        """:meth:`sample` as Python floats (the walk builds its pose reference from them
+        every control step; the same arithmetic, element by element)."""
         duration = self.duration
         tau = (t - self.t_begin) / duration
         travel = 1.0 - 2.0 * self.lift_fraction
@@ -125,17 +139,26 @@ class SwingTrajectory:
         t_travel = travel * duration
         vel_scale, acc_scale = 1.0 / t_travel, 1.0 / t_travel**2
 
-        position = self.start.position + self._delta * s
-        velocity = self._delta * (ds * vel_scale)
-        acceleration = self._delta * (d2s * acc_scale)
-        position[2] += self.height * b
-        velocity[2] += self.height * db / duration
-        acceleration[2] += self.height * d2b / duration**2
-        return SwingSample(
-            position=position,
-            velocity=velocity,
-            acceleration=acceleration,
-            yaw=self.start.yaw + self._delta_yaw * s,
-            yaw_rate=self._delta_yaw * ds * vel_scale,
-            yaw_acceleration=self._delta_yaw * d2s * acc_scale,
+        (x0, y0, z0), (dx, dy, dz) = self._start_xyz, self._delta_xyz
+        dv, da = ds * vel_scale, d2s * acc_scale
+        return SwingValues(
+            (x0 + dx * s, y0 + dy * s, z0 + dz * s + self.height * b),
+            (dx * dv, dy * dv, dz * dv + self.height * db / duration),
+            (dx * da, dy * da, dz * da + self.height * d2b / duration**2),
+            self.start.yaw + self._delta_yaw * s,
+            self._delta_yaw * ds * vel_scale,
+            self._delta_yaw * d2s * acc_scale,
         )
+
+
+class SwingValues(NamedTuple):
+    """A foot reference at one instant as floats (world frame): ``position`` (m),
+    ``velocity`` (m/s), ``acceleration`` (m/s^2) as (x, y, z); ``yaw`` (rad),
+    ``yaw_rate`` (rad/s), ``yaw_acceleration`` (rad/s^2) about world z."""
+
+    position: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+    acceleration: tuple[float, float, float]
+    yaw: float
+    yaw_rate: float
+    yaw_acceleration: float

@@ -191,3 +191,42 @@ def test_batched_accessors_equal_the_single_ones(icub: Robot, seed: int, random_
     np.testing.assert_array_equal(fk.velocity, icub.frame_velocity("chest"))
     np.testing.assert_array_equal(fk.jacobian, icub.frame_jacobian("chest"))
     np.testing.assert_array_equal(fk.drift, icub.frame_drift("chest"))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_mass_matrix_is_pinocchios_upper_triangle_mirrored(
+    icub: Robot, seed: int, random_state: RS
+) -> None:
+    """Pinocchio writes only M's upper triangle; the update mirrors it, entry for entry."""
+    icub.update(random_state(icub, seed))
+    upper = np.triu(icub.data.M)
+    np.testing.assert_array_equal(np.triu(icub.M), upper)
+    np.testing.assert_array_equal(icub.M, upper + np.triu(upper, 1).T)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_accessors_by_frame_id_and_in_one_call_equal_the_named_ones(
+    icub: Robot, seed: int, random_state: RS
+) -> None:
+    """A task looks its frame up once and asks by id; the CoM task reads its four
+    quantities in one call: the same numbers, bit for bit."""
+    icub.update(random_state(icub, seed))
+    fid = icub.frame_id("r_sole")
+    by_name, by_id = icub.frame_kinematics("r_sole"), icub.frame_kinematics(fid)
+    assert by_id.pose == by_name.pose
+    for a, b in zip(by_id[1:], by_name[1:], strict=True):
+        np.testing.assert_array_equal(a, b)
+    pts = icub.contact_points("r_foot").points
+    for got, expected in zip(
+        icub.points_kinematics(icub.frame_id("r_foot"), pts),
+        icub.points_kinematics("r_foot", pts),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(got, expected)
+    c, c_dot, J, drift = icub.com_kinematics()
+    np.testing.assert_array_equal(c, icub.com())
+    np.testing.assert_array_equal(c_dot, icub.com_velocity())
+    np.testing.assert_array_equal(J, icub.com_jacobian())
+    np.testing.assert_array_equal(drift, icub.com_drift())
+    c[:] = np.nan  # copies: the model's own values are untouched
+    assert np.all(np.isfinite(icub.com()))

@@ -98,6 +98,13 @@ def test_robot_only_com_and_mass(pair: tuple[Robot, Robot]) -> None:
     np.testing.assert_allclose(ext.com_jacobian()[:, : plain.nv], plain.com_jacobian(), atol=1e-12)
     np.testing.assert_allclose(ext.com_jacobian()[:, plain.nv :], 0.0, atol=1e-12)
     np.testing.assert_allclose(ext.com_drift(), plain.com_drift(), atol=1e-10)
+    # in one call: the same robot-only values
+    for got, expected in zip(
+        ext.com_kinematics(),
+        (ext.com(), ext.com_velocity(), ext.com_jacobian(), ext.com_drift()),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(got, expected)
 
 
 def test_robot_only_states_take_the_object_state(pair: tuple[Robot, Robot]) -> None:

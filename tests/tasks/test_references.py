@@ -18,6 +18,7 @@ from lqpscen.tasks import (
     Waypoints,
     time_scaling,
 )
+from lqpscen.tasks.references import StackedReference
 
 H = 1e-5
 R0 = pin.rpy.rpyToMatrix(0.1, 0.2, -0.3)
@@ -159,3 +160,38 @@ def test_bad_references_raise() -> None:
 def test_zero_duration_is_a_step() -> None:
     ref = Trajectory([0.0], [1.0], t0=1.0, duration=0.0)
     assert ref.sample(0.999).value[0] == 0.0 and ref.sample(1.0).value[0] == 1.0
+
+
+def test_held_ends_are_computed_once_and_shared_read_only() -> None:
+    """Before t0 and after the end a trajectory is at rest: the same sample every step
+    (the formula's own numbers), which nobody can edit."""
+    start, target = np.array([0.1, -0.2]), np.array([0.4, 0.3])
+    traj = Trajectory(start, target, t0=1.0, duration=2.0)
+    before, after = traj.sample(0.5), traj.sample(3.5)
+    assert traj.sample(0.9) is before and traj.sample(7.0) is after
+    np.testing.assert_array_equal(after.value, start + 1.0 * (target - start))
+    np.testing.assert_array_equal(before.value, start + 0.0 * (target - start))
+    for sample in (before, after):
+        np.testing.assert_array_equal(sample.velocity, 0.0)
+        np.testing.assert_array_equal(sample.acceleration, 0.0)
+        assert not any(a.flags.writeable for a in sample)
+    moving = traj.sample(2.0)
+    assert moving is not traj.sample(2.0) and moving.value.flags.writeable
+    wp = Waypoints([0.0, 1.0], [[0.0, 1.0], [2.0, 3.0]], profile="linear")
+    assert wp.sample(-1.0) is wp.sample(0.0) and wp.sample(5.0) is wp.sample(1.0)
+    np.testing.assert_array_equal(wp.sample(5.0).value, [2.0, 3.0])
+    with pytest.raises(ValueError, match="read-only"):
+        wp.sample(5.0).value[0] = 1.0
+
+
+def test_a_stack_of_unchanged_parts_is_reused_and_of_moving_parts_recomputed() -> None:
+    fixed = StackedReference(Fixed([1.0, 2.0, 3.0]), Fixed([4.0, 5.0, 6.0]))
+    assert fixed.sample(0.0) is fixed.sample(1.0)
+    np.testing.assert_array_equal(fixed.sample(0.0).value, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    traj = Trajectory([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], t0=0.0, duration=1.0)
+    moving = StackedReference(Fixed([1.0, 2.0, 3.0]), traj)
+    for t in (0.25, 0.5, 0.5, 2.0):
+        got, part = moving.sample(t), traj.sample(t)
+        np.testing.assert_array_equal(got.value, np.concatenate(([1.0, 2.0, 3.0], part.value)))
+        np.testing.assert_array_equal(got.velocity[3:], part.velocity)
+        np.testing.assert_array_equal(got.acceleration[3:], part.acceleration)

@@ -12,6 +12,7 @@ import pytest
 from lqpscen.errors import CompileError, ModelError
 from lqpscen.model import Robot, State
 from lqpscen.tasks import (
+    Attached,
     ComTask,
     Fixed,
     FixedRotation,
@@ -21,6 +22,7 @@ from lqpscen.tasks import (
     JointTask,
     PoseReference,
     PostureTask,
+    RefSample,
     Task,
     Trajectory,
 )
@@ -176,3 +178,48 @@ def test_references_and_masks_are_checked(icub: Robot) -> None:
         FramePositionTask("f", icub, Fixed([0, 0, 0]), frame="l_hnd", kp=1.0)
     with pytest.raises(ModelError, match=r"unknown joint 'l_kne'"):
         JointTask("j", icub, Fixed([0.0]), joint="l_kne", kp=1.0)
+
+
+@pytest.mark.parametrize("mask", [(True, True, False), (False, True, True), (True, False, True)])
+def test_masked_rows_are_the_full_tasks_rows(
+    icub: Robot, random_state: RS, mask: tuple[bool, bool, bool]
+) -> None:
+    """Consecutive kept rows are taken as a slice, others by index: the same entries."""
+    icub.update(random_state(icub, 3))
+    ref = Fixed([0.01, -0.02, 0.5])
+    full = ComTask("c", icub, ref, kp=40.0).evaluate(icub, 0.0)
+    task = ComTask("c", icub, ref, kp=40.0, mask=mask)
+    term = task.evaluate(icub, 0.0)
+    kept = np.flatnonzero(mask)
+    assert task.dim == len(kept) == term.J.shape[0]
+    for got, expected in zip(term[:5], full[:5], strict=True):
+        np.testing.assert_array_equal(got, expected[kept])
+
+
+def test_a_pose_at_the_frame_origin_has_the_frames_own_rows(icub: Robot, random_state: RS) -> None:
+    """No lever arm: J, J̇v and the velocity error are the frame's 6-D ones as they are."""
+    icub.update(random_state(icub, 4))
+    p_ref, v_ref = np.array([0.2, -0.1, 0.05]), np.array([0.1, 0.0, -0.2, 0.3, 0.0, 0.1])
+    ref = Attached(lambda t: RefSample(_pose(p_ref, R_REF), v_ref, np.zeros(6)), shape=(4, 4))
+    term = FramePoseTask("pose", icub, ref, frame="l_sole", kp=25.0).evaluate(icub, 0.0)
+    np.testing.assert_array_equal(term.J, icub.frame_jacobian("l_sole"))
+    np.testing.assert_array_equal(term.drift, icub.frame_drift("l_sole"))
+    np.testing.assert_array_equal(term.error_dot, v_ref - icub.frame_velocity("l_sole"))
+    np.testing.assert_array_equal(term.error[:3], p_ref - icub.frame_pose("l_sole").translation)
+
+
+def _pose(p: np.ndarray, R: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+def test_setting_the_same_stiffness_keeps_the_damping(icub: Robot) -> None:
+    task = ComTask("c", icub, Fixed([0, 0, 0.5]), kp=16.0)
+    task.kp = 16.0  # what the program does every step
+    assert (task.kp, task.kd) == (16.0, 8.0)
+    task.kd = 1.5
+    task.kp = 16.0
+    assert task.kd == 1.5
+    with pytest.raises(CompileError, match="stiffness kp must be a finite number >= 0"):
+        task.kp = float("nan")

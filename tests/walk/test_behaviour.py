@@ -201,12 +201,20 @@ def test_swing_tasks_track_the_plan_only_while_the_foot_is_off(
             walk.spec.swing.level,
             walk.spec.swing.weight,
         )
-        for t in sweep["t"][::10]:
+        for t in sweep["t"][::3]:
+            # the plan's reference, bit for bit (the task builds it from floats)
             sample = bt.task.reference.sample(t)
             expected = plan.foot_reference(foot, t)
-            np.testing.assert_allclose(sample.value[:3, 3], expected.position, atol=1e-12)
-            np.testing.assert_allclose(sample.value[:3, :3], expected.rotation, atol=1e-12)
-            np.testing.assert_allclose(sample.velocity[:3], expected.velocity, atol=1e-12)
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = expected.rotation, expected.position
+            np.testing.assert_array_equal(sample.value, T)
+            np.testing.assert_array_equal(
+                sample.velocity, np.concatenate((expected.velocity, expected.angular_velocity))
+            )
+            np.testing.assert_array_equal(
+                sample.acceleration,
+                np.concatenate((expected.acceleration, expected.angular_acceleration)),
+            )
     for phase in plan.phases:
         if phase.swing is not None and phase.swing_foot is not None:
             apex = plan.foot_reference(phase.swing_foot, phase.swing.apex_time).position[2]
@@ -231,6 +239,8 @@ def test_a_late_foot_keeps_its_contact_off_and_descends_until_it_lands() -> None
     T_ref = walk.tasks()[FEET.index(first.foot)].task.reference.sample(t + 0.1)
     landing = plan.phase_at(t).poses[first.foot].position[2]
     assert T_ref.value[2, 3] == pytest.approx(landing - DESCENT_SPEED * 0.1)
+    np.testing.assert_array_equal(T_ref.velocity, [0.0, 0.0, -DESCENT_SPEED, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(T_ref.acceleration, np.zeros(6))
     # back on the ground: the contact comes on, its force weight starts from W_max
     robot.update(program.initial_state)
     t_land = t + 10 * dt

@@ -9,7 +9,7 @@ import pytest
 
 from lqpscen.errors import CompileError
 from lqpscen.walk import FootPose, SwingTrajectory
-from lqpscen.walk.profiles import bump, linear, min_jerk
+from lqpscen.walk.profiles import bump, bump_scalar, linear, min_jerk, min_jerk_scalar
 
 START = FootPose([0.0, 0.05, 0.01], 0.0)
 END = FootPose([0.2, 0.06, 0.01], 0.3)
@@ -93,3 +93,30 @@ def test_invalid_swings_are_rejected() -> None:
         SwingTrajectory(START, END, 0.0, 1.0, 0.03, lift_fraction=0.5)
     with pytest.raises(CompileError, match="swing height"):
         SwingTrajectory(START, END, 0.0, 1.0, -0.01)
+
+
+def test_values_are_the_vector_formula_element_by_element() -> None:
+    """The floats the walk reads every step are the module docstring's formula computed
+    on vectors (``xy0 + Δ s(σ)``, then the bump on z), to the last bit."""
+    swing = SwingTrajectory(START, END, 1.0, 1.6, 0.03, 0.1)
+    delta = END.position - START.position
+    T = swing.duration
+    travel = 1.0 - 2.0 * 0.1
+    for t in np.linspace(0.95, 1.65, 71):
+        tau = (t - 1.0) / T
+        s, ds, d2s = min_jerk_scalar((tau - 0.1) / travel)
+        b, db, d2b = bump_scalar(tau)
+        t_travel = travel * T
+        p = START.position + delta * s
+        v = delta * (ds * (1.0 / t_travel))
+        a = delta * (d2s * (1.0 / t_travel**2))
+        p[2] += 0.03 * b
+        v[2] += 0.03 * db / T
+        a[2] += 0.03 * d2b / T**2
+        got = swing.values(float(t))
+        np.testing.assert_array_equal(got.position, p)
+        np.testing.assert_array_equal(got.velocity, v)
+        np.testing.assert_array_equal(got.acceleration, a)
+        sample = swing.sample(float(t))
+        np.testing.assert_array_equal(sample.position, p)
+        assert sample.yaw == got.yaw == START.yaw + (END.yaw - START.yaw) * s
