@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,10 +51,10 @@ class FiredEvent:
     sim_actions: tuple[SimAction, ...] = ()
 
 
-@dataclass(frozen=True)
-class TaskStatus:
+class TaskStatus(NamedTuple):
     """A task at one step: its ``level``, its ``weight`` (0 while inactive) and its
-    evaluated ``term`` (``None`` when inactive, i.e. not evaluated)."""
+    evaluated ``term`` (``None`` when inactive, i.e. not evaluated). A named tuple: the
+    program makes one per task per step."""
 
     level: int
     weight: float

@@ -300,7 +300,9 @@ class Program:
                 status[slot.name] = _idle(slot.level)
                 continue
             else:
-                slot.task.kp = slot.stiffness.value(t)
+                kp = slot.stiffness.value(t)
+                if kp != slot.task.kp:
+                    slot.task.kp = kp
                 w = slot.weight.value(t)
             term = slot.task.evaluate(self.robot, t)
             status[slot.name] = TaskStatus(slot.level, w, term)

@@ -83,6 +83,8 @@ class ScalarSchedule:
 
     def value(self, t: float) -> float:
         """Value at ``t``: the last ramp that has started decides (ramps are time-ordered)."""
+        if not self.ramps:
+            return self.initial
         current = self.initial
         for ramp in self.ramps:
             if ramp.t0 > t:

@@ -211,6 +211,7 @@ class Robot:
         self.v: NDArray[np.float64] = np.zeros(self.nv)
         self._strict_lower = np.tril(np.ones((self.nv, self.nv), dtype=bool), -1)
         self._acceleration = pin.KinematicLevel.ACCELERATION
+        self._mass: float | None = None
         self._updated = False
 
     # ------------------------------------------------------------------ construction
@@ -695,7 +696,13 @@ class Robot:
             else:
                 value = self.frame_drift(name)[:3]
             out -= obj.body.mass * value
-        return np.asarray(out / self.total_mass, dtype=np.float64)
+        return np.asarray(out / self._robot_mass(), dtype=np.float64)
+
+    def _robot_mass(self) -> float:
+        """:attr:`total_mass`, summed once (the model's inertias do not change)."""
+        if self._mass is None:
+            self._mass = self.total_mass
+        return self._mass
 
     def com(self) -> NDArray[np.float64]:
         """(3,) the robot's centre of mass in the world (m), objects excluded."""
@@ -725,12 +732,19 @@ class Robot:
         data = self.data
         if not self.objects:
             return data.com[0].copy(), data.vcom[0].copy(), data.Jcom.copy(), data.acom[0].copy()
-        return (
-            self._robot_only(data.com[0], 0),
-            self._robot_only(data.vcom[0], 1),
-            self._robot_only(data.Jcom, 2),
-            self._robot_only(data.acom[0], 3),
-        )
+        # the four quantities of _robot_only, each object's frame read once
+        m_all = float(data.mass[0])
+        c, c_dot = data.com[0] * m_all, data.vcom[0] * m_all
+        J, drift = data.Jcom * m_all, data.acom[0] * m_all
+        for obj in self.objects.values():
+            fk = self.frame_kinematics(obj.body.name)
+            m = obj.body.mass
+            c -= m * fk.pose.translation
+            c_dot -= m * fk.velocity[:3]
+            J -= m * fk.jacobian[:3]
+            drift -= m * fk.drift[:3]
+        m_r = self._robot_mass()
+        return c / m_r, c_dot / m_r, J / m_r, drift / m_r
 
     @property
     def total_mass(self) -> float:

@@ -108,8 +108,6 @@ class Task(ABC):
 
     @kp.setter
     def kp(self, value: float) -> None:
-        if value == self._kp and type(value) is float:  # the program sets it every step
-            return
         self._kp = _gain(value, "stiffness kp", self.name)
         self._kd_value = self._damping()
 
