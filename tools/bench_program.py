@@ -12,12 +12,14 @@ step in alternating order (so both see the same load), and compares the two prog
 commands at every step — each task's weight, J, J̇v, v̇des, err_p and err_d, each
 contact's state — to the last bit. ``snapshot REV DIR`` makes such a version: the
 ``lqpscen`` package of git revision ``REV`` copied to ``DIR/lqpscen_old`` with its
-imports renamed (then ``PYTHONPATH=DIR ... --against lqpscen_old``). ``traces A B``
+imports renamed (then ``PYTHONPATH=DIR ... --against lqpscen_old``). ``profile`` is
+cProfile of the same replay on the thread's CPU clock, per control step. ``traces A B``
 compares two runs' trace columns the same way (the columns timing the run are left
 out).
 
     uv run python tools/bench_program.py snapshot main /tmp/old
     PYTHONPATH=/tmp/old uv run python tools/bench_program.py replay scenarios/walk.toml --inputs RUN_DIR --against lqpscen_old [--rounds 3] [--window 2 8]
+    uv run python tools/bench_program.py profile scenarios/walk.toml --inputs RUN_DIR [--package lqpscen_old]
     uv run python tools/bench_program.py traces RUN_A RUN_B
 
 Prints one JSON document on stdout. Not a test: the times depend on the machine.
@@ -190,6 +192,50 @@ def replay(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def profile(args: argparse.Namespace) -> dict[str, Any]:
+    """cProfile of ``Program.step`` over a run's inputs, timed by this thread's CPU clock
+    (a loaded machine's waits left out): the program's functions by cumulative time,
+    with calls and cost per control step."""
+    import cProfile
+    import pstats
+
+    version = _Version(args.package, Path(args.scenario))
+    keep = importlib.import_module(f"{args.package}.control.keep")
+    inputs = keep.RecordedInputs.load(Path(args.inputs) / keep.INPUTS_FILE)
+    n = len(inputs) if args.steps is None else min(args.steps, len(inputs))
+    states = [inputs.state(i) for i in range(n)]
+    observations = [inputs.observation(i) for i in range(n)]
+    version.compile()
+    program = version.program
+    profiler = cProfile.Profile(time.thread_time)
+    profiler.enable()
+    for i in range(n):
+        program.step(float(inputs.time[i]), states[i], observations[i])
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
+    rows = []
+    for (file, line, name), (_, calls, own, cumulative, _) in stats.items():
+        if not re.search(r"(compile|tasks|walk|model)[/\\]", file) or args.package not in file:
+            continue
+        where = file.split(f"{args.package}", 1)[-1].lstrip("/\\")
+        rows.append(
+            {
+                "function": f"{where}:{line}({name})",
+                "calls_per_step": round(calls / n, 2),
+                "us_per_call": round(cumulative / calls * 1e6, 2),
+                "us_per_step": round(cumulative / n * 1e6, 2),
+                "own_us_per_step": round(own / n * 1e6, 2),
+            }
+        )
+    rows.sort(key=lambda r: -r["us_per_step"])
+    return {
+        "package": version.root,
+        "steps": n,
+        "clock": "thread CPU",
+        "functions": rows[: args.top],
+    }
+
+
 def snapshot(args: argparse.Namespace) -> dict[str, Any]:
     """``lqpscen`` at git revision ``rev`` as the package ``lqpscen_old`` under ``dir``."""
     archive = subprocess.run(
@@ -275,6 +321,13 @@ def main() -> None:
     p.add_argument("--window", type=float, nargs=2, default=None, metavar=("FROM", "TO"))
     p.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     p.set_defaults(fn=replay)
+    f = sub.add_parser("profile", help="cProfile of Program.step over a run's inputs")
+    f.add_argument("scenario", nargs="?", default="scenarios/walk.toml")
+    f.add_argument("--inputs", required=True, help="a run directory of this scenario")
+    f.add_argument("--package", default="lqpscen", help="which lqpscen package, by name")
+    f.add_argument("--steps", type=int, default=None)
+    f.add_argument("--top", type=int, default=25)
+    f.set_defaults(fn=profile)
     s = sub.add_parser("snapshot", help="a git revision's lqpscen as package lqpscen_old")
     s.add_argument("rev")
     s.add_argument("dir")
