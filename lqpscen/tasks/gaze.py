@@ -10,20 +10,40 @@ Language (``kind = "gaze"``)::
     stiffness = 40
 
 With the axis in the world ``s = R_F a`` and the unit direction from the frame's
-origin to the point ``e = r / ρ`` (``r = t − p_F``, ``ρ = ‖r‖``), the task drives
-the mismatch ``g = s − e`` (3 rows, world axes, rank 2: dimensionless, ``‖g‖ ≈ θ``
-the angle between them) to zero. Its rates, with ``P = (I − e eᵀ) / ρ``::
+origin to the point ``e = r / ρ`` (``r = t − p_F``, ``ρ = ‖r‖``), pointing has two
+degrees of freedom: the direction ``e`` seen from the camera. The task's quantity is
+that direction in the camera's image plane, two rows (dimensionless)::
 
-    ṡ = ω × s,  ė = P ṙ,  ṙ = ṫ − ṗ_F
-    J = −[s]× J_ang + P J_lin
-    J̇v = α × s + ω × (ω × s) − Ṗ ṙ + P a_F,   Ṗ = −(ė eᵀ + e ėᵀ)/ρ − (I − e eᵀ) ρ̇/ρ²,
-    ρ̇ = eᵀ ṙ
+    x_i = (u_i · e) / c,   c = √((1 + s · e) / 2),   i = 1, 2
 
-(``a_F``, ``α`` the frame origin's classical and angular accelerations at v̇ = 0).
-Eq. 11 with a zero reference: ``err_p = −g``, ``err_d = −ġ = −(J v − P ṫ)``, and the
-point's acceleration ``ẗ`` (a trajectory's feed-forward; zero for an attached point)
-enters as ``acc_ref = P ẗ``. The point may move: an attached target follows an
-object every step. Events may retarget ``point`` (``set_target``).
+with ``u_i = R_F b_i`` and ``(b_1, b_2, a)`` a fixed orthonormal basis of F.
+``‖x‖ = sin θ / cos(θ/2) = 2 sin(θ/2)`` for the angle θ between ``s`` and ``e``
+(≈ θ in rad; it grows monotonically up to θ = π, where ``c = 0`` and the direction
+is undefined: looking straight away from the point is an error). ``x → 0`` is eq. 11
+with a zero reference.
+
+Why two rows and not the 3-vector ``g = s − e``: ``g`` is always orthogonal to
+``s + e`` (``|s| = |e| = 1``), so only two of its three rows are free; eq. 11 in all
+three asks ``g`` to shrink along a straight line, off the sphere ``|g + e| = 1`` on
+which it moves when only the frame turns, and the QP can follow that only by
+translating the frame — with the whole body, at the task's priority (the robot in
+``scenarios/look.toml`` squatted and rocked on its feet to do it).
+
+The rates, for ``w`` one of ``u_1, u_2, s`` and ``M_w = w · e``, with ``P = (I − e eᵀ)/ρ``
+(``ė = P ṙ``, ``ṙ = ṫ − ṗ_F``)::
+
+    Ṁ_w = (w × e) · ω + w · ė            J_w = (w × e)ᵀ J_ang − wᵀ P J_lin
+    M̈_w = J_w v̇ + (w × e) · α + (ω × (ω × w)) · e + 2 (ω × w) · ė
+          + w · (Ṗ ṙ − P a_F) + w · P ẗ,
+    Ṗ = −(ė eᵀ + e ėᵀ)/ρ − (I − e eᵀ) ρ̇/ρ²,   ρ̇ = eᵀ ṙ
+
+(``a_F``, ``α`` the frame origin's classical and angular accelerations at v̇ = 0), and
+with ``N = M_{u_i}``, ``D = M_s``: ``ċ = Ḋ/(4c)``, ``c̈ = D̈/(4c) − Ḋ²/(16 c³)``,
+``ẋ = (Ṅ − x ċ)/c``, ``ẍ = (N̈ − x c̈ − 2 ẋ ċ)/c``. Eq. 11: ``err_p = −x``,
+``err_d = −ẋ`` (with the point's velocity ``ṫ``), and the point's acceleration ``ẗ``
+(a trajectory's feed-forward; zero for an attached point) enters through ``acc_ref``.
+The point may move: an attached target follows an object every step. Events may
+retarget ``point`` (``set_target``).
 """
 
 from __future__ import annotations
@@ -49,8 +69,9 @@ if TYPE_CHECKING:
 
 
 class GazeSpec(TaskSpec):
-    """An axis of a frame pointing at a point: ``g = R_F a − (t − p_F)/‖t − p_F‖`` → 0
-    (dimensionless, ≈ the angle in rad)."""
+    """An axis of a frame pointing at a point: the direction to the point in the
+    camera's image plane, ``x = (u_1 · e, u_2 · e)/√((1 + s · e)/2)`` → 0 (two rows,
+    dimensionless, ``‖x‖ = 2 sin(θ/2)`` ≈ the angle θ in rad)."""
 
     kind: Literal["gaze"] = Field(default="gaze", description="task kind")
     frame: str = Field(description="camera frame F whose axis points")
@@ -63,19 +84,13 @@ class GazeSpec(TaskSpec):
     )
 
 
-def _skew(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    import pinocchio as pin  # lazily: validation imports the kinds, not Pinocchio
-
-    return np.asarray(pin.skew(r), dtype=np.float64)
-
-
 class GazeTask(Task):
     """Frame ``frame``'s ``axis`` towards the reference point (see the module
-    docstring). ``current`` is the mismatch ``g`` (3,) towards the point last sampled
-    (at build: the reference at t = 0)."""
+    docstring). ``current`` is the image-plane direction ``x`` (2,) towards the point
+    last sampled (at build: the reference at t = 0)."""
 
-    full_dim = 3
-    axis_names = ("x", "y", "z")
+    full_dim = 2
+    axis_names = ("u1", "u2")
     expected_shape = (3,)
 
     def __init__(
@@ -97,6 +112,12 @@ class GazeTask(Task):
             raise CompileError(f"task '{name}': the gaze axis must be a non-zero vector")
         self.frame = frame
         self.axis = a / norm
+        # (b_1, b_2, a) orthonormal in F: b_1 from the F axis least aligned with a
+        k = np.zeros(3)
+        k[int(np.argmin(np.abs(self.axis)))] = 1.0
+        b1 = np.cross(self.axis, k)
+        b1 /= np.linalg.norm(b1)
+        self.basis = np.column_stack((b1, np.cross(self.axis, b1), self.axis))
         super().__init__(name, reference, kp=kp, kd=kd)
         self._point = np.asarray(self.reference.sample(0.0).value, dtype=float).copy()
 
@@ -107,25 +128,38 @@ class GazeTask(Task):
     def _direction(
         self, robot: Robot, point: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, Any]:
+        """``W = R_F (b_1, b_2, a)`` (columns u_1, u_2, s), ``r``, ``ρ`` and the frame's
+        kinematics."""
         fk = robot.frame_kinematics(self.frame)
-        s = fk.pose.rotation @ self.axis
+        W = fk.pose.rotation @ self.basis
         r = point - fk.pose.translation
         rho = float(np.linalg.norm(r))
         if not rho > 1e-6:
             raise CompileError(
                 f"task '{self.name}': the point looked at is at the origin of '{self.frame}'"
             )
-        return s, r, rho, fk
+        return W, r, rho, fk
+
+    def _half_cos(self, m_s: float) -> float:
+        """``c = √((1 + s · e)/2)``; zero when the axis points straight away."""
+        c2 = 0.5 * (1.0 + m_s)
+        if not c2 > 1e-12:
+            raise CompileError(
+                f"task '{self.name}': the axis of '{self.frame}' points straight away "
+                "from the point looked at (the direction to turn is undefined)"
+            )
+        return float(np.sqrt(c2))
 
     def current(self, robot: Robot) -> NDArray[np.float64]:
-        """The mismatch ``g = s − e`` (3,) towards the last sampled point."""
-        s, r, rho, _ = self._direction(robot, self._point)
-        return np.asarray(s - r / rho, dtype=np.float64)
+        """The image-plane direction ``x`` (2,) towards the last sampled point."""
+        W, r, rho, _ = self._direction(robot, self._point)
+        m = W.T @ (r / rho)
+        return np.asarray(m[:2] / self._half_cos(float(m[2])), dtype=np.float64)
 
     def _full(self, robot: Robot, t: float) -> FullTerm:
         ref = self._sample(t)
         self._point = np.asarray(ref.value, dtype=float).copy()
-        s, r, rho, fk = self._direction(robot, self._point)
+        W, r, rho, fk = self._direction(robot, self._point)
         e = r / rho
         eye_minus = np.eye(3) - np.outer(e, e)
         P = eye_minus / rho
@@ -134,14 +168,30 @@ class GazeTask(Task):
         e_dot = P @ r_dot
         rho_dot = float(e @ r_dot)
         P_dot = -(np.outer(e_dot, e) + np.outer(e, e_dot)) / rho - eye_minus * (rho_dot / rho**2)
-        J = -_skew(s) @ fk.jacobian[3:] + P @ fk.jacobian[:3]
         alpha, a_origin = fk.drift[3:], fk.drift[:3]
-        W = _skew(w)
-        ws = W @ s  # ω × s (np.cross costs several µs on 3-vectors)
-        drift = _skew(alpha) @ s + W @ ws - P_dot @ r_dot + P @ a_origin
-        g = s - e
-        g_dot = ws - e_dot
-        return FullTerm(J, drift, -g, -g_dot, P @ ref.acceleration)
+        # M_w = w · e for the columns w = u_1, u_2, s of W (module docstring)
+        wxe = np.cross(W.T, e)  # rows w × e
+        m = W.T @ e
+        m_dot = wxe @ w + W.T @ e_dot
+        J_m = wxe @ fk.jacobian[3:] - (W.T @ P) @ fk.jacobian[:3]
+        omega_x_w = np.cross(w, W.T)  # rows ω × w
+        drift_m = (
+            wxe @ alpha
+            + np.cross(w, omega_x_w) @ e
+            + 2.0 * (omega_x_w @ e_dot)
+            + W.T @ (P_dot @ r_dot - P @ a_origin)
+        )
+        acc_m = W.T @ (P @ ref.acceleration)
+        c = self._half_cos(float(m[2]))
+        x = m[:2] / c
+        c_dot = m_dot[2] / (4.0 * c)
+        x_dot = (m_dot[:2] - x * c_dot) / c
+        J_c = J_m[2] / (4.0 * c)
+        drift_c = drift_m[2] / (4.0 * c) - m_dot[2] ** 2 / (16.0 * c**3)
+        J = (J_m[:2] - np.outer(x, J_c)) / c
+        drift = (drift_m[:2] - x * drift_c - 2.0 * x_dot * c_dot) / c
+        acc_ref = (acc_m[:2] - x * acc_m[2] / (4.0 * c)) / c
+        return FullTerm(J, drift, -x, -x_dot, acc_ref)
 
 
 def _check(spec: GazeSpec, key: Key, checks: Checks) -> None:

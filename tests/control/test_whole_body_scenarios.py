@@ -41,6 +41,11 @@ def test_look_follows_the_falling_ball(tmp_path: Path) -> None:
     assert err[0] > 0.4  # it starts looking elsewhere
     assert err[t >= 0.3].max() < 0.15
     assert err[-1] < 0.06
+    # torques continuous (docs/simulation.md) until the ball lands (its velocity
+    # steps at the ground, and with it the gaze's reference rate)
+    lands = t[np.argmax(ball[:, 2] < ball[:, 2].min() + 1e-3)]
+    tau = np.stack([trace.array(c) for c in trace.columns if c.startswith("tau/")], axis=1)
+    assert np.abs(np.diff(tau, axis=0))[t[1:] < lands - 0.01].max() < 1.0
 
 
 def test_bimanual_carries_and_squeezes_the_box(tmp_path: Path) -> None:

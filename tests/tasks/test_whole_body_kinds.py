@@ -20,7 +20,7 @@ from lqpscen.tasks.force import ForceTask
 from lqpscen.tasks.frame_pose import PoseReference
 from lqpscen.tasks.gaze import GazeTask
 from lqpscen.tasks.momentum import MomentumTask
-from lqpscen.tasks.references import FixedRotation, StackedReference, Trajectory
+from lqpscen.tasks.references import FixedRotation, RefSample, StackedReference, Trajectory
 from lqpscen.tasks.relative_frame import RelativeFrameTask
 
 from .conftest import check_drift, check_jacobian, rows  # type: ignore[import-not-found]
@@ -314,3 +314,73 @@ def test_events_retarget_the_new_kinds(
         end = end[:3, 3]
     np.testing.assert_allclose(end[at : at + 3], goal, atol=1e-12)
     task.evaluate(icub, 2.5)  # evaluates mid-way without error
+
+
+class _Parabola:
+    """A point moving as ``p0 + ṫ t + ẗ t²/2`` (a test reference with known rates)."""
+
+    shape = (3,)
+
+    def __init__(self, p0: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> None:
+        self.p0, self.vel, self.acc = p0, vel, acc
+
+    def sample(self, t: float) -> RefSample:
+        return RefSample(
+            self.p0 + self.vel * t + 0.5 * self.acc * t**2, self.vel + self.acc * t, self.acc
+        )
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_gaze_rates_with_a_moving_point(icub: Robot, random_state: RS, seed: int) -> None:
+    """With the point moving (ṫ, ẗ) and the robot along v at v̇ = 0: −err_d is the time
+    derivative of x and drift + acc_ref its second derivative, by finite differences in
+    time of ``current`` — the rows of ṫ and ẗ that the fixed-point checks do not see."""
+    rng = np.random.default_rng(seed + 40)
+    s = random_state(icub, seed)
+    icub.update(s)
+    head = icub.frame_pose("head")
+    axis = np.array([0.2, -0.1, 1.0])
+    p0 = head.translation + head.rotation @ np.array([0.3, -0.2, 1.2])  # 0.3 rad off the axis
+    ref = _Parabola(p0, rng.normal(size=3), rng.normal(size=3))
+    task = GazeTask("g", icub, ref, frame="head", axis=axis, kp=30.0)
+    term = task.evaluate(icub, 0.0)
+    h = 1e-4
+
+    def x_at(tau: float) -> np.ndarray:
+        icub.update(State(pin.integrate(icub.model, s.q, s.v * tau), s.v))
+        return GazeTask(
+            "g", icub, Fixed(ref.sample(tau).value), frame="head", axis=axis, kp=1.0
+        ).current(icub)
+
+    xm, x0, xp = x_at(-h), x_at(0.0), x_at(h)
+    np.testing.assert_allclose(-term.error, x0, atol=1e-12)
+    np.testing.assert_allclose(-term.error_dot, (xp - xm) / (2 * h), atol=1e-7)
+    acc = term.vdot_des - task.kp * term.error - task.kd * term.error_dot  # acc_ref
+    np.testing.assert_allclose(term.drift + acc, (xp - 2 * x0 + xm) / h**2, atol=1e-5)
+
+
+def test_gaze_quantity_is_the_angle_in_the_image_plane(icub: Robot) -> None:
+    """Two rows, ‖x‖ = 2 sin(θ/2) for the angle θ between the axis and the direction to
+    the point, along the image-plane direction towards it; monotonic up to θ = π; the
+    Jacobian has rank 2 (the direction seen from the camera)."""
+    state = icub.standing_state({})
+    icub.update(state)
+    pose = icub.frame_pose("head")
+    axis = np.array([0.0, 0.0, 1.0])
+    for theta in (0.1, 1.0, 2.0, 3.0):
+        d = np.array([np.sin(theta), 0.0, np.cos(theta)])  # turned about the camera's y
+        task = GazeTask(
+            "g",
+            icub,
+            Fixed(pose.translation + 0.8 * pose.rotation @ d),
+            frame="head",
+            axis=axis,
+            kp=1.0,
+        )
+        x = task.current(icub)
+        assert x.shape == (2,)
+        np.testing.assert_allclose(np.linalg.norm(x), 2 * np.sin(theta / 2), atol=1e-12)
+        np.testing.assert_allclose(
+            task.basis[:, :2] @ x / np.linalg.norm(x), [1.0, 0.0, 0.0], atol=1e-12
+        )
+        assert np.linalg.matrix_rank(task.evaluate(icub, 0.0).J, tol=1e-6) == 2
