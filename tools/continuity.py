@@ -84,7 +84,8 @@ def table(runs: list[tuple[str, Continuity]]) -> str:
                 str(vr.elsewhere.over_goal),
                 _peak(vr.at_events.value, vr.at_events.time, vr.at_events.joint),
                 str(len(c.instants)),
-                "yes" if c.meets_goal else "NO",
+                ("yes" if c.meets_goal else "NO")
+                + ("" if c.goal_applies else " (noisy sensing: n/a)"),
             ]
         )
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]

@@ -23,7 +23,25 @@ by ``s`` has size ``≈ s``.
 ``contact/<name>/active`` column changes value), or the row of a fired event (the
 trace's ``lqpscen.events``) with a grasp or a release action (a ``release … (not
 held)``, which lets go of nothing, is not one), or a row where a push starts or stops
-(its ``push/<name>/force_*`` or ``torque_*`` columns become non-zero or zero). Every other row is **elsewhere**.
+(its ``push/<name>/force_*`` or ``torque_*`` columns become non-zero or zero). Every
+row while a push acts is at an event too: the window is the push's duration ± 2
+control steps. A push is an external impulse spread over its duration (0.1 s in the
+bundled scenarios), physically an impact as a grasp is; the controller does not model
+the force, so the contact changes and tracking errors it causes while it acts are its
+own consequences, not a discontinuity of the controller. The recovery after the push
+ends is not exempt: a torque step there (a foot landing after the push) counts
+elsewhere. Every other row is **elsewhere**.
+
+**Noisy sensing.** When the controller reads a noisy measured state (the trace's
+``sensed/v/<joint>`` columns, :mod:`lqpscen.control.sensing`), eq. 11's feedback
+passes the noise to the torques at every step, so the torque steps measure the noise,
+not the controller's continuity: ``sensing_noise`` is then the joint-velocity noise
+estimated from the trace (rad/s: the median absolute second difference of
+``sensed/v − v`` over rows and joints, divided by 0.6745·√6, which is σ for white
+Gaussian noise and ignores the smooth error of a measurement delay and the rare
+reversal), and ``goal_applies`` is False when it exceeds :data:`NOISE_FLOOR`. The
+figures and ``meets_goal`` are reported unchanged — the goal is for noise-free runs;
+compare a noisy run with its noise-free twin.
 
 Per figure and region: the largest value, its time and joint (the first in time, then
 in column order, on a tie), and how many rows have some joint beyond the goal; the
@@ -60,6 +78,11 @@ VELOCITY_REVERSAL_GOAL = 0.05
 
 #: Half-width of the window around an instant, in control steps (rows).
 EVENT_WINDOW_STEPS = 2
+
+#: Above this estimated joint-velocity noise (rad/s) the sensing is noisy and the goals
+#: do not apply (module docstring); a noise-free run estimates 0 (no delay) or the
+#: second difference of a delayed smooth velocity, |v⃛| dt² ≪ 1e-4.
+NOISE_FLOOR = 1e-4
 
 
 @dataclass(frozen=True)
@@ -143,15 +166,23 @@ class Continuity:
     instants: tuple[Instant, ...]
     rows: int
     window_steps: int = EVENT_WINDOW_STEPS
+    sensing_noise: float | None = None
 
     @property
     def meets_goal(self) -> bool:
         """Both figures within their goals elsewhere."""
         return self.torque_step.meets_goal and self.velocity_reversal.meets_goal
 
+    @property
+    def goal_applies(self) -> bool:
+        """False for a run whose sensing is noisy (module docstring)."""
+        return self.sensing_noise is None or self.sensing_noise <= NOISE_FLOOR
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "meets_goal": self.meets_goal,
+            "goal_applies": self.goal_applies,
+            "sensing_noise": self.sensing_noise,
             "rows": self.rows,
             "window_steps": self.window_steps,
             "instants": [{"time": i.time, "row": i.row, "what": i.what} for i in self.instants],
@@ -171,6 +202,7 @@ class Continuity:
             ),
             int(d["rows"]),
             int(d.get("window_steps", EVENT_WINDOW_STEPS)),
+            None if d.get("sensing_noise") is None else float(d["sensing_noise"]),
         )
 
 
@@ -240,6 +272,34 @@ def instants(trace: Trace) -> tuple[Instant, ...]:
             what = f"push {name} {'on' if on[k] else 'off'}"
             found.setdefault((int(k), what), Instant(float(time[k]), int(k), what))
     return tuple(sorted(found.values(), key=lambda i: (i.row, i.what)))
+
+
+def push_rows(trace: Trace) -> NDArray[np.bool_]:
+    """``(n,)`` mask of the rows where some push acts (a non-zero force or torque)."""
+    on = np.zeros(len(trace.time), dtype=bool)
+    for name in names_with(trace.columns, "push", "force_x"):
+        for q in ("force", "torque"):
+            for a in "xyz":
+                on |= trace.array(f"push/{name}/{q}_{a}") != 0.0
+    return on
+
+
+def sensing_noise(trace: Trace) -> float | None:
+    """The joint-velocity measurement noise estimated from the trace (rad/s, module
+    docstring), or None when the trace has no measured state."""
+    pairs = [
+        (trace.array(f"sensed/v/{j}"), trace.array(f"v/{j}"))
+        for j in joints_of(trace.columns, "v")
+        if f"sensed/v/{j}" in trace.columns
+    ]
+    if not pairs or len(trace.time) < 3:
+        return None
+    err = np.stack([m - v for m, v in pairs], axis=1)
+    d2 = np.abs(np.diff(err, n=2, axis=0))
+    d2 = d2[np.isfinite(d2)]
+    if not d2.size:
+        return None
+    return float(np.median(d2) / (0.6745 * math.sqrt(6.0)))
 
 
 def near_instants(
@@ -316,7 +376,7 @@ def continuity_of(trace: Trace, window: int = EVENT_WINDOW_STEPS) -> Continuity:
     time = trace.time
     n = len(time)
     found = instants(trace)
-    at_event = near_instants(n, [i.row for i in found], window)
+    at_event = near_instants(n, [i.row for i in found], window) | push_rows(trace)
 
     tau_joints, tau = _stack(trace, "tau")
     steps = torque_steps(tau) if n >= 2 else np.zeros((0, len(tau_joints)))
@@ -325,7 +385,7 @@ def continuity_of(trace: Trace, window: int = EVENT_WINDOW_STEPS) -> Continuity:
     v_joints, v = _stack(trace, "v")
     spikes = velocity_reversals(v) if n >= 3 else np.zeros((0, len(v_joints)))
     reversal = _figure(spikes, VELOCITY_REVERSAL_GOAL, "rad/s", at_event, time, v_joints)
-    return Continuity(torque, reversal, found, n, window)
+    return Continuity(torque, reversal, found, n, window, sensing_noise(trace))
 
 
 def _figure(
@@ -374,7 +434,10 @@ def figure_lines(c: Continuity) -> list[tuple[str, str]]:
         (f"  reversals > {vr.goal:g} {vr.unit}", str(vr.elsewhere.over_goal)),
         ("reversal, at events", describe_peak(vr.at_events, vr.unit)),
         (f"instants (±{c.window_steps} steps)", str(len(c.instants))),
-        ("meets goal", "yes" if c.meets_goal else "NO"),
+        (
+            "meets goal",
+            ("yes" if c.meets_goal else "NO") + ("" if c.goal_applies else " (noisy sensing: n/a)"),
+        ),
     ]
 
 

@@ -22,6 +22,7 @@ from lqpscen.cli import main
 from lqpscen.trace import Trace, continuity_of
 from lqpscen.trace.continuity import (
     EVENT_WINDOW_STEPS,
+    NOISE_FLOOR,
     TORQUE_STEP_GOAL,
     VELOCITY_REVERSAL_GOAL,
     Continuity,
@@ -350,3 +351,60 @@ def test_a_run_writes_continuity_into_summary_json(
         "at_events",
         "undefined",
     }
+
+
+# --- pushes and noisy sensing --------------------------------------------------------
+
+
+def _push(n: int, start: int, stop: int, fy: float = 50.0) -> dict[str, np.ndarray]:
+    """Columns of a push of ``fy`` N acting on rows start … stop − 1."""
+    cols = {f"push/lateral/{q}_{a}": np.zeros(n) for q in ("force", "torque") for a in "xyz"}
+    cols["push/lateral/force_y"][start:stop] = fy
+    return cols
+
+
+def test_a_push_s_duration_and_two_rows_on_are_at_events_its_recovery_elsewhere(
+    smooth: Trace,
+) -> None:
+    """A 0.1 s push on rows 400–499: a step in its middle (the largest, a foot lifting
+    under it) is at events, as is one two rows after it ends; three rows after, the
+    recovery, is elsewhere."""
+    edits = {
+        "l_knee": (450, 9.0),  # mid-push
+        "r_knee": (500 + EVENT_WINDOW_STEPS, 4.0),  # the push's end + 2 rows
+        "torso_pitch": (500 + EVENT_WINDOW_STEPS + 1, 2.0),  # recovery
+    }
+    c = continuity_of(_planted(smooth, edits, extra=_push(STEPS, 400, 500)))
+    assert [(i.row, i.what) for i in c.instants] == [
+        (400, "push lateral on"),
+        (500, "push lateral off"),
+    ]
+    ts = c.torque_step
+    assert (ts.at_events.value, ts.at_events.joint) == (pytest.approx(9.0), "l_knee")
+    assert ts.at_events.over_goal == 2
+    assert (ts.elsewhere.value, ts.elsewhere.joint) == (pytest.approx(2.0), "torso_pitch")
+    assert ts.elsewhere.time == pytest.approx(503 * DT)
+
+
+def test_noisy_sensing_is_estimated_and_the_goal_does_not_apply(smooth: Trace) -> None:
+    """sensed/v = v + white noise of σ = 0.02 rad/s: the estimate is σ within 10 % and
+    the goal does not apply; a delay of 2 rows of a smooth velocity is not noise; a run
+    without a measured state has no estimate."""
+    n = len(smooth)
+    t = np.arange(n) * DT
+    data = _flat(smooth)
+    rng = np.random.default_rng(3)
+    for j in DEFAULT_JOINTS:
+        data[f"v/{j}"] = 0.5 * np.sin(2 * np.pi * 1.5 * t)
+    noisy = {f"sensed/v/{j}": data[f"v/{j}"] + rng.normal(0.0, 0.02, n) for j in DEFAULT_JOINTS}
+    delayed = {
+        f"sensed/v/{j}": np.r_[data[f"v/{j}"][:2], data[f"v/{j}"][:-2]] for j in DEFAULT_JOINTS
+    }
+    c = continuity_of(_edited(smooth, {**data, **noisy}, events=[]))
+    assert c.sensing_noise == pytest.approx(0.02, rel=0.1)
+    assert not c.goal_applies and c.to_dict()["goal_applies"] is False
+    assert Continuity.from_dict(c.to_dict()).sensing_noise == pytest.approx(c.sensing_noise)
+    d = continuity_of(_edited(smooth, {**data, **delayed}, events=[]))
+    assert d.sensing_noise is not None and d.sensing_noise < NOISE_FLOOR and d.goal_applies
+    e = continuity_of(_edited(smooth, data, events=[]))
+    assert e.sensing_noise is None and e.goal_applies
