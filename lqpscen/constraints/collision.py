@@ -137,7 +137,11 @@ def _mesh_geometry(path: str, scale: Sequence[float]) -> Any:
     import coal
 
     bvh = coal.MeshLoader().load(path, np.asarray(scale, dtype=float))
-    bvh.buildConvexRepresentation(False)
+    # the hull by qhull ("Qt": triangulated facets); buildConvexRepresentation keeps the
+    # mesh's own triangles, on which GJK's warm-started hill-climbing support stops at a
+    # local maximum: the distance then depended on the state measured before (70 or
+    # 85 mm at one state of reach_around.toml's forearm)
+    bvh.buildConvexHull(False, "Qt")
     return bvh.convex
 
 

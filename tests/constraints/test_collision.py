@@ -130,3 +130,50 @@ def test_srdf_disabled_pairs_are_left_out(icub: Robot, monkeypatch: pytest.Monke
     only = CollisionSpec.model_validate({"kind": "collision", "pairs": [["head", "l_hand"]]})
     with pytest.raises(CompileError, match="disabled by the SRDF"):
         _build("c", only, ctx)
+
+
+def _hull_distance_2d(points: np.ndarray, centre: np.ndarray) -> float:
+    """Distance (m) from ``centre`` to the convex hull of 2-D ``points`` (0 inside)."""
+    from scipy.spatial import ConvexHull
+
+    hull = points[ConvexHull(points).vertices]
+    best = np.inf
+    inside = True
+    for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
+        ab, ac = b - a, centre - a
+        inside &= ab[0] * ac[1] - ab[1] * ac[0] >= 0.0  # counter-clockwise hull
+        s = np.clip(ac @ ab / (ab @ ab), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(ac - s * ab)))
+    return 0.0 if inside else best
+
+
+def test_a_mesh_is_its_convex_hull_whatever_was_measured_before(icub: Robot) -> None:
+    """The forearm's mesh against a vertical pole that covers its height: the distance is
+    the pole centre's distance to the hull of the mesh vertices projected on the ground,
+    minus the radius, computed independently, at every pole position — in either order
+    (a warm-started GJK on the mesh's own graph, not its hull, gave 70 or 85 mm at one
+    state depending on the state before)."""
+    state = icub.standing_state({})
+    icub.update(state)
+    import coal
+
+    body = robot_body(icub, "l_forearm", None)
+    (shape,) = icub.collision_shapes("l_forearm")
+    mesh = coal.MeshLoader().load(
+        str(icub.packages.resolve(shape.mesh, icub.urdf_path)), np.asarray(shape.size, dtype=float)
+    )
+    M = icub.frame_pose("l_forearm") * shape.placement
+    verts = np.asarray(mesh.vertices()) @ M.rotation.T + M.translation  # the mesh's own
+    lo, hi = verts[:, :2].min(axis=0), verts[:, :2].max(axis=0)
+    mid = 0.5 * (lo + hi)
+    radius = 0.5 * float(np.linalg.norm(hi - lo)) + 0.03  # a ring clear of the forearm
+    angles = np.linspace(0.0, 2 * np.pi, 12, endpoint=False)
+    positions = [mid + radius * np.array([np.cos(a), np.sin(a)]) for a in angles]
+    expected = [_hull_distance_2d(verts[:, :2], p) - 0.02 for p in positions]
+    terms = [_term(icub, [(body, _pole(*p))]) for p in positions]
+    rng = np.random.default_rng(0)
+    for order in (range(12), range(11, -1, -1), rng.permutation(12)):
+        for i in order:
+            d = terms[i].distances_at(icub)[0]
+            assert expected[i] > 0.0  # the pole is clear of the forearm
+            np.testing.assert_allclose(d, expected[i], atol=1e-6)
