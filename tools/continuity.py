@@ -6,9 +6,10 @@ For each run directory (or trace file) the figures of :mod:`lqpscen.trace.contin
 the same as ``summary.json``'s ``continuity``: the largest torque step per control step
 elsewhere (N·m, with its time and joint) and how many steps exceed
 ``TORQUE_STEP_GOAL``, the largest at events (± 2 control steps of a grasp, a release
-or a contact switch), the largest velocity reversal elsewhere (rad/s) and how many
-exceed ``VELOCITY_REVERSAL_GOAL``, the largest at events, and whether the run meets
-the goals. ``--json`` prints them as one JSON document, keyed by the path.
+or a contact switch, or while a push acts), the largest velocity reversal elsewhere
+(rad/s) and how many exceed ``VELOCITY_REVERSAL_GOAL``, the largest at events, and
+whether the run meets the goals (``n/a`` when its sensing is noisy: ``goal_applies``).
+``--json`` prints them as one JSON document, keyed by the path.
 
 ``--detail N`` then lists, for each run, the N largest rows beyond a goal elsewhere
 (torque steps, then reversals) with what the trace says around them: the joints beyond
@@ -37,8 +38,8 @@ from lqpscen.trace.continuity import (
     TORQUE_STEP_GOAL,
     VELOCITY_REVERSAL_GOAL,
     Continuity,
+    at_event_rows,
     continuity_of,
-    near_instants,
     torque_steps,
     velocity_reversals,
 )
@@ -123,7 +124,7 @@ def detail(trace: Trace, c: Continuity, n: int) -> list[str]:
     """The ``n`` largest rows beyond each goal elsewhere, with their context."""
     out: list[str] = []
     rows = len(trace)
-    at_event = near_instants(rows, [i.row for i in c.instants], c.window_steps)
+    at_event = at_event_rows(trace, c.instants, c.window_steps)
     instant_rows = np.array([i.row for i in c.instants], dtype=np.int64)
     status = trace.array("solver/status") if "solver/status" in trace else np.full(rows, np.nan)
     iters = (

@@ -43,7 +43,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from lqpscen.maths.hull import convex_hull
 from lqpscen.trace.columns import contact_points_of, joints_of, names_with
-from lqpscen.trace.continuity import instants, near_instants, torque_steps
+from lqpscen.trace.continuity import at_event_rows, torque_steps
 from lqpscen.trace.reader import Trace
 
 FloatArray = NDArray[np.float64]
@@ -205,7 +205,7 @@ def named_metric(trace: Trace, spec: MetricSpec) -> float:
     steps = torque_steps(tau)
     sel = rows[1:].copy()
     if spec.region != "all":
-        at = near_instants(len(trace), [i.row for i in instants(trace)])[1:]
+        at = at_event_rows(trace)[1:]
         sel &= at if spec.region == "at_events" else ~at
     if not sel.any():
         return math.nan

@@ -284,6 +284,17 @@ def push_rows(trace: Trace) -> NDArray[np.bool_]:
     return on
 
 
+def at_event_rows(
+    trace: Trace,
+    found: Sequence[Instant] | None = None,
+    window: int = EVENT_WINDOW_STEPS,
+) -> NDArray[np.bool_]:
+    """``(n,)`` mask of the rows at events: within ``window`` rows of an instant
+    (``found``, default :func:`instants`) or while a push acts (module docstring)."""
+    found = instants(trace) if found is None else found
+    return near_instants(len(trace.time), [i.row for i in found], window) | push_rows(trace)
+
+
 def sensing_noise(trace: Trace) -> float | None:
     """The joint-velocity measurement noise estimated from the trace (rad/s, module
     docstring), or None when the trace has no measured state."""
@@ -376,7 +387,7 @@ def continuity_of(trace: Trace, window: int = EVENT_WINDOW_STEPS) -> Continuity:
     time = trace.time
     n = len(time)
     found = instants(trace)
-    at_event = near_instants(n, [i.row for i in found], window) | push_rows(trace)
+    at_event = at_event_rows(trace, found, window)
 
     tau_joints, tau = _stack(trace, "tau")
     steps = torque_steps(tau) if n >= 2 else np.zeros((0, len(tau_joints)))
