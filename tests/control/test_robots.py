@@ -161,12 +161,14 @@ def test_walk_feet_come_from_the_profile(
 
 def test_panda_reach_runs_its_shoulder_onto_the_limit(tmp_path: Path) -> None:
     """A fixed-base arm: the tool point reaches behind the base while panda_joint2 leans
-    back onto its lower limit (eq. 3) and stays within it; the reach still converges."""
+    back onto its lower limit (eq. 3) and stays within it; the reach still converges, and
+    no torque steps by more than the continuity goal (the critically damped approach)."""
     scenario = api.validate(SCENARIOS / "panda_reach.toml")
     out = run_scenario(
         scenario,
         tmp_path / "run",
-        options=RunOptions(duration=1.5),  # the reach's own duration; the limit is hit at ~1 s
+        # the reach lasts 1.5 s; critically damped, the shoulder settles on its limit later
+        options=RunOptions(duration=1.8),
         recording=False,
         plots=False,
     )
@@ -183,6 +185,8 @@ def test_panda_reach_runs_its_shoulder_onto_the_limit(tmp_path: Path) -> None:
     assert trace.array("q/panda_joint2").min() == pytest.approx(limits.q_min[i], abs=1e-3)
     tcp = np.array([trace.array(f"frame/panda_hand_tcp/{a}")[-1] for a in "xyz"])
     assert np.linalg.norm(tcp - [-0.30, 0.05, 0.49]) < 5e-3
+    steps = np.abs(np.diff(np.stack([trace.array(f"tau/{j}") for j in limits.names], 1), axis=0))
+    assert steps.max() <= 1.0  # N·m per control step: no braking jolt (as published: 10.1)
 
 
 def test_a_stock_urdf_with_package_meshes_runs_after_setting_only_robot_packages(
