@@ -60,6 +60,15 @@ _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
 _trtrs = lapack.dtrtrs
 
+#: the sign that makes a held constraint's multiplier ≤ 0 when it pushes, per part of
+#: an active set (upper rows, lower rows, upper bounds, lower bounds)
+_PUSH = np.array([-1.0, 1.0, -1.0, 1.0])
+
+
+def _push_signs(*sizes: int) -> FloatArray:
+    """``_PUSH`` repeated over the parts of an active set of these sizes."""
+    return np.repeat(_PUSH, sizes)
+
 
 class Result(NamedTuple):
     """A solved QP: ``x`` (n,), ``status`` (``"solved"``), PIQP's ``iterations``
@@ -96,6 +105,9 @@ class Solver:
         #: set by _screen when the active set it tried had multipliers of the wrong sign
         self._refined: _ActiveSet | None = None
         self._active_shape: tuple[int, int, int] | None = None
+        #: the problem whose P was last factored, and its factor (None: not definite)
+        self._factored: QP | None = None
+        self._factor_L: FloatArray | None = None
 
     def _new_solver(self) -> piqp.DenseSolver | piqp.SparseSolver:
         solver = piqp.DenseSolver() if self.settings.backend == "dense" else piqp.SparseSolver()
@@ -127,6 +139,7 @@ class Solver:
             active = self._active if self._active_shape == shape else _EMPTY
             tried_empty = active is _EMPTY
             x_eq = None
+            self._factored = None  # P is factored once per call, whatever its sets
             for _ in range(_SCREENS):
                 self._refined = None
                 x_eq = self._screen(qp, G, h_l, h_u, active)
@@ -174,6 +187,14 @@ class Solver:
             self._active, self._active_shape = self._active_from_piqp(G.shape[0], qp.n), shape
         return Result(x, name, int(solver.result.info.iter), elapsed, qp.objective(x))
 
+    def _factor(self, qp: QP) -> FloatArray | None:
+        """The Cholesky factor L (lower) of ``qp.P``, computed once per problem and
+        shared by the active sets tried on it (None: P is not positive definite)."""
+        if self._factored is not qp:
+            L, info = _potrf(qp.P, lower=1, clean=0, overwrite_a=0)
+            self._factored, self._factor_L = qp, (L if info == 0 else None)
+        return self._factor_L
+
     def _screen(
         self, qp: QP, G: FloatArray, h_l: FloatArray, h_u: FloatArray, active: _ActiveSet
     ) -> FloatArray | None:
@@ -181,32 +202,43 @@ class Solver:
 
         The constraints of ``active`` are made equalities with the problem's own
         ``A x = b``, giving ``Ã x = b̃``; the KKT system ``[P Ãᵀ; Ã 0] [x; λ] =
-        [−c; b̃]`` is solved by its Schur complement (``P = LLᵀ``,
-        ``(Ã P⁻¹ Ãᵀ) λ = −b̃ − Ã P⁻¹ c``, ``x = −P⁻¹ (c + Ãᵀ λ)``; LAPACK
-        potrf/trtrs/potrs called directly, their Python wrappers' overhead dominating
-        at this size). ``x`` is optimal for the convex QP iff it satisfies every
-        other inequality and bound and the multipliers of the active ones have
-        the sign of a pushing constraint (KKT conditions) — both checked within
-        ``eps_abs``. A P that is not positive definite or dependent active rows
-        make a factorisation fail: PIQP then decides."""
-        n = qp.n
+        [−c; b̃]`` is solved by its Schur complement (``P = LLᵀ``, factored once per
+        problem by :meth:`_factor`; ``(Ã P⁻¹ Ãᵀ) λ = −b̃ − Ã P⁻¹ c``,
+        ``x = −P⁻¹ (c + Ãᵀ λ)``; LAPACK potrf/trtrs/potrs called directly, their
+        Python wrappers' overhead dominating at this size). ``x`` is optimal for the
+        convex QP iff it satisfies every other inequality and bound and the
+        multipliers of the active ones have the sign of a pushing constraint (KKT
+        conditions) — both checked within ``eps_abs``. A P that is not positive
+        definite or dependent active rows make a factorisation fail: PIQP then
+        decides."""
+        L = self._factor(qp)
+        if L is None:
+            return None
+        n, m0 = qp.n, qp.n_eq
         ru, rl, bu, bl = active
-        if ru.size or rl.size or bu.size or bl.size:
-            eye = np.eye(n)
-            At = np.vstack((qp.A, G[ru], G[rl], eye[bu], eye[bl]))
+        nu, nl, nbu = ru.size, rl.size, bu.size
+        m = m0 + nu + nl + nbu + bl.size
+        # [Ãᵀ c] in one Fortran-ordered buffer, the layout trtrs wants; Ã is its
+        # transpose (a C-ordered view). Held bounds are unit columns.
+        B = np.empty((n, m + 1), order="F")
+        B[:, :m0] = qp.A.T
+        if m > m0:
+            k = m0 + nu + nl
+            if nu:
+                B[:, m0 : m0 + nu] = G[ru].T
+            if nl:
+                B[:, m0 + nu : k] = G[rl].T
+            if k < m:
+                B[:, k:m] = 0.0
+                B[np.concatenate((bu, bl)), np.arange(k, m)] = 1.0
             bt = np.concatenate((qp.b, h_u[ru], h_l[rl], qp.x_u[bu], qp.x_l[bl]))
         else:
-            At, bt = qp.A, qp.b
-        m = At.shape[0]
-        L, info = _potrf(qp.P, lower=1, clean=0, overwrite_a=0)
-        if info != 0:
-            return None
-        B = np.empty((n, m + 1), order="F")
-        B[:, :m] = At.T
+            bt = qp.b
         B[:, m] = qp.c
+        At = B[:, :m].T
         # W = L⁻¹ [Ãᵀ c]: one triangular solve instead of potrs's two, since
         # Ã P⁻¹ Ãᵀ = Wₐᵀ Wₐ and P⁻¹ v = L⁻ᵀ (L⁻¹ v)
-        W, info = _trtrs(L, B, lower=1, overwrite_b=1)
+        W, info = _trtrs(L, B, lower=1)
         if info != 0:
             return None
         if m:
@@ -239,20 +271,17 @@ class Solver:
             else:
                 if not float(np.abs(At @ x - bt).max()) <= scale:
                     return None  # ill-conditioned equalities: let PIQP decide
-            m0 = qp.n_eq
             if m > m0:
-                # multipliers: ≥ 0 on upper bounds met, ≤ 0 on lower bounds met
-                k_u = m0 + ru.size
-                k_l = k_u + rl.size
-                k_bu = k_l + bu.size
-                sign = np.concatenate((-lam[m0:k_u], lam[k_u:k_l], -lam[k_l:k_bu], lam[k_bu:]))
+                # multipliers: ≥ 0 on upper bounds met, ≤ 0 on lower bounds met, i.e.
+                # sign · λ ≤ 0 with sign −1 on the upper ones and +1 on the lower ones
+                sign = lam[m0:] * _push_signs(nu, nl, nbu, bl.size)
                 tol = self.settings.eps_abs * max(1.0, float(np.abs(lam).max()))
                 if sign.max() > tol:
                     # the active set without the constraints of the wrong sign: one
                     # primal active-set step, tried next (PIQP's duals often flag a
                     # constraint held weakly at its bound as active)
                     keep = sign <= tol
-                    ends = np.cumsum([0, ru.size, rl.size, bu.size, bl.size])
+                    ends = (0, nu, nu + nl, nu + nl + nbu, m - m0)
                     parts: _ActiveSet = (
                         ru[keep[ends[0] : ends[1]]],
                         rl[keep[ends[1] : ends[2]]],
