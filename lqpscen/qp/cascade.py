@@ -80,13 +80,38 @@ def solve_cascade(
         Jt = tasks[0]
         if not last and Jt.shape[0] > 0:
             # δ = δ*: this level's task rows, reduced to the new directions
-            E = np.zeros((Jt.shape[0], cons.n))
-            E[:, : Jt.shape[1]] = Jt
-            new = independent_rows(E, A)
-            if new.shape[0]:
-                A = np.vstack((A, new))
-                b = np.concatenate((b, new @ x))
+            A, b = extend_equalities(A, b, Jt, x)
     return LevelsResult(x, reports, qps, solve_s)
+
+
+def extend_equalities(
+    A: FloatArray, b: FloatArray, J: FloatArray, x: FloatArray, rtol: float = 1e-9
+) -> tuple[FloatArray, FloatArray]:
+    """The equalities of the next level, ``[A; R] x = [b; R x*]``, with ``R =
+    independent_rows(E, A)`` for the level's task rows ``E = [J 0]`` (J over the
+    leading columns of x) and its solution ``x*``.
+
+    The usual case, ``[A; E]`` of full row rank, is decided by one Cholesky
+    factorisation of the Gram matrix of ``[A; E]``: its trailing block ``L₂₂``
+    satisfies ``L₂₂ L₂₂ᵀ = E′E′ᵀ`` (``E′`` as in :func:`independent_rows`, the
+    Schur complement of ``A Aᵀ``), so its pivots are the ones that function tests,
+    and ``[A; E]`` is then the next level's matrix as it is. Any other case goes
+    through :func:`independent_rows`."""
+    mA, n = A.shape
+    m = J.shape[0]
+    K = np.zeros((mA + m, n))
+    K[:mA] = A
+    E = K[mA:]
+    E[:, : J.shape[1]] = J
+    L, info = lapack.dpotrf(K @ K.T, lower=1, clean=0, overwrite_a=1)
+    if info == 0:
+        scale = max(float(np.abs(J).max()), 1.0) ** 2
+        if float(np.abs(L.diagonal()[mA:]).min()) ** 2 > rtol * scale * n:
+            return K, np.concatenate((b, E @ x))
+    new = independent_rows(E, A, rtol)
+    if not new.shape[0]:
+        return A, b
+    return np.vstack((A, new)), np.concatenate((b, new @ x))
 
 
 def row_basis(A: FloatArray, rtol: float = 1e-10) -> FloatArray:
