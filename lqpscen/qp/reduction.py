@@ -15,9 +15,13 @@ independent directions as their rank, ``Vᵣᵀ v̇ = Σᵣ⁻¹ Uᵣᵀ k`` (th
 ``K = U Σ Vᵀ``): the affine set of the accelerations nearest to satisfying all
 rows in the least-squares sense — the set itself when they are consistent. The
 rows that carry forces (eq. 1's base rows) are left exactly as they are, so the
-dynamics hold to the solver's precision. The removed rows are padded with zero
-rows with a zero right-hand side, so the layout (and the solver set up for it)
-keeps its dimensions.
+dynamics hold to the solver's precision. The reduced system has as many kinematic
+rows as their rank (the QP then has fewer equalities than the layout's rows).
+
+The SVD is taken from the eigendecomposition of ``K Kᵀ = U Σ² Uᵀ`` (m × m, m the
+kinematic rows: 18 for the seated robot, against K's 18 × nv), ``Vᵣᵀ = Σᵣ⁻¹ Uᵣᵀ K``;
+the directions kept (``σ > √rtol σ_max``, a gap of 10¹⁵ on the seated robot, whose
+dependent direction has σ ≈ 1e-17) are orthonormal to ``ε σ_max² / σᵣ²``.
 """
 
 from __future__ import annotations
@@ -58,12 +62,23 @@ def reduce_kinematic_rows(
         rcond, _ = lapack.dpocon(L, float(np.abs(H).sum(axis=0).max()), uplo="L")
         if rcond > rtol:
             return None
-    U, sv, Vt = np.linalg.svd(K, full_matrices=False)
-    keep = sv > np.sqrt(rtol) * max(float(sv[0]), 1e-300)
-    r = int(np.count_nonzero(keep))
+    # the truncated SVD K = U Σ Vᵀ from the eigendecomposition K Kᵀ = U Σ² Uᵀ (one
+    # small symmetric LAPACK call, half the cost of K's SVD): Vᵣᵀ = Σᵣ⁻¹ Uᵣᵀ K
+    lam, U, info = lapack.dsyevd(H, lower=1)
+    if info != 0:
+        U, sv, Vt = np.linalg.svd(K, full_matrices=False)
+        keep = sv > np.sqrt(rtol) * max(float(sv[0]), 1e-300)
+        U, sv, Vt = U[:, keep], sv[keep], Vt[keep]
+    else:
+        # ascending eigenvalues; σ > √rtol σ_max ⇔ λ > rtol λ_max
+        keep = lam > rtol * max(float(lam[-1]), 1e-300)
+        U = U[:, keep]
+        sv = np.sqrt(lam[keep])
+        Vt = (U.T @ K) / sv[:, None]
+    r = sv.size
     dyn = np.flatnonzero(~kin)
     A2 = np.zeros((dyn.size + r, A.shape[1]))
     A2[: dyn.size] = A[dyn]
-    A2[dyn.size :, :nv] = Vt[:r]
-    b2 = np.concatenate((b[dyn], (U[:, :r].T @ b[rows]) / sv[:r]))
+    A2[dyn.size :, :nv] = Vt
+    b2 = np.concatenate((b[dyn], (U.T @ b[rows]) / sv))
     return A2, b2
