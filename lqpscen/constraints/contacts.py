@@ -301,28 +301,40 @@ class ContactTerm(ConstraintTerm[ContactState]):
         """:meth:`PointContact.rows` written into the layout (the controller's hot
         path): the v̇ columns of ``rows.A`` ← J, ``rows.b`` ← −drift (the right-hand
         side of ``J v̇ = −drift``), ``rows.force_map`` ← ``J_frameᵀ W``; the world
-        points are kept for :meth:`read`. The same values as :meth:`PointContact.rows`."""
+        points are kept for :meth:`read`. The same values as :meth:`PointContact.rows`
+        (bit for bit with frame rows; point rows to rounding, computed with a few
+        products of the wrench map instead of cross products per point)."""
         robot, s = step.robot, self.spec
         J_out = rows.A[:, : step.workspace.nv]
-        if not self.model.frame_rows:
-            ref = self.model.rows(robot)
-            J_out[...] = ref.J
-            np.negative(ref.drift, out=rows.b)
-            rows.force_map[...] = ref.force_map
-            self._points = ref.points
-            return
         pose = robot.frame_pose(s.frame)
         J6 = robot.frame_jacobian(s.frame)
         k = s.n_points
         r = self._r_aug[: 3 * k].reshape(k, 3)
         np.matmul(s.points, pose.rotation.T, out=r)
-        np.matmul(self._L_aug, self._r_aug, out=self._W.reshape(-1))
-        np.matmul(J6.T, self._W, out=rows.force_map)
-        J_out[...] = J6
+        W = self._W
+        np.matmul(self._L_aug, self._r_aug, out=W.reshape(-1))
+        np.matmul(J6.T, W, out=rows.force_map)
         b = rows.b
-        np.negative(robot.frame_drift(s.frame), out=b)
-        if s.damping:
-            b -= s.damping * robot.frame_velocity(s.frame)
+        if self.model.frame_rows:
+            J_out[...] = J6
+            np.negative(robot.frame_drift(s.frame), out=b)
+            if s.damping:
+                b -= s.damping * robot.frame_velocity(s.frame)
+        else:
+            # the point rows through the wrench map, whose transpose stacks
+            # [I, −[rᵢ]×] per point: J_ci = J_lin − [rᵢ]× J_ang = (Wᵀ J₆)ᵢ and
+            # a_o + α × rᵢ = (Wᵀ a₆)ᵢ; with ω × (ω × rᵢ) = ω (ω·rᵢ) − rᵢ |ω|²,
+            # −b = the points' accelerations a_o + α × rᵢ + ω × (ω × rᵢ)
+            np.matmul(W.T, J6, out=J_out)
+            v6 = robot.frame_velocity(s.frame)
+            w = v6[3:]
+            drift = W.T @ robot.frame_drift(s.frame)
+            acc = drift.reshape(k, 3)
+            acc += np.multiply.outer(r @ w, w)
+            acc -= (w @ w) * r
+            if s.damping:  # the points' velocities v_o + ω × rᵢ = (Wᵀ v₆)ᵢ
+                drift += s.damping * (W.T @ v6)
+            np.negative(drift, out=b)
         self._points = r + pose.translation
 
     def force_weight(self, state: ContactState | None) -> float:
