@@ -23,6 +23,9 @@ from lqpscen.errors import CompileError
 
 FloatArray = NDArray[np.float64]
 
+#: ``ndarray.min`` without its Python-level wrapper (the same reduction)
+_min = np.minimum.reduce
+
 #: how eq. 3 damps a joint's approach to its limit (JointPositionLimits)
 DAMPING: Final = ("critical", "paper")
 
@@ -182,12 +185,17 @@ class JointPositionLimits:
         inv_dt = 1.0 / self.dt
         sq = self._sgn * q
         sv = self._sgn * v
+        svp = np.maximum(sv, 0.0)  # the speed towards each side's limit
         U = self._lim_s - (sq + sv * self.horizon)
         U *= self._k
+        # a side crossed the other (upper form: W[0] < −W[1]) iff W[0] + W[1] < 0,
+        # exactly (a rounded sum has the sign of the exact one), so one sum and one
+        # minimum tell whether any joint did; the mask is built only then
         if self.kappa:
-            Ud = U - self.kappa * np.maximum(sv, 0.0)
-            crossed = Ud[0] < -Ud[1]
-            if crossed.any():  # a joint fast towards a near limit: eq. 3 as published
+            Ud = U - self.kappa * svp
+            # crossed: a joint fast towards a near limit keeps eq. 3 as published
+            if _min(Ud[0] + Ud[1], initial=np.inf) < 0.0:
+                crossed = Ud[0] < -Ud[1]
                 Ud[:, crossed] = U[:, crossed]
             U = Ud
         if self.braking is not None:
@@ -200,19 +208,18 @@ class JointPositionLimits:
             Ub -= sv
             Ub *= inv_dt
             W = np.minimum(U, Ub)
-            crossed = W[0] < -W[1]
-            if crossed.any():
+            if _min(W[0] + W[1], initial=np.inf) < 0.0:
+                crossed = W[0] < -W[1]
                 W[:, crossed] = Ub[:, crossed]
         else:
             W = U
-        cap = np.maximum(sv, 0.0)
-        cap *= -inv_dt
+        cap = svp * -inv_dt
         np.maximum(W, cap, out=W)
         if velocity is not None:
             V = velocity.upper_form(sv)
             Wv = np.minimum(W, V)
-            crossed = Wv[0] < -Wv[1]
-            if crossed.any():
+            if _min(Wv[0] + Wv[1], initial=np.inf) < 0.0:
+                crossed = Wv[0] < -Wv[1]
                 Wv[:, crossed] = V[:, crossed]
             W = Wv
         return Bounds(-W[1], W[0])

@@ -59,6 +59,9 @@ _SCREENS = 4
 _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
 _trtrs = lapack.dtrtrs
+_posv = lapack.dposv
+#: ``ndarray.max`` without its Python-level wrapper (the same reduction)
+_max = np.maximum.reduce
 
 #: the sign that makes a held constraint's multiplier ≤ 0 when it pushes, per part of
 #: an active set (upper rows, lower rows, upper bounds, lower bounds)
@@ -108,6 +111,7 @@ class Solver:
         #: the problem whose P was last factored, and its factor (None: not definite)
         self._factored: QP | None = None
         self._factor_L: FloatArray | None = None
+        self._units: tuple[_ActiveSet, int, NDArray[np.intp], NDArray[np.intp]] | None = None
 
     def _new_solver(self) -> piqp.DenseSolver | piqp.SparseSolver:
         solver = piqp.DenseSolver() if self.settings.backend == "dense" else piqp.SparseSolver()
@@ -130,7 +134,7 @@ class Solver:
         # slacks or ½xᵀPx); a rejected problem then reaches the check below.
         qp.check_shapes()
         G, h_l, h_u = qp.G, qp.h_l, qp.h_u
-        if h_u.size and h_u.max() == np.inf:  # rarely: only then look for rows free on both sides
+        if h_u.size and _max(h_u) == np.inf:  # rarely: only then look for rows free on both sides
             keep = ~(np.isneginf(h_l) & np.isposinf(h_u))
             G, h_l, h_u = G[keep], h_l[keep], h_u[keep]
         start = time.perf_counter()
@@ -224,14 +228,22 @@ class Solver:
         B[:, :m0] = qp.A.T
         if m > m0:
             k = m0 + nu + nl
+            pieces = [qp.b]
             if nu:
                 B[:, m0 : m0 + nu] = G[ru].T
+                pieces.append(h_u[ru])
             if nl:
                 B[:, m0 + nu : k] = G[rl].T
+                pieces.append(h_l[rl])
             if k < m:
                 B[:, k:m] = 0.0
-                B[np.concatenate((bu, bl)), np.arange(k, m)] = 1.0
-            bt = np.concatenate((qp.b, h_u[ru], h_l[rl], qp.x_u[bu], qp.x_l[bl]))
+                rows, cols = self._unit_columns(active, k)
+                B[rows, cols] = 1.0
+                if nbu:
+                    pieces.append(qp.x_u[bu])
+                if bl.size:
+                    pieces.append(qp.x_l[bl])
+            bt = np.concatenate(pieces)
         else:
             bt = qp.b
         B[:, m] = qp.c
@@ -246,20 +258,21 @@ class Solver:
             S = Wa.T @ Wa
             # Jacobi-scale the Schur complement: the base rows of eq. 1 see the
             # weakly regularised forces (P⁻¹ ~ 1/αf) and dwarf the task rows
-            d = 1.0 / np.sqrt(np.abs(S.diagonal()) + 1e-300)
+            # (its diagonal holds sums of squares: ≥ 0 as computed)
+            d = 1.0 / np.sqrt(S.diagonal() + 1e-300)
             S *= d[:, None]
-            S *= d[None, :]
-            Ls, info = _potrf(S, lower=1, clean=0, overwrite_a=1)
+            S *= d
+            # potrf and potrs of the scaled complement in one LAPACK call
+            Ls, lt, info = _posv(S, d * (-bt - Wa.T @ wc), lower=1, overwrite_a=1)
             if info != 0:
                 return None
-            lt, info = _potrs(Ls, d * (-bt - Wa.T @ wc), lower=1)
             lam = d * lt
             x, _ = _trtrs(L, wc + Wa @ lam, lower=1, trans=1)
             x = -x
-            scale = 1e-9 * (1.0 + float(np.abs(bt).max()))
+            scale = 1e-9 * (1.0 + float(_max(np.abs(bt))))
             for _ in range(2):  # iterative refinement with the same factors
                 r2 = At @ x - bt
-                if float(np.abs(r2).max()) <= scale:
+                if float(_max(np.abs(r2))) <= scale:
                     break
                 r1 = qp.P @ x + At.T @ lam + qp.c
                 u1, _ = _trtrs(L, r1, lower=1)  # L⁻¹ r1; Ã P⁻¹ r1 = Wₐᵀ u1
@@ -269,14 +282,14 @@ class Solver:
                 x = x - dx
                 lam = lam + dlam
             else:
-                if not float(np.abs(At @ x - bt).max()) <= scale:
+                if not float(_max(np.abs(At @ x - bt))) <= scale:
                     return None  # ill-conditioned equalities: let PIQP decide
             if m > m0:
                 # multipliers: ≥ 0 on upper bounds met, ≤ 0 on lower bounds met, i.e.
                 # sign · λ ≤ 0 with sign −1 on the upper ones and +1 on the lower ones
                 sign = lam[m0:] * _push_signs(nu, nl, nbu, bl.size)
-                tol = self.settings.eps_abs * max(1.0, float(np.abs(lam).max()))
-                if sign.max() > tol:
+                tol = self.settings.eps_abs * max(1.0, float(_max(np.abs(lam))))
+                if _max(sign) > tol:
                     # the active set without the constraints of the wrong sign: one
                     # primal active-set step, tried next (PIQP's duals often flag a
                     # constraint held weakly at its bound as active)
@@ -295,8 +308,13 @@ class Solver:
             x = -x
         # every inequality and bound as "≤ 0" in one vector: one reduction decides
         gx = G @ x
-        slack = np.concatenate((gx - h_u, h_l - gx, x - qp.x_u, qp.x_l - x))
-        if slack.size and not slack.max() <= self.settings.eps_abs:
+        m_in = gx.size
+        slack = np.empty(2 * (m_in + n))
+        np.subtract(gx, h_u, out=slack[:m_in])
+        np.subtract(h_l, gx, out=slack[m_in : 2 * m_in])
+        np.subtract(x, qp.x_u, out=slack[2 * m_in : 2 * m_in + n])
+        np.subtract(qp.x_l, x, out=slack[2 * m_in + n :])
+        if slack.size and not _max(slack) <= self.settings.eps_abs:
             # the violated constraints join the set tried next (a primal active-set step)
             violated = np.flatnonzero(slack > self.settings.eps_abs)
             m_in = gx.size
@@ -309,6 +327,20 @@ class Solver:
                 self._refined = (grown[0], grown[1], grown[2], grown[3])
             return None
         return np.asarray(x, dtype=np.float64)
+
+    def _unit_columns(
+        self, active: _ActiveSet, start: int
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Where the held bounds of ``active`` put their 1 in ``[Ãᵀ c]``: the rows of
+        their variables and the columns from ``start`` on; kept for the last active
+        set asked about (the screening tries the same set step after step)."""
+        cached = self._units
+        if cached is not None and cached[0] is active and cached[1] == start:
+            return cached[2], cached[3]
+        rows = np.concatenate((active[2], active[3]))
+        cols = np.arange(start, start + rows.size)
+        self._units = (active, start, rows, cols)
+        return rows, cols
 
     def _active_from_piqp(self, n_in: int, n: int) -> _ActiveSet:
         """The constraints PIQP's solution holds with a positive multiplier."""
