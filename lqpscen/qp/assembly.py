@@ -165,7 +165,7 @@ def stack_tasks(
         if not 0.0 <= wt < _INF:  # also refuses NaN
             raise CompileError(f"task weights must be finite and ≥ 0, got {weights}")
     if scalar:
-        return J, d, np.repeat(np.array(weights, dtype=float), sizes)
+        return J, d, np.array(weights, dtype=float).repeat(sizes)
     w = np.concatenate(
         [
             np.broadcast_to(np.asarray(wt, dtype=float), (m,))

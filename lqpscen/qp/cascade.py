@@ -105,8 +105,8 @@ def extend_equalities(
     E[:, : J.shape[1]] = J
     L, info = lapack.dpotrf(K @ K.T, lower=1, clean=0, overwrite_a=1)
     if info == 0:
-        scale = max(float(np.abs(J).max()), 1.0) ** 2
-        if float(np.abs(L.diagonal()[mA:]).min()) ** 2 > rtol * scale * n:
+        scale = max(float(np.maximum.reduce(np.abs(J), axis=None)), 1.0) ** 2
+        if float(np.minimum.reduce(np.abs(L.diagonal()[mA:]))) ** 2 > rtol * scale * n:
             return K, np.concatenate((b, E @ x))
     new = independent_rows(E, A, rtol)
     if not new.shape[0]:

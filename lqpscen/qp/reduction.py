@@ -48,8 +48,9 @@ def reduce_kinematic_rows(
     condition number)."""
     if A.shape[0] == 0:
         return None
-    kin = ~A[:, nv:].any(axis=1)
-    rows = np.flatnonzero(kin)
+    # (ufuncs and methods rather than their Python-level wrappers: a per-step path)
+    kin = np.logical_not(np.logical_or.reduce(A[:, nv:], axis=1))
+    rows = kin.nonzero()[0]
     m = rows.size
     if m < 2:
         return None
@@ -59,7 +60,8 @@ def reduce_kinematic_rows(
     if info == 0:
         # a Cholesky pivot is no rank test (18 seated rows of rank 17 factor with pivots
         # ≥ 3e-5): LAPACK's estimate of the reciprocal condition number of K Kᵀ is
-        rcond, _ = lapack.dpocon(L, float(np.abs(H).sum(axis=0).max()), uplo="L")
+        norm1 = float(np.maximum.reduce(np.add.reduce(np.abs(H), axis=0)))
+        rcond, _ = lapack.dpocon(L, norm1, uplo="L")
         if rcond > rtol:
             return None
     # the truncated SVD K = U Σ Vᵀ from the eigendecomposition K Kᵀ = U Σ² Uᵀ (one

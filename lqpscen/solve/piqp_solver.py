@@ -70,7 +70,7 @@ _PUSH = np.array([-1.0, 1.0, -1.0, 1.0])
 
 def _push_signs(*sizes: int) -> FloatArray:
     """``_PUSH`` repeated over the parts of an active set of these sizes."""
-    return np.repeat(_PUSH, sizes)
+    return _PUSH.repeat(sizes)
 
 
 class Result(NamedTuple):
