@@ -4,7 +4,8 @@ A run of ``scenarios/walk.toml`` keeps every step's state and observation in its
 ``inputs.npz``; this tool replays the program over them and times
 ``Controller.solve`` alone at every step, split as the run's ``summary.json`` splits
 it (``assembly``: the solve call less the solver's time; ``solve``: the solver's,
-screening and PIQP). The states are the real walk's (seated, rising, walking), the
+screening and PIQP; ``total`` their sum; ``cpu`` the same call's thread CPU time,
+which preemption by other processes does not inflate). The states are the real walk's (seated, rising, walking), the
 same for every run of the tool, so two versions of the controller compare on the same
 sequence of QPs; ``--save`` writes the torques and accelerations of every step, and
 ``--compare`` reports their largest difference from a saved file (0 when the new code
@@ -64,7 +65,7 @@ def replay(run_dir: Path, t0: float, t1: float) -> dict[str, object]:
         program.robot, program.contact_specs, program.closure_specs, settings=program.settings
     )
     n = len(inputs.time)
-    assembly, solve, total, taus, vdots, steps = [], [], [], [], [], []
+    assembly, solve, total, cpu, taus, vdots, steps = [], [], [], [], [], [], []
     piqp = 0
     for i in range(n):
         t = float(inputs.time[i])
@@ -72,12 +73,13 @@ def replay(run_dir: Path, t0: float, t1: float) -> dict[str, object]:
             break
         state = inputs.state(i)
         command = program.step(t, state, inputs.observation(i))
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         try:
             sol = controller.solve(state, command.levels, command.contact_states, command.closures)
         except SolverError:
             sol = None
         elapsed = (time.perf_counter() - start) * 1e3
+        elapsed_cpu = (time.thread_time() - start_cpu) * 1e3
         if t < t0:
             continue
         steps.append(i)
@@ -86,6 +88,7 @@ def replay(run_dir: Path, t0: float, t1: float) -> dict[str, object]:
             vdots.append(np.full(program.robot.nv, np.nan))
             continue
         total.append(elapsed)
+        cpu.append(elapsed_cpu)
         solve.append(sol.solve_ms)
         assembly.append(elapsed - sol.solve_ms)
         piqp += sum(1 for r in sol.levels if r.iterations > 0)
@@ -95,6 +98,7 @@ def replay(run_dir: Path, t0: float, t1: float) -> dict[str, object]:
         "assembly": assembly,
         "solve": solve,
         "total": total,
+        "cpu": cpu,
         "tau": np.array(taus),
         "vdot": np.array(vdots),
         "steps": np.array(steps),
@@ -126,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         passes.append(
             {
                 key: stats(last[key])  # type: ignore[arg-type]
-                for key in ("assembly", "solve", "total")
+                for key in ("assembly", "solve", "total", "cpu")
             }
         )
     out: dict[str, object] = {

@@ -59,7 +59,7 @@ from lqpscen.errors import CompileError, unknown_name
 from lqpscen.qp.assembly import Level, regularisation, solve_weighted
 from lqpscen.qp.cascade import solve_cascade
 from lqpscen.qp.layout import Constraints, Layout
-from lqpscen.qp.reduction import reduce_kinematic_rows
+from lqpscen.qp.reduction import KinematicRows
 from lqpscen.qp.settings import MODES, ControllerSettings
 from lqpscen.qp.solution import LevelReport, Solution
 from lqpscen.solve import QP, Solver
@@ -176,6 +176,8 @@ class Controller:
         self._unactuated = dynamics.unactuated
         self._solvers: dict[str, Solver] = {}
         self._layout: Layout | None = None
+        #: the kinematic rows' reduction, its rank decision kept while provably valid
+        self._kinematic = KinematicRows()
 
     # ------------------------------------------------------------------ public API
     @property
@@ -239,7 +241,7 @@ class Controller:
         if layout is None or layout.key != key:
             layout = self._new_layout(key)
         cons = layout.fill(terms, inputs, self.robot, state)
-        reduced = reduce_kinematic_rows(cons.A, cons.b, cons.nv)
+        reduced = self._kinematic(cons.A, cons.b, cons.nv)
         if reduced is not None:  # over-constraining contacts (seated on a chair)
             cons = cons._replace(A=reduced[0], b=reduced[1])
         s = self.settings
@@ -296,6 +298,7 @@ class Controller:
         r = self.robot
         layout = Layout(self._terms, declarations, r.nv, self._actuated, self._unactuated, r.na)
         self._layout = layout
+        self._kinematic.reset()
         return layout
 
     def _solver(self, name: str) -> Solver:

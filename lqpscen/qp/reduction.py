@@ -84,3 +84,76 @@ def reduce_kinematic_rows(
     A2[dyn.size :, :nv] = Vt
     b2 = np.concatenate((b[dyn], (U.T @ b[rows]) / sv))
     return A2, b2
+
+
+#: the certificate's margin on top of the factor m that separates the 2-norm and the
+#: 1-norm condition numbers (:class:`KinematicRows`)
+CERTIFICATE_MARGIN = 10.0
+
+
+class KinematicRows:
+    """:func:`reduce_kinematic_rows` with its full-rank decision reused between steps
+    while a perturbation bound proves it.
+
+    When the rows ``K`` (m × nv) of a step are found of full rank, their extreme
+    singular values ``σ₁ ≥ … ≥ σₘ`` are kept with ``K`` itself. At a later step with
+    rows ``K′`` of the same shape, Weyl's inequality bounds those of ``K′`` by
+    ``δ = ‖K′ − K‖_F`` (≥ ‖K′ − K‖₂): ``σₘ′ ≥ σₘ − δ`` and ``σ₁′ ≤ σ₁ + δ``. If
+    ``(σₘ − δ)² > c m rtol (σ₁ + δ)²`` (c = :data:`CERTIFICATE_MARGIN`), then the
+    2-norm reciprocal condition number of ``K′K′ᵀ`` exceeds ``c m rtol``, hence its
+    1-norm one exceeds ``c rtol`` (``κ₁ ≤ m κ₂`` for m × m matrices), and so does
+    LAPACK's estimate of it (which bounds ``‖H⁻¹‖₁`` from below): the function's own
+    test would find ``K′`` of full rank too, and the step keeps its rows — without
+    the Gram matrix, its Cholesky factorisation and the condition estimate (one
+    difference and one dot product instead). When the bound does not hold, the
+    function decides as before and a full-rank answer becomes the new reference.
+
+    One instance per controller; :meth:`reset` when the layout (the set of rows)
+    changes."""
+
+    def __init__(self, rtol: float = RANK_RTOL) -> None:
+        self.rtol = rtol
+        self._ref: tuple[FloatArray, float, float] | None = None
+        self.certified = 0  # steps decided by the bound (tests and benchmarks read it)
+
+    def reset(self) -> None:
+        self._ref = None
+
+    def __call__(
+        self, A: FloatArray, b: FloatArray, nv: int
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """What :func:`reduce_kinematic_rows` returns for ``A x = b`` (see the class
+        docstring for when its decision is reused)."""
+        ref = self._ref
+        if ref is not None and A.shape[0]:
+            kin = np.logical_not(np.logical_or.reduce(A[:, nv:], axis=1))
+            rows = kin.nonzero()[0]
+            K_ref, s_min, s_max = ref
+            if rows.size == K_ref.shape[0]:
+                D = A[rows, :nv]
+                D -= K_ref
+                flat = D.reshape(-1)
+                delta = float(np.dot(flat, flat)) ** 0.5
+                lo, hi = s_min - delta, s_max + delta
+                if lo > 0.0 and lo * lo > CERTIFICATE_MARGIN * rows.size * self.rtol * hi * hi:
+                    self.certified += 1
+                    return None
+        reduced = reduce_kinematic_rows(A, b, nv, self.rtol)
+        self._ref = None if reduced is not None else _reference(A, nv)
+        return reduced
+
+
+def _reference(A: FloatArray, nv: int) -> tuple[FloatArray, float, float] | None:
+    """The kinematic rows of ``A`` (of full rank) with their extreme singular values,
+    or None when there are fewer than two (nothing to decide)."""
+    if A.shape[0] == 0:
+        return None
+    kin = np.logical_not(np.logical_or.reduce(A[:, nv:], axis=1))
+    rows = kin.nonzero()[0]
+    if rows.size < 2:
+        return None
+    K = A[rows, :nv]
+    lam, _, info = lapack.dsyevd(K @ K.T, compute_v=0, lower=1)
+    if info != 0 or not lam[0] > 0.0:
+        return None
+    return K, float(np.sqrt(lam[0])), float(np.sqrt(lam[-1]))

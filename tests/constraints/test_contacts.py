@@ -245,3 +245,37 @@ def test_damping_brings_a_moving_contact_to_rest(
             np.testing.assert_allclose(acc, -K * vel, atol=1e-8)
     with pytest.raises(CompileError, match="damping"):
         ContactSpec("foot", cps.frame, cps.points, damping=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("n_points", "collinear", "damping"), [(1, False, 0.0), (2, False, 0.0), (3, True, 5.0)]
+)
+def test_point_rows_filled_equal_the_point_contact_rows(
+    icub: Robot,
+    n_points: int,
+    collinear: bool,
+    damping: float,
+    make_state: MakeState,
+    term_rows: Callable[..., Any],
+) -> None:
+    """Point rows (1, 2 or 3 collinear points: no frame rows) at a moving state: the
+    layout's J, right-hand side and force map are PointContact.rows' to rounding."""
+    state = make_state(icub, 60 + n_points, speed=1.5)
+    icub.update(state)
+    cps = icub.contact_points("l_foot")
+    points = cps.points[:n_points].copy()
+    if collinear:
+        points = np.array([points[0], 0.5 * (points[0] + points[1]), points[1]])
+    spec = ContactSpec("foot", cps.frame, points, damping=damping)
+    term = ContactTerm(spec)
+    assert not term.model.frame_rows
+    layout, _ = term_rows(icub, [term], [ContactState(True)], state)
+    rows = layout.rows[1]
+    ref = PointContact(spec).rows(icub)
+    np.testing.assert_allclose(rows.A[:, : icub.nv], ref.J, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(-rows.b, ref.drift, rtol=1e-12, atol=1e-11)
+    np.testing.assert_allclose(rows.force_map, ref.force_map, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(
+        term.read(np.zeros(3 * n_points), None).points, ref.points, atol=1e-15
+    )
+    assert np.abs(ref.drift).max() > 1.0  # the state moves: the centripetal terms count

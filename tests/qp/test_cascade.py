@@ -8,7 +8,7 @@ import numpy as np
 
 from lqpscen.constraints.dynamics import TorqueMap
 from lqpscen.qp.assembly import Regularisation
-from lqpscen.qp.cascade import independent_rows, row_basis, solve_cascade
+from lqpscen.qp.cascade import extend_equalities, independent_rows, row_basis, solve_cascade
 from lqpscen.qp.layout import Constraints
 from lqpscen.solve import Solver, SolverSettings
 
@@ -86,3 +86,32 @@ def test_each_level_keeps_the_optima_of_the_levels_above() -> None:
     np.testing.assert_allclose(qps[2].A @ x, qps[2].b, atol=1e-7)  # PIQP eps_abs
     assert qps[1].meta["index"] == 1 and qps[1].meta["mode"] == "hierarchical"
     assert reports[1].task_cost > 1.0  # level 1 could not be met: its residual stays
+
+
+def test_extend_equalities_is_independent_rows_joined_to_the_equalities() -> None:
+    """The next level's equalities: [A; E] itself when E adds independent directions
+    (decided by one Cholesky of the Gram matrix), else A with independent_rows(E, A);
+    always the same affine set as stacking E."""
+    rng = np.random.default_rng(7)
+    n, nv = 14, 9
+    A = rng.normal(size=(5, n))
+    A[:2, nv:] = 0.0  # two rows over v̇ alone, like a contact's
+    x = rng.normal(size=n)
+    b = A @ x
+    inside = (rng.normal(size=(1, 2)) @ A[:2])[:, :nv]
+    cases = {
+        "independent": rng.normal(size=(3, nv)),
+        "partly inside A": np.vstack((rng.normal(size=(1, nv)), inside)),
+        "duplicate rows": np.repeat(rng.normal(size=(1, nv)), 2, axis=0),
+    }
+    for name, J in cases.items():
+        E = np.zeros((J.shape[0], n))
+        E[:, :nv] = J
+        A2, b2 = extend_equalities(A, b, J, x)
+        R = independent_rows(E, A)
+        np.testing.assert_array_equal(A2, np.vstack((A, R)), err_msg=name)
+        np.testing.assert_array_equal(b2, np.concatenate((b, R @ x)), err_msg=name)
+        assert np.linalg.matrix_rank(A2) == A2.shape[0], name
+        np.testing.assert_allclose(A2 @ x, b2, atol=1e-12, err_msg=name)
+    sizes = [extend_equalities(A, b, J, x)[0].shape[0] for J in cases.values()]
+    assert sizes == [8, 6, 6]

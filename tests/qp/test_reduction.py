@@ -13,7 +13,7 @@ import numpy as np
 from lqpscen.constraints import ContactSpec
 from lqpscen.model import Robot
 from lqpscen.qp import Controller, ControllerSettings
-from lqpscen.qp.reduction import reduce_kinematic_rows
+from lqpscen.qp.reduction import KinematicRows, reduce_kinematic_rows
 
 
 def _system(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
@@ -91,3 +91,61 @@ def test_a_robot_on_a_seat_and_its_feet_gets_a_solved_qp(
         + [r.point_drift(c.frame, c.points[0]) for c in thighs]
     )
     np.testing.assert_allclose(K.T @ (K @ sol.vdot + drift), 0.0, atol=1e-6)
+
+
+def _kinematic_system(K: np.ndarray, nf: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """``K`` (kinematic rows) under 2 rows with forces, as the layout stacks them."""
+    nv = K.shape[1]
+    dyn = np.hstack((np.ones((2, nv)), np.ones((2, nf))))
+    A = np.vstack((dyn, np.hstack((K, np.zeros((K.shape[0], nf))))))
+    return A, np.arange(A.shape[0], dtype=float)
+
+
+def test_kinematic_rows_reuse_a_decision_only_where_the_function_makes_it() -> None:
+    """Rows moving towards a dependent set (their last row tends to a combination of
+    the others): at every step KinematicRows gives what reduce_kinematic_rows gives,
+    and every step it decided by its perturbation bound is one the function finds of
+    full rank; the bound decides the early steps and stops well before the rows
+    become dependent."""
+    rng = np.random.default_rng(4)
+    nv = 10
+    K0 = rng.normal(size=(6, nv))
+    target = K0.copy()
+    target[5] = K0[:5].T @ rng.normal(size=5)  # rank 5 at s = 1
+    rows = KinematicRows()
+    certified_at = []
+    for s in np.linspace(0.0, 1.0, 201):
+        A, b = _kinematic_system((1.0 - s) * K0 + s * target)
+        before = rows.certified
+        got = rows(A, b, nv)
+        ref = reduce_kinematic_rows(A, b, nv)
+        assert (got is None) == (ref is None)
+        if got is not None and ref is not None:
+            np.testing.assert_array_equal(got[0], ref[0])
+            np.testing.assert_array_equal(got[1], ref[1])
+        if rows.certified > before:
+            assert ref is None
+            certified_at.append(s)
+    assert certified_at and certified_at[0] < 0.05  # reused from the second step on
+    assert max(certified_at) < 0.999  # never up to the dependent rows
+    assert reduce_kinematic_rows(*_kinematic_system(target), nv) is not None
+
+
+def test_kinematic_rows_on_the_robot_are_certified_while_it_moves(
+    icub: Robot, scene_factory: Callable[..., Any]
+) -> None:
+    """Both feet's rows (12) along a short motion of the robot: decided by the bound
+    after the first step, and the controller's QPs are those of the function's rows
+    (None: the rows kept as they are)."""
+    scene = scene_factory(icub, 5)
+    ctrl = Controller(icub, scene.contacts, settings=ControllerSettings(mode="weighted"))
+    state = scene.state
+    for k in range(5):
+        state.q[7:] += 1e-3 * k  # the joints move a little at every step
+        icub.update(state)
+        levels = [[(scene.com.evaluate(icub, 0.0), 10.0), (scene.posture.evaluate(icub, 0.0), 0.1)]]
+        sol = ctrl.solve(state, levels)
+        cons_A = sol.qps[0].A
+        assert reduce_kinematic_rows(cons_A, sol.qps[0].b, icub.nv) is None
+        assert cons_A.shape[0] == 18  # eq. 1's 6 base rows and the feet's 12, unreduced
+    assert ctrl._kinematic.certified == 4

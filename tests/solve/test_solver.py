@@ -276,3 +276,30 @@ def test_screening_never_accepts_a_wrong_point(seed: int) -> None:
     ref = Solver(SolverSettings(screening=False)).solve(qp)
     np.testing.assert_allclose(res.x, ref.x, atol=2e-5 * max(1.0, np.abs(ref.x).max()))
     assert res.objective == pytest.approx(ref.objective, rel=1e-6, abs=1e-6)
+
+
+def test_screening_factors_p_once_for_all_the_sets_it_tries(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A problem whose optimum needs active-set steps (the equality-only optimum breaks
+    a bound): several sets are tried, and P is factored once for all of them."""
+    import lqpscen.solve.piqp_solver as backend
+
+    calls = {"potrf": 0, "screen": 0}
+    potrf, screen = backend._potrf, Solver._screen
+
+    def counting_potrf(*args: object, **kwargs: object) -> object:
+        calls["potrf"] += 1
+        return potrf(*args, **kwargs)
+
+    def counting_screen(self: Solver, *args: object) -> object:
+        calls["screen"] += 1
+        return screen(self, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(backend, "_potrf", counting_potrf)
+    monkeypatch.setattr(Solver, "_screen", counting_screen)
+    b = np.array([1.5, 0.2, -0.9, -0.4])
+    res = Solver(SolverSettings(), "steps").solve(simplex_qp(b))
+    assert res.method == "kkt"
+    np.testing.assert_allclose(res.x, simplex_projection(b), atol=1e-12)
+    assert calls["screen"] >= 2 and calls["potrf"] == 1
