@@ -283,6 +283,9 @@ class ContactTerm(ConstraintTerm[ContactState]):
         self._L_aug = np.hstack((self.model.L, self.model.W0.reshape(-1, 1)))
         self._r_aug = np.ones(3 * k + 1)
         self._W = np.empty((6, 3 * k))
+        # views of those buffers, made once: r (k×3, world-aligned offsets) and vec(W)
+        self._r = self._r_aug[: 3 * k].reshape(k, 3)
+        self._W_flat = self._W.reshape(-1)
 
     def is_active(self, state: ContactState | None) -> bool:
         """Whether the contact carries force with this input (None: ``spec.active``)."""
@@ -309,10 +312,10 @@ class ContactTerm(ConstraintTerm[ContactState]):
         pose = robot.frame_pose(s.frame)
         J6 = robot.frame_jacobian(s.frame)
         k = s.n_points
-        r = self._r_aug[: 3 * k].reshape(k, 3)
+        r = self._r
         np.matmul(s.points, pose.rotation.T, out=r)
         W = self._W
-        np.matmul(self._L_aug, self._r_aug, out=W.reshape(-1))
+        np.matmul(self._L_aug, self._r_aug, out=self._W_flat)
         np.matmul(J6.T, W, out=rows.force_map)
         b = rows.b
         if self.model.frame_rows:
