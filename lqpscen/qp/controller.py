@@ -25,9 +25,10 @@ point; joint limits as variable bounds; the layout and the constant parts of
 its rows (cones, torque bounds) kept while the structure is unchanged; every
 step's rows written into one per-layout buffer and copied out once, so a step
 makes few, large numpy calls (about 2 µs each here, whatever their size); one
-solver per level updated in place; and the solver's active-set screening
-(:mod:`lqpscen.solve.piqp_solver`), which answers most steps with one KKT
-solve. Every one of these is exact: the tests check the original eqs. 1–8.
+solver per level updated in place; the kinematic rows' full-rank decision kept
+while a perturbation bound proves it (:class:`~lqpscen.qp.reduction.KinematicRows`);
+and the solver's active-set screening (:mod:`lqpscen.solve.piqp_solver`), which
+answers most steps with one KKT solve. Every one of these is exact: the tests check the original eqs. 1–8.
 """
 
 from __future__ import annotations

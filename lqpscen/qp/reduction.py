@@ -22,6 +22,9 @@ The SVD is taken from the eigendecomposition of ``K Kᵀ = U Σ² Uᵀ`` (m × m
 kinematic rows: 18 for the seated robot, against K's 18 × nv), ``Vᵣᵀ = Σᵣ⁻¹ Uᵣᵀ K``;
 the directions kept (``σ > √rtol σ_max``, a gap of 10¹⁵ on the seated robot, whose
 dependent direction has σ ≈ 1e-17) are orthonormal to ``ε σ_max² / σᵣ²``.
+
+The controller calls it through :class:`KinematicRows`, which skips the rank test at
+the steps where a perturbation bound proves its answer (full rank) unchanged.
 """
 
 from __future__ import annotations

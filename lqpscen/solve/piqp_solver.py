@@ -208,7 +208,7 @@ class Solver:
         ``A x = b``, giving ``Ã x = b̃``; the KKT system ``[P Ãᵀ; Ã 0] [x; λ] =
         [−c; b̃]`` is solved by its Schur complement (``P = LLᵀ``, factored once per
         problem by :meth:`_factor`; ``(Ã P⁻¹ Ãᵀ) λ = −b̃ − Ã P⁻¹ c``,
-        ``x = −P⁻¹ (c + Ãᵀ λ)``; LAPACK potrf/trtrs/potrs called directly, their
+        ``x = −P⁻¹ (c + Ãᵀ λ)``; LAPACK potrf/trtrs/posv called directly, their
         Python wrappers' overhead dominating at this size). ``x`` is optimal for the
         convex QP iff it satisfies every other inequality and bound and the
         multipliers of the active ones have the sign of a pushing constraint (KKT
