@@ -5,14 +5,17 @@ one short run of a walk scenario per variant, one table row each.
 
 Variants (each changes one thing from the defaults of ``lqpscen.sim.DartSimulator``:
 Dantzig boxed LCP with PGS as its fallback, split impulse on, ODE collision detector,
-1 ms step): ``pgs`` (PGS alone: the primary LCP solver, no fallback), ``dantzig-only`` (Dantzig
+1 ms step, contact error allowance 0.1 mm, constraint-force mixing 5e-3): ``pgs`` (PGS alone: the primary LCP solver, no fallback), ``dantzig-only`` (Dantzig
 without its PGS fallback), ``no-split`` (split impulse off),
 ``matrix-free`` (DART's matrix-free contact solver enabled), ``fcl`` and ``bullet``
 (collision detectors), ``dt-0.5ms`` and ``dt-2ms`` (simulation step; 2 ms is one
 control period of the walks), ``allowance-0.1mm`` / ``allowance-1mm`` (DART's contact
 error allowance; the simulator's default is now ``simulation.contact_error_allowance``
 = 0.1 mm, so ``allowance-0`` is the old default), ``erp-0`` / ``erp-0.2`` (contact
-error-reduction parameter, DART's 0.01). dartpy 6.20 does not bind ``ContactConstraint``;
+error-reduction parameter, DART's 0.01), ``cfm-1e-5`` … ``cfm-2e-2`` (contact
+constraint-force mixing; the simulator's default is now ``simulation.contact_force_mixing``
+= 5e-3, so ``cfm-1e-5``, DART's own, is the old default), ``friction-5`` (the ground's and
+every robot shape's Coulomb coefficient 5 instead of 1). dartpy 6.20 does not bind ``ContactConstraint``;
 :mod:`lqpscen.sim.dart_contact` sets these process-wide parameters through DART's own
 exported setters.
 
@@ -74,6 +77,22 @@ def _bullet(world: Any) -> None:
     world.getConstraintSolver().setCollisionDetector(dart.collision.BulletCollisionDetector())
 
 
+def _friction(mu: float) -> Callable[[Any], None]:
+    """The ground's and every robot shape's Coulomb coefficient set to ``mu`` (DART takes
+    the smaller of the two surfaces')."""
+
+    def change(world: Any) -> None:
+        for i in range(world.getNumSkeletons()):
+            skel = world.getSkeleton(i)
+            for body in skel.getBodyNodes():
+                for k in range(body.getNumShapeNodes()):
+                    dynamics = body.getShapeNode(k).getDynamicsAspect()
+                    if dynamics is not None:
+                        dynamics.setFrictionCoeff(mu)
+
+    return change
+
+
 def _contact_static(name: str, value: float) -> Callable[[Any], None]:
     """Set one of DART's ``ContactConstraint`` static parameters (process-wide) through
     :mod:`lqpscen.sim.dart_contact`, restored to DART's default after the run."""
@@ -112,9 +131,19 @@ VARIANTS: dict[str, tuple[Callable[[Any], None] | None, Callable[[str], str] | N
     "allowance-0.1mm": (_contact_static("error_allowance", 1e-4), None),
     "allowance-1mm": (_contact_static("error_allowance", 1e-3), None),
     "erp-0": (_contact_static("error_reduction", 0.0), None),
+    "cfm-1e-5": (_contact_static("constraint_force_mixing", 1e-5), None),
     "cfm-1e-4": (_contact_static("constraint_force_mixing", 1e-4), None),
     "cfm-1e-3": (_contact_static("constraint_force_mixing", 1e-3), None),
+    "cfm-2e-3": (_contact_static("constraint_force_mixing", 2e-3), None),
+    "cfm-3e-3": (_contact_static("constraint_force_mixing", 3e-3), None),
+    "cfm-5e-3": (_contact_static("constraint_force_mixing", 5e-3), None),
     "cfm-1e-2": (_contact_static("constraint_force_mixing", 1e-2), None),
+    "cfm-2e-2": (_contact_static("constraint_force_mixing", 2e-2), None),
+    "cfm-1e-2-erp-0.1": (
+        _contact_statics(constraint_force_mixing=1e-2, error_reduction=0.1),
+        None,
+    ),
+    "friction-5": (_friction(5.0), None),
     "cfm-1e-2-allowance-1mm": (
         _contact_statics(constraint_force_mixing=1e-2, error_allowance=1e-3),
         None,

@@ -155,6 +155,7 @@ def run_scenario(
                 ground=sim_spec.ground.enabled,
                 collision_detector=sim_spec.collision_detector,
                 contact_error_allowance=sim_spec.contact_error_allowance,
+                contact_force_mixing=sim_spec.contact_force_mixing,
             ),
             joint_names=robot.joint_names,
             package_dirs=robot.package_dirs,

@@ -23,6 +23,19 @@ stops it — a one-step dip of the measured foot force and a joint-velocity reve
 (measured in ``docs/simulation.md``). With ``d_a > 0`` resting contacts keep a depth
 between 0 and ``d_a`` that is not corrected, so they stay in the contact set (the
 "contact surface layer" of ODE-based simulators).
+
+Why the allowance alone is not enough, and the constraint-force mixing: the contact
+holds each corner's normal velocity at zero at the positions the contacts were found at,
+``J_n(q_k) v_{k+1} = 0``, and the positions are then integrated, ``q_{k+1} = q_k ⊕ Δt
+v_{k+1}``, so a corner moves by the second-order term ``½ Δt² (J̇ v)·n`` per step. Under
+a stance foot whose leg moves over it that term points out of the ground (measured
+0.05–0.18 µm per 1 ms step, with the foot's yaw, in ``docs/simulation.md``): nothing
+in the contact pushes back in, a corner's depth falls to zero in tens of milliseconds,
+and it drops out as above. With ``CFM = ε`` the normal row's velocity is
+``v_n = −ε (J M⁻¹ Jᵀ)_nn λ_n`` instead of 0, a sinking in proportion to the corner's
+impulse; with ``ε`` large enough the load presses a resting corner into the allowance
+layer faster than the integration lifts it, and it settles where the position correction
+above ``d_a`` balances the sinking.
 """
 
 from __future__ import annotations

@@ -187,15 +187,24 @@ class DartSimulator:
         # would read as motion.
         self._world.getConstraintSolver().setSplitImpulseEnabled(True)
         # Resting contacts keep up to this depth uncorrected: with DART's 0 a sole corner
-        # driven to zero depth leaves the contact set for a step and the foot tips
-        # (lqpscen.sim.dart_contact, docs/simulation.md).
-        # A dartpy build that does not export DART's setter (another platform's wheel) runs
-        # with DART's own 0, saying so once: the trace is then that of the default.
-        try:
-            dart_contact.set_parameter("error_allowance", self._settings.contact_error_allowance)
-        except dart_contact.DartContactParameterError as exc:
-            if self._settings.contact_error_allowance != 0.0:
-                _warn_once(f"simulation.contact_error_allowance not applied: {exc}")
+        # driven to zero depth leaves the contact set for a step and the foot tips. And
+        # loaded resting contacts sink into that layer (constraint-force mixing): DART's
+        # position integration lifts a stance foot out of the ground by ½ Δt² (J̇ v)·n per
+        # step, which only a compliance that lets the load press it back in makes up for
+        # (lqpscen.sim.dart_contact, docs/simulation.md). A dartpy build that does not
+        # export DART's setters (another platform's wheel) runs with DART's own values,
+        # saying so once: the trace is then that of DART's defaults.
+        for name, key, value, dart_default in (
+            ("error_allowance", "contact_error_allowance",
+             self._settings.contact_error_allowance, 0.0),
+            ("constraint_force_mixing", "contact_force_mixing",
+             self._settings.contact_force_mixing, 1e-5),
+        ):  # fmt: skip
+            try:
+                dart_contact.set_parameter(name, value)
+            except dart_contact.DartContactParameterError as exc:
+                if value != dart_default:
+                    _warn_once(f"simulation.{key} not applied: {exc}")
         # DART puts bodies at rest to sleep, and a sleeping body's contacts report zero
         # force: the loop reads those forces (ZMP, contact checks), so nothing sleeps.
         deactivation = self._world.getDeactivationOptions()

@@ -143,6 +143,15 @@ class WorldObject:
 #: the collision detector's contact set (measured in docs/simulation.md).
 DEFAULT_CONTACT_ERROR_ALLOWANCE = 1e-4
 
+#: DART's constraint-force mixing of its contacts (relative, -): loaded resting contacts
+#: sink into the allowance layer faster than the position integration lifts them out
+#: (measured in docs/simulation.md). DART's own default is 1e-5.
+DEFAULT_CONTACT_FORCE_MIXING = 5e-3
+#: DART clamps a smaller constraint-force mixing to 1e-9; a larger one than 0.1 makes
+#: every contact a soft spring (docs/simulation.md).
+MIN_CONTACT_FORCE_MIXING = 1e-9
+MAX_CONTACT_FORCE_MIXING = 0.1
+
 COLLISION_DETECTORS: dict[str, str] = {
     "ode": "ODE's colliders (DART's OdeCollisionDetector): correct for every world shape "
     "(box, sphere, cylinder) against the robot's collision meshes and against each other; "
@@ -165,7 +174,9 @@ class SimSettings:
     ``collision_detector`` is one of :data:`COLLISION_DETECTORS`.
     ``contact_error_allowance`` (m) is the penetration DART's contacts leave uncorrected
     (:mod:`lqpscen.sim.dart_contact`; a process-wide DART setting, applied when a
-    simulator is built).
+    simulator is built), and ``contact_force_mixing`` (-) the relative regularisation of
+    each contact row of DART's LCP, which lets a loaded resting contact sink into that
+    allowance (the same kind of setting).
     """
 
     time_step: float = 0.001
@@ -175,6 +186,7 @@ class SimSettings:
     ground: bool = True
     collision_detector: str = "ode"
     contact_error_allowance: float = DEFAULT_CONTACT_ERROR_ALLOWANCE
+    contact_force_mixing: float = DEFAULT_CONTACT_FORCE_MIXING
 
     def __post_init__(self) -> None:
         if self.collision_detector not in COLLISION_DETECTORS:
@@ -192,6 +204,12 @@ class SimSettings:
         if not (np.isfinite(self.contact_error_allowance) and self.contact_error_allowance >= 0):
             raise SimulationError(
                 f"contact_error_allowance must be >= 0, got {self.contact_error_allowance!r}"
+            )
+        cfm = self.contact_force_mixing
+        if not (np.isfinite(cfm) and MIN_CONTACT_FORCE_MIXING <= cfm <= MAX_CONTACT_FORCE_MIXING):
+            raise SimulationError(
+                f"contact_force_mixing must be within [{MIN_CONTACT_FORCE_MIXING:g}, "
+                f"{MAX_CONTACT_FORCE_MIXING:g}], got {cfm!r}"
             )
 
 

@@ -356,6 +356,16 @@ class SimulationSpec(SpecModel):
         "contacts then stay in the collision detector's contact set (with 0 a sole corner "
         "driven to zero depth drops out for a step and the foot tips; docs/simulation.md)",
     )
+    contact_force_mixing: float = Field(
+        default=5e-3,
+        ge=1e-9,
+        le=0.1,
+        description="relative regularisation of each contact row of the simulator's LCP "
+        "(DART's constraint-force mixing, -; DART's default 1e-5): loaded resting contacts "
+        "sink into the contact_error_allowance layer instead of being lifted out of it by "
+        "the position integration, so a stance foot keeps all its corners "
+        "(docs/simulation.md)",
+    )
     fall_height: float | None = Field(
         default=None,
         gt=0,

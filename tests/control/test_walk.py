@@ -141,6 +141,23 @@ def test_the_acceptance_distance_comes_from_the_walk_plan() -> None:
     assert planned(footsteps, start, heading) == pytest.approx(0.3)
 
 
+def test_the_stance_foot_keeps_its_load_in_both_single_supports(run: Path) -> None:
+    """With the simulator's contact force mixing (simulation.contact_force_mixing) the
+    loaded stance sole does not creep out of the ground: DART's normal force on it has no
+    one-row dip through either single support (right foot 1.0–1.6 s, left 1.8–2.4 s).
+    With DART's 1e-5 the left foot's corners are lifted out of the contact set one pair
+    at a time and its force dips by 115 N for one row at 2.23 s (docs/simulation.md)."""
+    trace = Trace.load(run)
+    t = trace.time
+    for foot, (start, end) in (("right_foot", (1.0, 1.6)), ("left_foot", (1.8, 2.4))):
+        fz = trace.array(f"sim_force/{foot}/z")
+        dip = np.abs(fz[1:-1] - 0.5 * (fz[:-2] + fz[2:]))  # rows 1 … n − 2
+        stance = (t[1:-1] > start + 0.05) & (t[1:-1] < end - 0.05)
+        assert stance.sum() > 200
+        assert fz[1:-1][stance].min() > 250.0  # the whole weight (≈ 324 N) on it
+        assert dip[stance].max() < 1.0, foot
+
+
 def test_resting_sole_contacts_do_not_chatter(run: Path) -> None:
     """With DART's contact error allowance (simulation.contact_error_allowance) the
     corners of the stance sole stay in the contact set through the first single support

@@ -1,6 +1,6 @@
 """DART's ContactConstraint parameters set through ``lqpscen.sim.dart_contact``: each one
 reads back what was set, ``reset`` restores DART's defaults, a simulator applies its
-settings' allowance, and bad names or values are refused."""
+settings' allowance and constraint-force mixing, and bad names or values are refused."""
 
 from __future__ import annotations
 
@@ -49,8 +49,8 @@ def test_each_parameter_reads_back_and_resets() -> None:
 
 
 @needs_symbols
-def test_a_simulator_applies_its_allowance(icub: Robot) -> None:
-    settings = SimSettings(ground=False, contact_error_allowance=2e-4)
+def test_a_simulator_applies_its_allowance_and_force_mixing(icub: Robot) -> None:
+    settings = SimSettings(ground=False, contact_error_allowance=2e-4, contact_force_mixing=3e-3)
     before = {name: dart_contact.get_parameter(name) for name in dart_contact.PARAMETERS}
     try:
         sim = DartSimulator(
@@ -58,6 +58,7 @@ def test_a_simulator_applies_its_allowance(icub: Robot) -> None:
         )
         sim.close()
         assert dart_contact.get_parameter("error_allowance") == 2e-4
+        assert dart_contact.get_parameter("constraint_force_mixing") == 3e-3
     finally:
         _restore(before)
 
@@ -67,6 +68,9 @@ def test_unknown_parameter_and_negative_allowance_are_refused() -> None:
         dart_contact.set_parameter("error_allowanse", 1e-4)
     with pytest.raises(SimulationError, match="contact_error_allowance"):
         SimSettings(contact_error_allowance=-1e-4)
+    for cfm in (0.0, 0.2, float("nan")):
+        with pytest.raises(SimulationError, match=r"contact_force_mixing must be within \[1e-09"):
+            SimSettings(contact_force_mixing=cfm)
 
 
 def test_a_build_without_the_setters_runs_with_dart_default_and_warns(
@@ -76,9 +80,13 @@ def test_a_build_without_the_setters_runs_with_dart_default_and_warns(
         raise dart_contact.DartContactParameterError(f"no {name} here")
 
     monkeypatch.setattr(dart_contact, "set_parameter", missing)
-    settings = SimSettings(ground=False, contact_error_allowance=3e-4)
-    with pytest.warns(RuntimeWarning, match="contact_error_allowance not applied: no error_"):
+    settings = SimSettings(ground=False, contact_error_allowance=3e-4, contact_force_mixing=4e-3)
+    with pytest.warns(RuntimeWarning) as warned:
         sim = DartSimulator(
             icub.urdf_path, floating_base=True, settings=settings, joint_names=icub.joint_names
         )
     sim.close()
+    assert sorted(str(w.message) for w in warned) == [
+        "simulation.contact_error_allowance not applied: no error_allowance here",
+        "simulation.contact_force_mixing not applied: no constraint_force_mixing here",
+    ]
