@@ -23,7 +23,9 @@ Figures per run, from its trace: the largest torque step per control step away f
 contact switches (N·m) and how many exceed 1 N·m, the largest joint-velocity reversal
 there (rad/s) and how many exceed 0.05 rad/s (:mod:`lqpscen.trace.continuity`), and the
 RMS distance of DART's ZMP to the plan's between contact switches
-(``tools/fig8_walk.py``'s :func:`zmp_error`), plus the wall time (shared machine: noisy).
+(``tools/fig8_walk.py``'s :func:`zmp_error`), plus the wall time and the part of it
+spent in ``DartSimulator.step`` (shared machine: noisy; compare variants run
+alternately).
 """
 
 from __future__ import annotations
@@ -169,7 +171,16 @@ def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[s
         if world_change is not None:
             world_change(self._world)
 
+    original_step = dartsim.DartSimulator.step
+    stepping = [0.0]
+
+    def timed_step(self: Any, n: int = 1) -> None:
+        t = time.perf_counter()
+        original_step(self, n)
+        stepping[0] += time.perf_counter() - t
+
     dartsim.DartSimulator.__init__ = patched  # type: ignore[method-assign]
+    dartsim.DartSimulator.step = timed_step  # type: ignore[method-assign]
     try:
         t0 = time.perf_counter()
         code = lqpscen_main(
@@ -179,6 +190,7 @@ def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[s
         wall = time.perf_counter() - t0
     finally:
         dartsim.DartSimulator.__init__ = original  # type: ignore[method-assign]
+        dartsim.DartSimulator.step = original_step  # type: ignore[method-assign]
         dart_contact.reset()
     trace = Trace.load(out / "run")
     c = continuity_of(trace)
@@ -195,6 +207,7 @@ def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[s
         "zmp_rms_mm": None if zmp is None else zmp["rms"] * 1e3,
         "zmp_max_mm": None if zmp is None else zmp["max"] * 1e3,
         "wall_s": wall,
+        "sim_s": stepping[0],
     }
 
 
@@ -216,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"({r['step_at']}, {r['steps_over_goal']} > 1)  reversal "
                 f"{r['reversal_elsewhere']:.3g} rad/s ({r['reversals_over_goal']} > 0.05)  "
                 f"ZMP rms {r['zmp_rms_mm']:.2f} mm max {r['zmp_max_mm']:.1f} mm  "
-                f"wall {r['wall_s']:.1f} s",
+                f"wall {r['wall_s']:.1f} s (DART {r['sim_s']:.2f} s)",
                 flush=True,
             )
     if args.json:

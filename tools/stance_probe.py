@@ -26,7 +26,10 @@ the simulation step), for each corner ``c`` of the foot's collision box's bottom
 
 The foot's pose is recomputed from ``q_k`` and ``v_{k+1}`` on a clone of the robot
 skeleton (``Skeleton.integratePositions``), which checks that nothing but the integration
-of ``v_{k+1}`` moved it (``integration check``: the clone's ``q_{k+1}`` against DART's).
+of ``v_{k+1}`` moved it (``integration check``: the clone's ``q_{k+1}`` against DART's,
+largest coordinate difference). It is 0 unless some contact is deeper than the error
+allowance: DART's split impulse then adds its position correction, which the "rest"
+above then includes.
 Summary lines give, over the window, the rates (mean per second) of the foot's rise and
 yaw, of their first-order and integration parts, and the steps where a corner left the
 contact set.
