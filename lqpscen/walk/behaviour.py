@@ -64,7 +64,11 @@ every control step:
   A foot that has not reached the ground at its planned touch-down (its sole still
   more than :data:`TOUCH_DOWN_TOLERANCE` above its landing height, measured) keeps
   its contact off and its reference continues down at :data:`DESCENT_SPEED` until it
-  does; the contact is switched on then, with the force weight at ``W_max``.
+  does; the contact is switched on then, with the force weight at ``W_max``. A foot
+  that the ground already pushes (the simulator's normal force on it above
+  :data:`EARLY_TOUCH_FORCE`) within :data:`EARLY_TOUCH_WINDOW` of its planned
+  touch-down has landed early: its contact comes on then, at ``W_max`` until the
+  planned touch-down, so the swing task does not lift it off the ground again.
 
 Units: m, s, rad, N; weights are dimensionless.
 """
@@ -277,6 +281,11 @@ TOUCH_DOWN_TOLERANCE = 0.002
 #: touch-down, until it lands.
 DESCENT_SPEED = 0.05
 
+#: A swinging foot on which the simulator measures more than this normal force (N)
+#: within :data:`EARLY_TOUCH_WINDOW` seconds of its planned touch-down has landed early.
+EARLY_TOUCH_FORCE = 5.0
+EARLY_TOUCH_WINDOW = 0.1
+
 #: Final double support and settle time of generated plans (s): the ZMP returns between
 #: the feet, then stays there while the CoM comes to rest.
 FINAL_DOUBLE_SUPPORT = 0.6
@@ -437,6 +446,8 @@ class WalkBehaviour(Behaviour):
         self._late: dict[Foot, float] = {}
         #: feet that landed late: when their contact came on (their ramp starts there)
         self._landed: dict[Foot, float] = {}
+        #: feet that touched the ground before their planned touch-down: that touch-down
+        self._early: dict[Foot, float] = {}
         self._com_task: Task = ComTask(
             name,
             self.robot,
@@ -492,6 +503,7 @@ class WalkBehaviour(Behaviour):
     def step(self, t: float, observation: Observation) -> BehaviourStep:
         """Advance the preview to ``t``; the swing tasks' weights and the feet's contacts."""
         self.update(t)
+        self._watch_early_touches(t, observation)
         # a foot's task only acts while its contact is off: it is not evaluated otherwise
         # (a frame pose task costs about 0.2 ms a step)
         weights = {
@@ -541,6 +553,7 @@ class WalkBehaviour(Behaviour):
         self._out = None
         self._late.clear()
         self._landed.clear()
+        self._early.clear()
         self.active = True
 
     def update(self, t: float) -> None:
@@ -558,6 +571,9 @@ class WalkBehaviour(Behaviour):
     def _watch_landings(self, t: float) -> None:
         """A foot whose planned touch-down has come is on the ground, or late until it is."""
         for foot in FEET:
+            early = self._early.get(foot)
+            if early is not None and early <= t + 1e-9:
+                self._early.pop(foot)  # its planned touch-down: on the ground already
             td = self._planned_touch_down(foot, t)
             if td is None:
                 continue
@@ -572,6 +588,26 @@ class WalkBehaviour(Behaviour):
                 self._landed[foot] = td
             else:
                 self._late[foot] = td
+
+    def _watch_early_touches(self, t: float, observation: Observation) -> None:
+        """A swinging foot that the ground already pushes (more than
+        :data:`EARLY_TOUCH_FORCE`) in the last :data:`EARLY_TOUCH_WINDOW` seconds before
+        its planned touch-down has landed: its contact comes on now, so that the swing
+        task does not lift it off again and the contact does not come on at the planned
+        time with the foot back in the air (docs/simulation.md). Its force weight stays
+        ``W_max`` until that planned touch-down, so the load moves onto it as planned."""
+        plan = self.plan
+        if plan is None or not self.active:
+            return
+        for foot in FEET:
+            if foot in self._early or foot in self._late or foot in plan.support_feet(t):
+                continue
+            times = self._touch_downs[foot]
+            i = bisect.bisect_right(times, t + 1e-9)
+            if i == len(times) or times[i] - t > EARLY_TOUCH_WINDOW:
+                continue
+            if observation.contact_fz.get(self.contact[foot], 0.0) > EARLY_TOUCH_FORCE:
+                self._early[foot] = times[i]
 
     def _planned_touch_down(self, foot: Foot, t: float) -> float | None:
         """The plan's last touch-down of ``foot`` at or before ``t`` (s), if any."""
@@ -596,7 +632,9 @@ class WalkBehaviour(Behaviour):
         walk task is active (once deactivated, its plan no longer drives the feet)."""
         if self.plan is None or not self.active:
             return False
-        return foot in self._late or foot not in self.plan.support_feet(t)
+        if foot in self._late:
+            return True
+        return foot not in self._early and foot not in self.plan.support_feet(t)
 
     def contact_commands(self, t: float) -> dict[str, ContactCommand]:
         """Each foot's contact: on unless the foot swings; force weight from its load share

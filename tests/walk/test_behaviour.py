@@ -18,6 +18,8 @@ from lqpscen.tasks.behaviour import RELEASE_FORCE_WEIGHT
 from lqpscen.walk import FEET, Footprint, signed_distance
 from lqpscen.walk.behaviour import (
     DESCENT_SPEED,
+    EARLY_TOUCH_FORCE,
+    EARLY_TOUCH_WINDOW,
     SOLE_BOX_CENTRE,
     WalkBehaviour,
     force_weight,
@@ -238,6 +240,39 @@ def test_a_late_foot_keeps_its_contact_off_and_descends_until_it_lands() -> None
     assert cmd.active and cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
     assert not cmd.carries_load
     assert walk.late_since(first.foot) is None
+
+
+def test_a_foot_the_ground_pushes_just_before_its_touch_down_has_landed_early() -> None:
+    program = _program()
+    walk = _walk(program)
+    plan = walk.plan
+    assert plan is not None
+    first = next(sw for sw in plan.contact_switches() if sw.kind == "touch_down")
+    name, other = walk.contact[first.foot], walk.contact[FEET[1 - FEET.index(first.foot)]]
+    dt = program.settings.dt
+    program.robot.update(program.initial_state)
+    touching = Observation(contact_fz={name: 2 * EARLY_TOUCH_FORCE, other: 300.0})
+    grazing = Observation(contact_fz={name: 0.5 * EARLY_TOUCH_FORCE, other: 300.0})
+    # before the window, or pushed less than the threshold: still swinging
+    t_before = first.time - EARLY_TOUCH_WINDOW - 5 * dt
+    assert walk.step(t_before, touching).contacts[name].active is False
+    t_touch = first.time - 0.5 * EARLY_TOUCH_WINDOW
+    assert walk.step(t_touch - dt, grazing).contacts[name].active is False
+    # pushed within the window: the contact is on, at W_max, and the swing task off
+    step = walk.step(t_touch, touching)
+    cmd = step.contacts[name]
+    assert cmd.active and cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
+    assert not cmd.carries_load and step.tasks[f"walk/{first.foot}_foot"] is None
+    # it stays on (whatever is measured) and at W_max until the planned touch-down …
+    cmd = walk.step(first.time - dt, Observation()).contacts[name]
+    assert cmd.active and cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
+    # … from where the touch-down ramp takes it down as without the early touch
+    ramp = walk.spec.swing.contact_ramp
+    t_after = first.time + 0.5 * ramp
+    cmd = walk.step(t_after, Observation()).contacts[name]
+    assert cmd.active
+    assert cmd.weight == pytest.approx(walk.contact_commands(t_after)[name].weight)
+    assert cmd.weight < RELEASE_FORCE_WEIGHT
 
 
 def test_the_program_commands_the_contacts_the_walk_drives() -> None:
