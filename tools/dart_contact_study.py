@@ -5,14 +5,17 @@ one short run of a walk scenario per variant, one table row each.
 
 Variants (each changes one thing from the defaults of ``lqpscen.sim.DartSimulator``:
 Dantzig boxed LCP with PGS as its fallback, split impulse on, ODE collision detector,
-1 ms step): ``pgs`` (PGS alone: the primary LCP solver, no fallback), ``dantzig-only`` (Dantzig
+1 ms step, contact error allowance 0.1 mm, constraint-force mixing 5e-3): ``pgs`` (PGS alone: the primary LCP solver, no fallback), ``dantzig-only`` (Dantzig
 without its PGS fallback), ``no-split`` (split impulse off),
 ``matrix-free`` (DART's matrix-free contact solver enabled), ``fcl`` and ``bullet``
 (collision detectors), ``dt-0.5ms`` and ``dt-2ms`` (simulation step; 2 ms is one
 control period of the walks), ``allowance-0.1mm`` / ``allowance-1mm`` (DART's contact
 error allowance; the simulator's default is now ``simulation.contact_error_allowance``
 = 0.1 mm, so ``allowance-0`` is the old default), ``erp-0`` / ``erp-0.2`` (contact
-error-reduction parameter, DART's 0.01). dartpy 6.20 does not bind ``ContactConstraint``;
+error-reduction parameter, DART's 0.01), ``cfm-1e-5`` … ``cfm-2e-2`` (contact
+constraint-force mixing; the simulator's default is now ``simulation.contact_force_mixing``
+= 5e-3, so ``cfm-1e-5``, DART's own, is the old default), ``friction-5`` (the ground's and
+every robot shape's Coulomb coefficient 5 instead of 1). dartpy 6.20 does not bind ``ContactConstraint``;
 :mod:`lqpscen.sim.dart_contact` sets these process-wide parameters through DART's own
 exported setters.
 
@@ -20,7 +23,9 @@ Figures per run, from its trace: the largest torque step per control step away f
 contact switches (N·m) and how many exceed 1 N·m, the largest joint-velocity reversal
 there (rad/s) and how many exceed 0.05 rad/s (:mod:`lqpscen.trace.continuity`), and the
 RMS distance of DART's ZMP to the plan's between contact switches
-(``tools/fig8_walk.py``'s :func:`zmp_error`), plus the wall time (shared machine: noisy).
+(``tools/fig8_walk.py``'s :func:`zmp_error`), plus the wall time and the part of it
+spent in ``DartSimulator.step`` (shared machine: noisy; compare variants run
+alternately).
 """
 
 from __future__ import annotations
@@ -74,6 +79,22 @@ def _bullet(world: Any) -> None:
     world.getConstraintSolver().setCollisionDetector(dart.collision.BulletCollisionDetector())
 
 
+def _friction(mu: float) -> Callable[[Any], None]:
+    """The ground's and every robot shape's Coulomb coefficient set to ``mu`` (DART takes
+    the smaller of the two surfaces')."""
+
+    def change(world: Any) -> None:
+        for i in range(world.getNumSkeletons()):
+            skel = world.getSkeleton(i)
+            for body in skel.getBodyNodes():
+                for k in range(body.getNumShapeNodes()):
+                    dynamics = body.getShapeNode(k).getDynamicsAspect()
+                    if dynamics is not None:
+                        dynamics.setFrictionCoeff(mu)
+
+    return change
+
+
 def _contact_static(name: str, value: float) -> Callable[[Any], None]:
     """Set one of DART's ``ContactConstraint`` static parameters (process-wide) through
     :mod:`lqpscen.sim.dart_contact`, restored to DART's default after the run."""
@@ -112,9 +133,19 @@ VARIANTS: dict[str, tuple[Callable[[Any], None] | None, Callable[[str], str] | N
     "allowance-0.1mm": (_contact_static("error_allowance", 1e-4), None),
     "allowance-1mm": (_contact_static("error_allowance", 1e-3), None),
     "erp-0": (_contact_static("error_reduction", 0.0), None),
+    "cfm-1e-5": (_contact_static("constraint_force_mixing", 1e-5), None),
     "cfm-1e-4": (_contact_static("constraint_force_mixing", 1e-4), None),
     "cfm-1e-3": (_contact_static("constraint_force_mixing", 1e-3), None),
+    "cfm-2e-3": (_contact_static("constraint_force_mixing", 2e-3), None),
+    "cfm-3e-3": (_contact_static("constraint_force_mixing", 3e-3), None),
+    "cfm-5e-3": (_contact_static("constraint_force_mixing", 5e-3), None),
     "cfm-1e-2": (_contact_static("constraint_force_mixing", 1e-2), None),
+    "cfm-2e-2": (_contact_static("constraint_force_mixing", 2e-2), None),
+    "cfm-1e-2-erp-0.1": (
+        _contact_statics(constraint_force_mixing=1e-2, error_reduction=0.1),
+        None,
+    ),
+    "friction-5": (_friction(5.0), None),
     "cfm-1e-2-allowance-1mm": (
         _contact_statics(constraint_force_mixing=1e-2, error_allowance=1e-3),
         None,
@@ -140,7 +171,16 @@ def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[s
         if world_change is not None:
             world_change(self._world)
 
+    original_step = dartsim.DartSimulator.step
+    stepping = [0.0]
+
+    def timed_step(self: Any, n: int = 1) -> None:
+        t = time.perf_counter()
+        original_step(self, n)
+        stepping[0] += time.perf_counter() - t
+
     dartsim.DartSimulator.__init__ = patched  # type: ignore[method-assign]
+    dartsim.DartSimulator.step = timed_step  # type: ignore[method-assign]
     try:
         t0 = time.perf_counter()
         code = lqpscen_main(
@@ -150,6 +190,7 @@ def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[s
         wall = time.perf_counter() - t0
     finally:
         dartsim.DartSimulator.__init__ = original  # type: ignore[method-assign]
+        dartsim.DartSimulator.step = original_step  # type: ignore[method-assign]
         dart_contact.reset()
     trace = Trace.load(out / "run")
     c = continuity_of(trace)
@@ -166,6 +207,7 @@ def run_variant(scenario: Path, name: str, duration: float, out: Path) -> dict[s
         "zmp_rms_mm": None if zmp is None else zmp["rms"] * 1e3,
         "zmp_max_mm": None if zmp is None else zmp["max"] * 1e3,
         "wall_s": wall,
+        "sim_s": stepping[0],
     }
 
 
@@ -187,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"({r['step_at']}, {r['steps_over_goal']} > 1)  reversal "
                 f"{r['reversal_elsewhere']:.3g} rad/s ({r['reversals_over_goal']} > 0.05)  "
                 f"ZMP rms {r['zmp_rms_mm']:.2f} mm max {r['zmp_max_mm']:.1f} mm  "
-                f"wall {r['wall_s']:.1f} s",
+                f"wall {r['wall_s']:.1f} s (DART {r['sim_s']:.2f} s)",
                 flush=True,
             )
     if args.json:
