@@ -25,7 +25,6 @@ case the trace holds every step completed until then.
 
 from __future__ import annotations
 
-import math
 import time
 import traceback
 from collections.abc import Callable
@@ -45,6 +44,7 @@ from lqpscen.control.realism import (
     true_ground_friction,
 )
 from lqpscen.control.result import Failure, RunOptions, RunResult
+from lqpscen.control.row import RowSources
 from lqpscen.control.signals import StopRequest, stop_on_signals
 from lqpscen.control.timing import StepTimes
 from lqpscen.errors import DivergenceError, SolverError
@@ -53,13 +53,12 @@ from lqpscen.model import Robot, State
 from lqpscen.qp.controller import Controller, Solution
 from lqpscen.sim.protocol import Simulator
 from lqpscen.sim.push import ExternalWrench
-from lqpscen.sim.world import GROUND_NAME, ContactSample
+from lqpscen.sim.world import ContactSet
 from lqpscen.spec.pushes import scenario_pushes
 from lqpscen.tasks import Observation
 from lqpscen.trace import columns as C
 from lqpscen.trace.recorder import TraceRecorder, TraceSchema
 from lqpscen.trace.writer import TraceWriter
-from lqpscen.walk.support import zmp_from_point_forces
 
 FloatArray = NDArray[np.float64]
 
@@ -125,6 +124,14 @@ class ControlLoop:
         self._wrenches: dict[str, ExternalWrench] = {}
         self._push_rows = np.zeros((len(self._push_at), 9))
         self._ground = program.scenario.simulation.ground.height
+        #: the step's contact forces and points, ZMP, frames and task figures, as arrays
+        self.row = RowSources(
+            self.robot,
+            {n: (c.body, c.spec.frame, c.spec.points) for n, c in program.contacts.items()},
+            schema.frames,
+            self._ground,
+            len(schema.tasks),
+        )
         placed = self.robot.fixed_base_placement  # a fixed base's pose, in the trace's base/*
         self._fixed_base = (
             None if placed is None else (placed.translation.copy(), matrix_to_quat(placed.rotation))
@@ -257,7 +264,7 @@ class ControlLoop:
                     mark("simulation")
                     if self._sensed_differs:
                         self.robot.update(state)  # the trace's CoM and frames: the true ones
-                    self._record(t, state, tau, solution, command, contacts, status)
+                    self._record(t, state, tau, solution, command, status)
                     mark("recording")
                     self.actuation.step(program.substeps)
                     mark("simulation")
@@ -389,19 +396,16 @@ class ControlLoop:
             fid = model.frames[fid].parentFrame
         return str(model.frames[fid].name) if links else frame
 
-    def _observe(self, contacts: list[ContactSample]) -> Observation:
+    def _observe(self, contacts: ContactSet) -> Observation:
+        """The objects' poses and twists (world) and each contact's measured normal
+        force; the step's contact set is read into :attr:`row` on the way."""
         objects = {}
         for name in self.recorder.schema.objects:
             p, quat = self.sim.object_pose(name)
             R = quat_to_matrix(quat)
             vel = self.sim.object_velocity(name)  # local linear, local angular
             objects[name] = (p, R, R @ vel[:3], R @ vel[3:])
-        fz = dict.fromkeys(self._body_of_contact, 0.0)
-        for c in contacts:
-            for name, body in self._body_of_contact.items():
-                if c.body == body:
-                    fz[name] += float(c.force[2])
-        return Observation(objects=objects, contact_fz=fz)
+        return Observation(objects=objects, contact_fz=self.row.read(contacts))
 
     def _record(
         self,
@@ -410,49 +414,18 @@ class ControlLoop:
         tau: FloatArray,
         solution: Solution | None,
         command: StepCommand,
-        contacts: list[ContactSample],
         status: int,
     ) -> None:
-        """Hand this step's values to the trace recorder (all but the step's wall time)."""
-        robot, program = self.robot, self.program
+        """Hand this step's values to the trace recorder (all but the step's wall time);
+        the contacts' forces and the ZMP are the step's contact set's, read by
+        :meth:`_observe`."""
+        robot, program, row = self.robot, self.program, self.row
         schema = self.recorder.schema
         observation = program.observation
-        ground = [c for c in contacts if c.other == GROUND_NAME]
-        zmp = (
-            zmp_from_point_forces(
-                [c.point for c in ground], [c.force for c in ground], self._ground
-            )
-            if ground
-            else None
-        )
-        task_error: list[float] = []
-        task_weight: list[float] = []
-        task_level: list[int] = []
-        for task in command.tasks.values():
-            term = task.term
-            if term is None:
-                task_error.append(math.nan)
-            else:
-                # np.linalg.norm's own formula for a vector, without its overhead
-                e = term.error.ravel(order="K")
-                task_error.append(math.sqrt(e.dot(e)))
-            task_weight.append(task.weight)
-            task_level.append(task.level)
-        # summed in the order the simulator reports the points, from zero
-        sim_force = {c.body: np.zeros(3) for c in program.contacts.values()}
-        for c in contacts:
-            f = sim_force.get(c.body)
-            if f is not None:
-                f += c.force
-        cslots = program.contacts.values()
-        points = [self._points(c.spec.frame, c.spec.points) for c in cslots]
-        self.checks.watch(
-            t,
-            command.contacts,
-            {n: p.mean(axis=0) for n, p in zip(program.contacts, points, strict=True)},
-        )
-        contact_forces = solution.contact_forces if solution is not None else {}
-        no_force = np.full(3, np.nan)
+        row.place()
+        self.checks.watch(t, command.contacts, row.centres)
+        row.read_qp(None if solution is None else solution.contact_forces, command.contacts)
+        tasks = row.read_tasks(command.tasks)
         self.recorder.record(
             t,
             q=robot.joint_positions(state),
@@ -460,20 +433,17 @@ class ControlLoop:
             tau=tau,
             base=(state.q[:3], state.q[3:7]) if robot.floating_base else self._fixed_base,
             com=robot.com(),
-            zmp=zmp,
-            task_error=task_error,
-            task_weight=task_weight,
-            task_level=task_level,
-            frames=[robot.frame_pose(f).translation for f in schema.frames],
+            zmp=row.zmp,
+            task_error=tasks[:, 0],
+            task_weight=tasks[:, 1],
+            task_level=tasks[:, 2],
+            frames=row.frames,
             objects=[observation.objects[o][:2] for o in schema.objects],
-            contact_active=[1.0 if cmd.active else 0.0 for cmd in command.contacts.values()],
-            contact_fz=[observation.contact_fz.get(n, 0.0) for n in program.contacts],
-            contact_points=points,
-            qp_force=[
-                contact_forces[n].sum(axis=0) if n in contact_forces else no_force
-                for n in program.contacts
-            ],
-            sim_force=[sim_force[c.body] for c in cslots],
+            contact_active=row.active,
+            contact_fz=row.sim_force[:, 2],
+            contact_points=row.points,
+            qp_force=row.qp_force,
+            sim_force=row.sim_force,
             closure_force=[
                 solution.closure_forces[n][:3]
                 if solution is not None and command.closures[n].active
@@ -485,11 +455,3 @@ class ControlLoop:
             iterations=solution.iterations if solution is not None else None,
             solve_ms=solution.solve_ms if solution is not None else None,
         )
-
-    def _points(self, frame: str, offsets: FloatArray) -> FloatArray:
-        """World positions (k, 3) of points fixed in ``frame``: the numbers of
-        ``Robot.points_kinematics(frame, offsets).positions``, without its Jacobians."""
-        pose = self.robot.frame_pose(frame)
-        if len(offsets) == 1 and not offsets.any():
-            return pose.translation.reshape(1, 3)
-        return pose.translation + offsets @ pose.rotation.T

@@ -77,7 +77,7 @@ from lqpscen.sim.world import (
     COLLISION_DETECTORS,
     GROUND_NAME,
     Box,
-    ContactSample,
+    ContactSet,
     Cylinder,
     Shape,
     SimSettings,
@@ -98,6 +98,8 @@ _GROUND_THICKNESS = 1.0  # m
 # DynamicJointConstraint, shared by WeldJointConstraint and BallJointConstraint.
 _GRASP_ERROR_REDUCTION = 0.2
 _MAX_START_PENETRATION = 0.005  # m; deeper overlaps at reset are refused
+_NO_IDS: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+_NO_POINTS: Vector = np.zeros((0, 3))
 
 
 def default_package_dirs(urdf: Path | None = None) -> dict[str, Path]:
@@ -240,7 +242,13 @@ class DartSimulator:
                 self._filter.addBodyNodePairToBlackList(first, second)
         self._grasps: dict[str, list[_Grasp]] = {}
         self._pushes: list[_Push] = []
-        self._labels: dict[Any, tuple[str, int]] = {}
+        # contact labelling caches (contacts()): the bodies' names, index by name, the
+        # label of each collision object wrapper by id (with the wrapper, kept alive) and
+        # the reported side of each pair of them
+        self._names: tuple[str, ...] = ()
+        self._name_index: dict[str, int] = {}
+        self._labels: dict[int, tuple[tuple[int, int], Any]] = {}
+        self._sides: dict[tuple[int, int], tuple[int, int, bool]] = {}
         self._ignored: dict[tuple[str, str], int] = {}
 
     # ------------------------------------------------------------------ building
@@ -429,7 +437,7 @@ class DartSimulator:
                 _collision_detector(self._settings.collision_detector)
             )
             self._detector_used = False
-        self._labels.clear()
+        self._forget_labels()
         self._world.getConstraintSolver().clearLastCollisionResult()
         self._world.setTime(0.0)
         self._steps = 0
@@ -453,9 +461,10 @@ class DartSimulator:
                 continue
             a = self._label(contact.collisionObject1)
             b = self._label(contact.collisionObject2)
-            pair = (a[0], b[0]) if a[1] >= b[1] else (b[0], a[0])
+            names = self._names
+            pair = (names[a[0]], names[b[0]]) if a[1] >= b[1] else (names[b[0]], names[a[0]])
             deepest[pair] = max(deepest.get(pair, 0.0), float(contact.penetrationDepth))
-        self._labels.clear()
+        self._forget_labels()
         if deepest:
             worst = sorted(deepest.items(), key=lambda item: -item[1])[:5]
             listed = ", ".join(f"'{a}' in '{b}' by {1e3 * d:.1f} mm" for (a, b), d in worst)
@@ -571,52 +580,83 @@ class DartSimulator:
             self._pushes = [p for p in self._pushes if p.wrench.end > t + 0.5 * h]
 
     # ------------------------------------------------------------------ contacts
-    def contacts(self) -> list[ContactSample]:
+    def contacts(self) -> ContactSet:
+        """The last step's contact points as one :class:`ContactSet`, in DART's order.
+
+        DART hands a list of contact objects; each is read once (its two collision
+        objects, point and force) and the set's arrays are built from the lists in one
+        conversion each. Which side is reported as ``body`` depends only on the pair of
+        collision objects, so it is cached per pair (:meth:`_side`)."""
         self._check_open()
-        samples: list[ContactSample] = []
-        labels = self._labels
+        sides = self._sides
+        points: list[Vector] = []
+        forces: list[Vector] = []
+        chosen: list[tuple[int, int, bool]] = []
         for contact in self._world.getLastCollisionResult().getContacts():
             first, second = contact.collisionObject1, contact.collisionObject2
-            label1 = labels.get(first) or self._label(first)
-            label2 = labels.get(second) or self._label(second)
-            # DART's Contact.force acts on collisionObject1 (world frame): flip it when
-            # the second body is the one reported.
-            if label1[1] >= label2[1]:
-                samples.append(
-                    ContactSample(
-                        label1[0], label2[0], np.array(contact.point), np.array(contact.force)
-                    )
-                )
-            else:
-                samples.append(
-                    ContactSample(
-                        label2[0], label1[0], np.array(contact.point), -np.array(contact.force)
-                    )
-                )
-        return samples
+            side = sides.get((id(first), id(second)))
+            if side is None:
+                side = self._side(first, second)
+            points.append(contact.point)
+            forces.append(contact.force)
+            chosen.append(side)
+        if not chosen:
+            return ContactSet(self._names, _NO_IDS, _NO_IDS, _NO_POINTS, _NO_POINTS)
+        ids = np.array(chosen, dtype=np.intp)
+        force = np.array(forces)
+        # DART's Contact.force acts on collisionObject1 (world frame): negated where the
+        # second body is the one reported
+        np.negative(force, out=force, where=ids[:, 2:3] != 0)
+        return ContactSet(self._names, ids[:, 0], ids[:, 1], np.array(points), force)
 
-    def _label(self, collision_object: Any) -> tuple[str, int]:
-        """(name, rank) of the body behind a DART collision object, cached.
+    def _side(self, first: Any, second: Any) -> tuple[int, int, bool]:
+        """(body, other, flipped) of a contact between two DART collision objects: the
+        indices in ``_names`` of the body reported and of the one it touches, and
+        whether that body is ``second`` (its force is then minus DART's). Cached per
+        pair of wrappers; the label cache keeps both alive, so their ``id`` stays
+        theirs as long as the entry exists (both caches are emptied together)."""
+        if len(self._labels) > 100_000:  # wrappers not reused after all: stay bounded
+            self._forget_labels()
+        a, b = self._label(first), self._label(second)
+        side = (a[0], b[0], False) if a[1] >= b[1] else (b[0], a[0], True)
+        self._sides[(id(first), id(second))] = side
+        return side
 
-        The rank orders which side of a contact is reported as ``body``: the robot (3),
-        then free objects (2), fixed objects (1), the ground (0); between two free
-        objects DART's order is kept. pybind11 hands back the same Python wrapper for
-        the same C++ collision object while one is alive, so the cache (which keeps
-        them alive) turns three wrapper calls into a dict look-up.
+    def _label(self, collision_object: Any) -> tuple[int, int]:
+        """(name index, rank) of the body behind a DART collision object, cached.
+
+        The name is the body's index in ``_names`` (the tuple only grows: a
+        :class:`ContactSet` of an earlier step keeps reading right). The rank orders
+        which side of a contact is reported as ``body``: the robot (3), then free
+        objects (2), fixed objects (1), the ground (0); between two free objects DART's
+        order is kept. pybind11 hands back the same Python wrapper for the same C++
+        collision object while one is alive, so the cache (which keeps them alive)
+        turns three wrapper calls into a dict look-up.
         """
+        cached = self._labels.get(id(collision_object))
+        if cached is not None:
+            return cached[0]
         body = collision_object.getShapeFrame().asShapeNode().getBodyNodePtr()
         skel_name = body.getSkeleton().getName()
-        label: tuple[str, int]
         if skel_name == ROBOT_SKELETON:
-            label = (body.getName(), 3)
+            name, rank = body.getName(), 3
         elif skel_name == GROUND_NAME:
-            label = (skel_name, 0)
+            name, rank = skel_name, 0
         else:
-            label = (skel_name, 1 if self._objects[skel_name].fixed else 2)
-        if len(self._labels) > 100_000:  # wrappers not reused after all: stay bounded
-            self._labels.clear()
-        self._labels[collision_object] = label
+            name, rank = skel_name, 1 if self._objects[skel_name].fixed else 2
+        index = self._name_index.get(name)
+        if index is None:
+            index = self._name_index[name] = len(self._names)
+            self._names = (*self._names, name)
+        label = (index, rank)
+        self._labels[id(collision_object)] = (label, collision_object)
         return label
+
+    def _forget_labels(self) -> None:
+        """Empty the label and side caches, together: the sides are keyed by the ids
+        of the wrappers the labels keep alive."""
+        self._labels.clear()
+        self._sides.clear()
 
     # ------------------------------------------------------------------ objects
     def _object(self, name: str) -> Any:

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from lqpscen.model.state import State
 from lqpscen.sim.push import ExternalWrench
-from lqpscen.sim.world import ContactSample
+from lqpscen.sim.world import ContactSet
 
 Vector = NDArray[np.float64]
 
@@ -52,9 +52,10 @@ class Simulator(Protocol):
         """The robot's current state in Pinocchio coordinates."""
         ...
 
-    def contacts(self) -> list[ContactSample]:
+    def contacts(self) -> ContactSet:
         """The contact points of the last step: robot–ground, robot–object, object–ground
-        and object–object, one sample per simulator contact point."""
+        and object–object, one sample per simulator contact point, as arrays
+        (:class:`~lqpscen.sim.world.ContactSet`, also a sequence of samples)."""
         ...
 
     def object_pose(self, name: str) -> tuple[Vector, Vector]:

@@ -7,7 +7,9 @@ Units are SI throughout (m, kg, s, N). Quaternions are ``x y z w`` like Pinocchi
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -215,3 +217,94 @@ class ContactSample:
     other: str
     point: Vector
     force: Vector
+
+
+_NO_POINTS: Vector = np.zeros((0, 3))
+_NO_IDS: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+
+
+class ContactSet(Sequence[ContactSample]):
+    """The contact points of one simulator step, read once into arrays.
+
+    ``points`` (n, 3, m) and ``forces`` (n, 3, N, the force on ``body``) in world
+    coordinates, one row per simulator contact point in the simulator's order;
+    ``body`` and ``other`` (n,) index ``names``, the names of the bodies (robot links,
+    world objects, :data:`GROUND_NAME`). As a sequence it is the
+    :class:`ContactSample` of each point (``body``, ``other`` and fresh copies of its
+    point and force), so code that reads samples one by one reads the same values.
+
+    A simulator may hand every step the same ``names`` tuple, only ever extended: a
+    reader that maps names to its own indices can then redo it only when ``names``
+    is another object (:meth:`name_ids`).
+    """
+
+    __slots__ = ("body", "forces", "names", "other", "points")
+
+    def __init__(
+        self,
+        names: tuple[str, ...],
+        body: NDArray[np.intp],
+        other: NDArray[np.intp],
+        points: Vector,
+        forces: Vector,
+    ) -> None:
+        n = body.shape[0]
+        if other.shape != (n,) or points.shape != (n, 3) or forces.shape != (n, 3):
+            raise SimulationError(
+                f"contact set: body {body.shape}, other {other.shape}, points {points.shape} "
+                f"and forces {forces.shape} must describe the same n points as (n,), (n,), "
+                "(n, 3), (n, 3)"
+            )
+        self.names = names
+        self.body = body
+        self.other = other
+        self.points = points
+        self.forces = forces
+
+    @classmethod
+    def from_samples(cls, samples: Iterable[ContactSample]) -> ContactSet:
+        """The set holding ``samples`` in their order (names in order of appearance)."""
+        listed = list(samples)
+        if not listed:
+            return cls((), _NO_IDS, _NO_IDS, _NO_POINTS, _NO_POINTS)
+        ids: dict[str, int] = {}
+        for s in listed:
+            ids.setdefault(s.body, len(ids))
+            ids.setdefault(s.other, len(ids))
+        return cls(
+            tuple(ids),
+            np.array([ids[s.body] for s in listed], dtype=np.intp),
+            np.array([ids[s.other] for s in listed], dtype=np.intp),
+            np.array([np.asarray(s.point, dtype=np.float64).reshape(3) for s in listed]),
+            np.array([np.asarray(s.force, dtype=np.float64).reshape(3) for s in listed]),
+        )
+
+    def name_ids(self, wanted: Sequence[str]) -> NDArray[np.intp]:
+        """The index in :attr:`names` of each of ``wanted``, -1 for a name not there."""
+        ids = {name: i for i, name in enumerate(self.names)}
+        return np.array([ids.get(name, -1) for name in wanted], dtype=np.intp)
+
+    def __len__(self) -> int:
+        return int(self.body.shape[0])
+
+    @overload
+    def __getitem__(self, index: int) -> ContactSample: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> list[ContactSample]: ...
+
+    def __getitem__(self, index: int | slice) -> ContactSample | list[ContactSample]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        i = range(len(self))[index]  # negative indices; an IndexError out of range
+        names = self.names
+        return ContactSample(
+            names[self.body[i]], names[self.other[i]], self.points[i].copy(), self.forces[i].copy()
+        )
+
+    def __iter__(self) -> Iterator[ContactSample]:
+        for i in range(len(self)):
+            yield self[i]
+
+    def __repr__(self) -> str:
+        return f"ContactSet({list(self)!r})"

@@ -196,7 +196,7 @@ class TraceRecorder:
         objects: Sequence[tuple[ArrayLike, ArrayLike]] | None = None,
         contact_active: ArrayLike | None = None,
         contact_fz: ArrayLike | None = None,
-        contact_points: Sequence[ArrayLike] | None = None,
+        contact_points: Sequence[ArrayLike] | FloatArray | None = None,
         qp_force: ArrayLike | None = None,
         sim_force: ArrayLike | None = None,
         closure_force: ArrayLike | None = None,
@@ -216,7 +216,8 @@ class TraceRecorder:
         (nf, 3) positions. ``objects``: per schema object ``(position (3,), rotation)``,
         the rotation a 3×3 matrix or a quaternion ``(x, y, z, w)``. Per contact, in
         schema order: ``contact_active`` (nc,) 1/0, ``contact_fz`` (nc,) the measured
-        normal force, ``contact_points`` one (k, 3) array of world positions each,
+        normal force, ``contact_points`` one (k, 3) array of world positions each
+        (or all of them stacked in one (Σk, 3) array),
         ``qp_force`` (nc, 3) the QP's total force (NaN without a solution),
         ``sim_force`` (nc, 3) the simulator's. ``closure_force`` (ncl, 3). ``push``
         (np, 9): per push its force, torque and application point (world). The
@@ -262,6 +263,8 @@ class TraceRecorder:
         row[self._fz_at] = np.nan if contact_fz is None else contact_fz
         if contact_points is None or not self._n_points:
             row[self._points_at] = np.nan
+        elif isinstance(contact_points, np.ndarray):
+            row[self._points_at] = contact_points.reshape(-1)
         else:
             row[self._points_at] = np.concatenate(contact_points, axis=None)
         row[self._qp_force_at] = np.nan if qp_force is None else np.ravel(qp_force)

@@ -4,13 +4,15 @@ joint PD) used to hold the robot up."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from lqpscen.model import Robot, State
+from lqpscen.sim.world import ContactSet
 
 STANDING_POSTURE = {
     "l_hip_pitch": 0.3,
@@ -106,3 +108,49 @@ def standing_controller() -> Callable[[Robot, np.ndarray], StandingController]:
 def standing_posture() -> dict[str, float]:
     """Joint angles (rad) of a slightly crouched stance, as in scenarios/stand.toml."""
     return dict(STANDING_POSTURE)
+
+
+def darts_contacts_one_by_one(
+    sim: Any, fixed: Collection[str] = ()
+) -> list[tuple[str, str, np.ndarray, np.ndarray, bool]]:
+    """The last step's contacts of ``sim`` (its objects ``fixed`` fixed) read from DART
+    one at a time: (body, other, point, force, flipped) each, the robot reported as ``body`` when involved, else a free
+    object rather than a fixed one, never the ground (:class:`lqpscen.sim.ContactSample`);
+    ``force`` acts on ``body``: DART's (on its first collision object) negated when
+    ``body`` is the second (``flipped``)."""
+
+    def label(collision_object: Any) -> tuple[str, int]:
+        body = collision_object.getShapeFrame().asShapeNode().getBodyNodePtr()
+        skeleton = body.getSkeleton().getName()
+        if skeleton == "robot":
+            return body.getName(), 3
+        if skeleton == "ground":
+            return skeleton, 0
+        return skeleton, 1 if skeleton in fixed else 2
+
+    out = []
+    for contact in sim.world.getLastCollisionResult().getContacts():
+        a, b = label(contact.collisionObject1), label(contact.collisionObject2)
+        point, force = np.array(contact.point), np.array(contact.force)
+        if a[1] >= b[1]:
+            out.append((a[0], b[0], point, force, False))
+        else:
+            out.append((b[0], a[0], point, -force, True))
+    return out
+
+
+def check_contact_set(
+    contacts: ContactSet, expected: list[tuple[str, str, np.ndarray, np.ndarray, bool]]
+) -> int:
+    """Check that ``contacts`` holds ``expected`` (:func:`darts_contacts_one_by_one`) in
+    its order, bit for bit, as samples and as arrays; returns how many were flipped."""
+    assert len(contacts) == len(expected) > 0
+    for sample, (body, other, point, force, _) in zip(contacts, expected, strict=True):
+        assert (sample.body, sample.other) == (body, other)
+        assert sample.point.tobytes() == point.tobytes()
+        assert sample.force.tobytes() == force.tobytes()
+    assert contacts.points.tobytes() == np.array([e[2] for e in expected]).tobytes()
+    assert contacts.forces.tobytes() == np.array([e[3] for e in expected]).tobytes()
+    assert [contacts.names[i] for i in contacts.body] == [e[0] for e in expected]
+    assert [contacts.names[i] for i in contacts.other] == [e[1] for e in expected]
+    return sum(e[4] for e in expected)

@@ -27,6 +27,11 @@ from lqpscen.sim import Box, Cylinder, DartSimulator, SimSettings, Sphere, World
 from lqpscen.sim.world import COLLISION_DETECTORS
 from lqpscen.spec.models import SimulationSpec
 
+from .conftest import (  # type: ignore[import-not-found]
+    check_contact_set,
+    darts_contacts_one_by_one,
+)
+
 ARMS_FORWARD = {  # rad: both forearms horizontal, pointing forward
     "l_shoulder_roll": 0.35,
     "r_shoulder_roll": 0.35,
@@ -260,3 +265,13 @@ def test_the_collision_detector_is_one_of_the_documented_choices() -> None:
         SimulationError, match=r"unknown collision detector 'bullet' \(valid: ode, fcl\)"
     ):
         SimSettings(collision_detector="bullet")
+
+
+def test_the_contact_set_holds_darts_contacts_in_order(dropped: dict[str, Any]) -> None:
+    """The contact set (arrays, read once) is DART's list of contacts read one by one,
+    in its order: the robot's link reported as ``body`` and the force acting on it —
+    minus DART's, the link being DART's second collision object here — bit for bit
+    (objects on the ground, DART's order kept: tests/sim/test_objects.py)."""
+    sim: DartSimulator = dropped["sim"]
+    flipped = check_contact_set(sim.contacts(), darts_contacts_one_by_one(sim))
+    assert flipped > 0

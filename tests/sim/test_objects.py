@@ -13,8 +13,14 @@ from lqpscen.maths.rotations import quat_to_matrix
 from lqpscen.model import Robot, State
 from lqpscen.sim import Box, Cylinder, DartSimulator, SimSettings, Sphere, WorldObject
 
+from .conftest import (  # type: ignore[import-not-found]
+    check_contact_set,
+    darts_contacts_one_by_one,
+)
+
 GROUND_Z = 0.1  # m, not 0, so that a wrong ground placement shows
 MASSES = {"crate": 3.0, "ball": 0.5, "can": 1.2}
+FIXED = ("table",)
 
 
 @pytest.fixture(scope="module")
@@ -223,3 +229,13 @@ def test_shape_inertias_match_their_formulas() -> None:
     np.testing.assert_allclose(Box([1.0, 1.0, 1.0]).inertia(12.0), 2.0 * np.eye(3))
     np.testing.assert_allclose(Sphere(1.0).inertia(5.0), 2.0 * np.eye(3))
     np.testing.assert_allclose(np.diag(Cylinder(1.0, 2.0).inertia(12.0)), [7.0, 7.0, 6.0])
+
+
+def test_the_contact_set_holds_darts_contacts_in_order(settled: DartSimulator) -> None:
+    """The contact set (arrays, read once) is DART's list of contacts read one by one, in
+    its order: a free object reported as ``body`` against the ground and the fixed table,
+    with DART's force (the object is DART's first collision object here), bit for bit
+    (the other side: tests/sim/test_collisions.py)."""
+    flipped = check_contact_set(settled.contacts(), darts_contacts_one_by_one(settled, FIXED))
+    assert flipped == 0
+    assert {"ground", "table"} <= {c.other for c in settled.contacts()}

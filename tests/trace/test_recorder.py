@@ -131,22 +131,27 @@ def test_the_loop_columns_are_the_committed_golden_traces(box_loop: Any) -> None
 
 
 def test_the_loop_contact_points_are_the_model_s(box_loop: Any) -> None:
-    """The loop records contact points without their Jacobians: the same numbers."""
+    """The loop records contact points and frames without their Jacobians: the same
+    numbers as the model's accessors."""
     robot = box_loop.robot
     rng = np.random.default_rng(3)
     lim = robot.limits
     joints = dict(zip(robot.joint_names, rng.uniform(lim.q_min, lim.q_max), strict=True))
     quat = rng.normal(size=4)
     robot.update(robot.state_from_posture(joints, rng.normal(size=3), quat / np.linalg.norm(quat)))
+    row = box_loop.row
+    row.place()
+    start = 0
     for c in box_loop.program.contacts.values():
         want = robot.points_kinematics(c.spec.frame, c.spec.points).positions
-        got = box_loop._points(c.spec.frame, c.spec.points)
+        got = row.points[start : start + len(want)]
         assert got.tobytes() == want.tobytes(), c.name
-    origin = np.zeros((1, 3))
-    assert (
-        box_loop._points("l_hand", origin).tobytes()
-        == robot.points_kinematics("l_hand", origin).positions.tobytes()
-    )
+        start += len(want)
+    assert start == len(row.points)
+    frames = box_loop.recorder.schema.frames
+    assert frames and len(row.frames) == len(frames)
+    for f, got in zip(frames, row.frames, strict=True):
+        assert got.tobytes() == robot.frame_pose(f).translation.tobytes(), f
 
 
 def test_synthetic_traces_have_a_schema_s_columns() -> None:

@@ -1,0 +1,168 @@
+"""What the control loop measures for each step's observation and trace row, as arrays.
+
+Every step the loop hands the program the measured normal force of each contact
+(:class:`~lqpscen.tasks.Observation`) and the trace recorder
+(:class:`~lqpscen.trace.recorder.TraceRecorder`) the contacts' forces and points, the
+ZMP, the frames' positions and the tasks' figures. :class:`RowSources` computes them
+from the simulator's :class:`~lqpscen.sim.world.ContactSet` and the model into
+preallocated arrays, with a fixed number of vectorised operations per step whatever
+the number of contact points, columns or frames:
+
+- per contact of the program (trace order), the simulator's force on its body,
+  ``f_sim = Σ_i f_i`` (N, world) over that body's contact points, summed in the
+  simulator's order from zero; its z component is the contact's measured normal
+  force (``contact/<name>/fz``, the observation's ``contact_fz``);
+- the ZMP of the points touching the ground (paper §5.3; the formula of
+  :func:`lqpscen.walk.support.zmp_from_point_forces` on the plane ``z = ground
+  height``), ``None`` without ground contact;
+- the world positions (m) of every contact's points and of the trace's frames
+  (:class:`lqpscen.model.placements.FramePoints`), and the centre of each contact's
+  points (their mean, which the failure checks follow for slipping);
+- per task the error's Euclidean norm, its weight and level; per contact the QP's
+  total force ``Σ_i f_i`` (N, world) and whether it is active.
+
+The numbers are those of the per-sample and per-frame code they replace, bit for bit:
+the same sums in the same order, the same products (``tests/control/test_row.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lqpscen.compile.command import TaskStatus
+from lqpscen.model import Robot
+from lqpscen.model.placements import FramePoints
+from lqpscen.sim.world import GROUND_NAME, ContactSet
+from lqpscen.tasks import ContactCommand
+from lqpscen.walk.support import zmp_from_point_forces
+
+FloatArray = NDArray[np.float64]
+
+
+class RowSources:
+    """The per-step arrays for the contacts ``contacts`` — name → ``(body, frame,
+    offsets (k, 3) m)``, in trace order — and the trace's ``frames``, for a robot whose
+    ground is the plane ``z = ground_height`` (m), and ``n_tasks`` tasks."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        contacts: Mapping[str, tuple[str, str, ArrayLike]],
+        frames: Sequence[str],
+        ground_height: float,
+        n_tasks: int,
+    ) -> None:
+        self.names = tuple(contacts)
+        bodies = [body for body, _, _ in contacts.values()]
+        #: the distinct bodies, and the one each contact is on
+        self._bodies = tuple(dict.fromkeys(bodies))
+        self._body_of = np.array([self._bodies.index(b) for b in bodies], dtype=np.intp)
+        self._ground_height = float(ground_height)
+        self._places = FramePoints(
+            robot,
+            [(frame, offsets) for _, frame, offsets in contacts.values()]
+            + [(f, np.zeros((1, 3))) for f in frames],
+        )
+        nc = len(self.names)
+        n_points = int(self._places.sizes[:nc].sum())
+        #: the contacts' points (n_points, 3) and the frames' origins (nf, 3), world (m)
+        self.points: FloatArray = self._places.positions[:n_points]
+        self.frames: FloatArray = self._places.positions[n_points:]
+        # the centres: each set's first point, then its others added in order (the
+        # order of numpy's mean over the rows), divided by the number of points
+        starts, sizes = self._places.starts[:nc], self._places.sizes[:nc]
+        self._first = starts
+        self._others = np.setdiff1d(np.arange(n_points), starts)
+        self._set_of_others = np.repeat(np.arange(nc), sizes - 1)
+        self._counts = sizes.astype(np.float64)[:, None]
+        self._centres = np.zeros((nc, 3))
+        #: each contact's centre of its points (world, m): views, rewritten by :meth:`place`
+        self.centres: dict[str, FloatArray] = dict(zip(self.names, self._centres, strict=True))
+        # per body, the sum of its points' forces; row -1 collects the other bodies'
+        self._sums = np.zeros((len(self._bodies) + 1, 3))
+        #: per contact: the simulator's force on its body (N, world), the QP's force
+        self.sim_force: FloatArray = np.zeros((nc, 3))
+        self.qp_force: FloatArray = np.full((nc, 3), np.nan)
+        self.active: FloatArray = np.zeros(nc)
+        #: the ZMP (x, y) of the ground contacts (m), None without ground contact
+        self.zmp: FloatArray | None = None
+        #: per task: error norm, weight, level
+        self.tasks: FloatArray = np.zeros((n_tasks, 3))
+        self._task_values = self.tasks.reshape(-1)
+        self._seen: tuple[str, ...] | None = None  # the ContactSet.names mapped last
+        self._slot: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+        self._ground = -1
+
+    def _map(self, names: tuple[str, ...]) -> None:
+        """Map the simulator's body names to the bodies' rows (the others' row: -1)."""
+        slot = {body: i for i, body in enumerate(self._bodies)}
+        self._slot = np.array([slot.get(n, len(self._bodies)) for n in names], dtype=np.intp)
+        self._ground = names.index(GROUND_NAME) if GROUND_NAME in names else -1
+        self._seen = names
+
+    def read(self, contacts: ContactSet) -> dict[str, float]:
+        """Read the step's contact set: :attr:`sim_force` and :attr:`zmp`; returns the
+        measured normal force of each contact (N) by name."""
+        if contacts.names is not self._seen:
+            self._map(contacts.names)
+        sums = self._sums
+        sums[:] = 0.0
+        if len(contacts):
+            # unbuffered, in the samples' order: the sums of a loop over the samples
+            np.add.at(sums, self._slot[contacts.body], contacts.forces)
+        np.take(sums, self._body_of, axis=0, out=self.sim_force)
+        ground = contacts.other == self._ground
+        self.zmp = (
+            zmp_from_point_forces(
+                contacts.points[ground], contacts.forces[ground], self._ground_height
+            )
+            if ground.any()
+            else None
+        )
+        return dict(zip(self.names, self.sim_force[:, 2].tolist(), strict=True))
+
+    def place(self) -> None:
+        """The contacts' points, their centres and the frames at the robot's last update."""
+        self._places.update()
+        centres = self._centres
+        np.take(self.points, self._first, axis=0, out=centres)
+        np.add.at(centres, self._set_of_others, self.points[self._others])
+        centres /= self._counts
+
+    def read_tasks(self, tasks: Mapping[str, TaskStatus]) -> FloatArray:
+        """Per task (trace order) its error norm (NaN when not evaluated), weight and
+        level: :attr:`tasks`."""
+        values: list[float] = []
+        for task in tasks.values():
+            term = task.term
+            if term is None:
+                values.append(math.nan)
+            else:
+                # np.linalg.norm's own formula for a vector, without its overhead
+                e = term.error.ravel(order="K")
+                values.append(math.sqrt(e.dot(e)))
+            values.append(task.weight)
+            values.append(task.level)
+        self._task_values[:] = values
+        return self.tasks
+
+    def read_qp(
+        self, forces: Mapping[str, FloatArray] | None, commands: Mapping[str, ContactCommand]
+    ) -> None:
+        """Each contact's total QP force (NaN without a solution or without its force)
+        and whether its command is active: :attr:`qp_force`, :attr:`active`."""
+        out = self.qp_force
+        if forces is None:
+            out[:] = np.nan
+        else:
+            for i, name in enumerate(self.names):
+                f = forces.get(name)
+                if f is None:
+                    out[i] = np.nan
+                else:
+                    np.sum(f, axis=0, out=out[i])
+        self.active[:] = [1.0 if cmd.active else 0.0 for cmd in commands.values()]
