@@ -86,7 +86,7 @@ class FailureChecks:
         self.frictions = dict(frictions or {})
         self.ground_friction = ground_friction
         self._lost_since: dict[str, float] = {}
-        #: contact name → (time, centre of its points (2,)) while it carries load
+        #: contact name → (time, its points (k, 3)) while it carries load
         self._track: dict[str, deque[tuple[float, NDArray[np.float64]]]] = {}
 
     def check(
@@ -126,15 +126,16 @@ class FailureChecks:
         self,
         t: float,
         contacts: Mapping[str, ContactCommand],
-        centres: Mapping[str, NDArray[np.float64]],
+        points: Mapping[str, NDArray[np.float64]],
     ) -> None:
-        """Follow the centre of each loaded contact's points (world, m) at ``t``."""
+        """Follow each loaded contact's points (k, 3; world, m) at ``t``; their centre
+        (mean) is computed only for the first and last kept, by :meth:`slipping`."""
         for name, cmd in contacts.items():
             if not cmd.carries_load:
                 self._track.pop(name, None)
                 continue
             track = self._track.setdefault(name, deque())
-            track.append((t, centres[name][:2].copy()))
+            track.append((t, points[name].copy()))
             while track and track[0][0] < t - SLIP_WINDOW:
                 track.popleft()
 
@@ -144,8 +145,8 @@ class FailureChecks:
         for name, track in self._track.items():
             if len(track) < 2:
                 continue
-            (t0, p0), (t1, p1) = track[0], track[-1]
-            d = float(np.linalg.norm(p1 - p0))
+            (t0, first), (t1, last) = track[0], track[-1]
+            d = float(np.linalg.norm(last.mean(axis=0)[:2] - first.mean(axis=0)[:2]))
             if d <= SLIP_DISTANCE:
                 continue
             mu = self.frictions.get(name)

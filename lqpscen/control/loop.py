@@ -264,7 +264,7 @@ class ControlLoop:
                     mark("simulation")
                     if self._sensed_differs:
                         self.robot.update(state)  # the trace's CoM and frames: the true ones
-                    self._record(t, state, tau, solution, command, status)
+                    self._record(t, state, tau, solution, command, contacts, status)
                     mark("recording")
                     self.actuation.step(program.substeps)
                     mark("simulation")
@@ -414,17 +414,16 @@ class ControlLoop:
         tau: FloatArray,
         solution: Solution | None,
         command: StepCommand,
+        contacts: ContactSet,
         status: int,
     ) -> None:
         """Hand this step's values to the trace recorder (all but the step's wall time);
-        the contacts' forces and the ZMP are the step's contact set's, read by
-        :meth:`_observe`."""
+        the contacts' forces are the step's contact set's, read by :meth:`_observe`."""
         robot, program, row = self.robot, self.program, self.row
         schema = self.recorder.schema
         observation = program.observation
         row.place()
-        self.checks.watch(t, command.contacts, row.centres)
-        row.read_qp(None if solution is None else solution.contact_forces, command.contacts)
+        self.checks.watch(t, command.contacts, row.points_of)
         tasks = row.read_tasks(command.tasks)
         self.recorder.record(
             t,
@@ -433,16 +432,16 @@ class ControlLoop:
             tau=tau,
             base=(state.q[:3], state.q[3:7]) if robot.floating_base else self._fixed_base,
             com=robot.com(),
-            zmp=row.zmp,
+            zmp=row.zmp(contacts),
             task_error=tasks[:, 0],
             task_weight=tasks[:, 1],
             task_level=tasks[:, 2],
             frames=row.frames,
             objects=[observation.objects[o][:2] for o in schema.objects],
-            contact_active=row.active,
+            contact_active=row.active(command.contacts),
             contact_fz=row.sim_force[:, 2],
             contact_points=row.points,
-            qp_force=row.qp_force,
+            qp_force=row.qp_forces(None if solution is None else solution.contact_forces),
             sim_force=row.sim_force,
             closure_force=[
                 solution.closure_forces[n][:3]

@@ -12,12 +12,12 @@ the number of contact points, columns or frames:
   ``f_sim = Σ_i f_i`` (N, world) over that body's contact points, summed in the
   simulator's order from zero; its z component is the contact's measured normal
   force (``contact/<name>/fz``, the observation's ``contact_fz``);
-- the ZMP of the points touching the ground (paper §5.3; the formula of
+- the ZMP of the points touching the ground (the formula of
   :func:`lqpscen.walk.support.zmp_from_point_forces` on the plane ``z = ground
   height``), ``None`` without ground contact;
 - the world positions (m) of every contact's points and of the trace's frames
-  (:class:`lqpscen.model.placements.FramePoints`), and the centre of each contact's
-  points (their mean, which the failure checks follow for slipping);
+  (:class:`lqpscen.model.placements.FramePoints`: one array, each contact's rows a
+  view of it, which the failure checks also follow to tell a slide);
 - per task the error's Euclidean norm, its weight and level; per contact the QP's
   total force ``Σ_i f_i`` (N, world) and whether it is active.
 
@@ -38,7 +38,7 @@ from lqpscen.model import Robot
 from lqpscen.model.placements import FramePoints
 from lqpscen.sim.world import GROUND_NAME, ContactSet
 from lqpscen.tasks import ContactCommand
-from lqpscen.walk.support import zmp_from_point_forces
+from lqpscen.walk.support import zmp_of_arrays
 
 FloatArray = NDArray[np.float64]
 
@@ -72,24 +72,18 @@ class RowSources:
         #: the contacts' points (n_points, 3) and the frames' origins (nf, 3), world (m)
         self.points: FloatArray = self._places.positions[:n_points]
         self.frames: FloatArray = self._places.positions[n_points:]
-        # the centres: each set's first point, then its others added in order (the
-        # order of numpy's mean over the rows), divided by the number of points
-        starts, sizes = self._places.starts[:nc], self._places.sizes[:nc]
-        self._first = starts
-        self._others = np.setdiff1d(np.arange(n_points), starts)
-        self._set_of_others = np.repeat(np.arange(nc), sizes - 1)
-        self._counts = sizes.astype(np.float64)[:, None]
-        self._centres = np.zeros((nc, 3))
-        #: each contact's centre of its points (world, m): views, rewritten by :meth:`place`
-        self.centres: dict[str, FloatArray] = dict(zip(self.names, self._centres, strict=True))
+        #: each contact's rows of :attr:`points` (views, rewritten by :meth:`place`)
+        self.points_of: dict[str, FloatArray] = {
+            name: self.points[start : start + size]
+            for name, start, size in zip(
+                self.names, self._places.starts[:nc], self._places.sizes[:nc], strict=True
+            )
+        }
         # per body, the sum of its points' forces; row -1 collects the other bodies'
         self._sums = np.zeros((len(self._bodies) + 1, 3))
-        #: per contact: the simulator's force on its body (N, world), the QP's force
+        #: per contact: the simulator's force on its body (N, world)
         self.sim_force: FloatArray = np.zeros((nc, 3))
-        self.qp_force: FloatArray = np.full((nc, 3), np.nan)
-        self.active: FloatArray = np.zeros(nc)
-        #: the ZMP (x, y) of the ground contacts (m), None without ground contact
-        self.zmp: FloatArray | None = None
+        self._no_qp_force = np.full(3 * nc, np.nan)
         #: per task: error norm, weight, level
         self.tasks: FloatArray = np.zeros((n_tasks, 3))
         self._task_values = self.tasks.reshape(-1)
@@ -105,33 +99,31 @@ class RowSources:
         self._seen = names
 
     def read(self, contacts: ContactSet) -> dict[str, float]:
-        """Read the step's contact set: :attr:`sim_force` and :attr:`zmp`; returns the
-        measured normal force of each contact (N) by name."""
+        """Read the step's contact set into :attr:`sim_force`; returns the measured normal
+        force of each contact (N) by name."""
         if contacts.names is not self._seen:
             self._map(contacts.names)
         sums = self._sums
-        sums[:] = 0.0
+        sums.fill(0.0)
         if len(contacts):
             # unbuffered, in the samples' order: the sums of a loop over the samples
             np.add.at(sums, self._slot[contacts.body], contacts.forces)
         np.take(sums, self._body_of, axis=0, out=self.sim_force)
-        ground = contacts.other == self._ground
-        self.zmp = (
-            zmp_from_point_forces(
-                contacts.points[ground], contacts.forces[ground], self._ground_height
-            )
-            if ground.any()
-            else None
-        )
         return dict(zip(self.names, self.sim_force[:, 2].tolist(), strict=True))
 
-    def place(self) -> None:
-        """The contacts' points, their centres and the frames at the robot's last update."""
-        self._places.update()
-        centres = self._centres
-        np.take(self.points, self._first, axis=0, out=centres)
-        np.add.at(centres, self._set_of_others, self.points[self._others])
-        centres /= self._counts
+    def zmp(self, contacts: ContactSet) -> FloatArray | None:
+        """The ZMP (x, y; m) of the contact set's points on the ground, None without."""
+        if contacts.names is not self._seen:
+            self._map(contacts.names)
+        ground = contacts.other == self._ground
+        if not ground.any():
+            return None
+        return zmp_of_arrays(contacts.points[ground], contacts.forces[ground], self._ground_height)
+
+    def place(self) -> FloatArray:
+        """The contacts' points and the frames at the robot's last update (the array
+        holding :attr:`points` then :attr:`frames`)."""
+        return self._places.update()
 
     def read_tasks(self, tasks: Mapping[str, TaskStatus]) -> FloatArray:
         """Per task (trace order) its error norm (NaN when not evaluated), weight and
@@ -150,19 +142,17 @@ class RowSources:
         self._task_values[:] = values
         return self.tasks
 
-    def read_qp(
-        self, forces: Mapping[str, FloatArray] | None, commands: Mapping[str, ContactCommand]
-    ) -> None:
-        """Each contact's total QP force (NaN without a solution or without its force)
-        and whether its command is active: :attr:`qp_force`, :attr:`active`."""
-        out = self.qp_force
+    def qp_forces(self, forces: Mapping[str, FloatArray] | None) -> FloatArray:
+        """Each contact's total QP force ``Σ_i f_i`` (N, world), (3 nc,): NaN without a
+        solution, or for a contact the solution has no force of."""
         if forces is None:
-            out[:] = np.nan
-        else:
-            for i, name in enumerate(self.names):
-                f = forces.get(name)
-                if f is None:
-                    out[i] = np.nan
-                else:
-                    np.sum(f, axis=0, out=out[i])
-        self.active[:] = [1.0 if cmd.active else 0.0 for cmd in commands.values()]
+            return self._no_qp_force
+        nan = self._no_qp_force[:3]
+        return np.concatenate(
+            [forces[n].sum(axis=0) if n in forces else nan for n in self.names], axis=None
+        )
+
+    @staticmethod
+    def active(commands: Mapping[str, ContactCommand]) -> list[float]:
+        """Per contact command (trace order), 1 if active, else 0."""
+        return [1.0 if cmd.active else 0.0 for cmd in commands.values()]

@@ -14,9 +14,11 @@ offset) is ``o_f`` itself, as :meth:`~lqpscen.model.robot.Robot.frame_pose` give
 :class:`FramePoints` is built once for a list of sets (the loop's contact points and
 the trace's frames) and :meth:`FramePoints.update` then writes all of them into one
 preallocated ``(N, 3)`` array: one Pinocchio frame-placement update per distinct frame
-and one product per set, without the per-call wrapping of the single-frame
-accessors. Pinocchio has no call that updates the placements of a chosen subset of
-frames at once (``updateFramePlacements`` computes all of them: 427 for the iCub).
+and one product per set. The placement is read through views of Pinocchio's own
+``data.oMf[frame]`` (its rotation and translation alias the data's memory, which the
+update rewrites in place), so no placement object is copied or wrapped per step.
+Pinocchio has no call that updates the placements of a chosen subset of frames at
+once (``updateFramePlacements`` computes all of them: 427 for the iCub).
 """
 
 from __future__ import annotations
@@ -57,7 +59,14 @@ class FramePoints:
             rows = self.positions[start : start + len(off)]
             origin = len(off) == 1 and not off.any()
             jobs.setdefault(robot.frame_id(frame), []).append((None if origin else off, rows))
-        self._jobs = list(jobs.items())
+        # with the views of each frame's placement in the data: o_f and R_fᵀ (the
+        # placement object is kept with them, though the data owns the memory)
+        self._jobs = []
+        for fid, on_frame in jobs.items():
+            placement = robot.data.oMf[fid]
+            self._jobs.append(
+                (fid, placement, placement.translation, placement.rotation.T, on_frame)
+            )
 
     def update(self) -> FloatArray:
         """:attr:`positions` at the robot's last update (the array is reused: copy it
@@ -65,13 +74,13 @@ class FramePoints:
         robot = self.robot
         robot._check_updated()
         model, data = robot.model, robot.data
-        for fid, sets in self._jobs:
-            placement = pin.updateFramePlacement(model, data, fid)
-            origin = placement.translation
+        update = pin.updateFramePlacement
+        for fid, _, origin, rotation_t, sets in self._jobs:
+            update(model, data, fid)
             for offsets, rows in sets:
                 if offsets is None:
                     rows[0] = origin
                 else:
-                    np.matmul(offsets, placement.rotation.T, out=rows)
+                    np.matmul(offsets, rotation_t, out=rows)
                     rows += origin
         return self.positions

@@ -242,13 +242,12 @@ class DartSimulator:
                 self._filter.addBodyNodePairToBlackList(first, second)
         self._grasps: dict[str, list[_Grasp]] = {}
         self._pushes: list[_Push] = []
-        # contact labelling caches (contacts()): the bodies' names, index by name, the
-        # label of each collision object wrapper by id (with the wrapper, kept alive) and
-        # the reported side of each pair of them
+        # contact labelling caches (contacts()): the bodies' names and index by name, the
+        # label of each collision object wrapper and the reported side of each pair
         self._names: tuple[str, ...] = ()
         self._name_index: dict[str, int] = {}
-        self._labels: dict[int, tuple[tuple[int, int], Any]] = {}
-        self._sides: dict[tuple[int, int], tuple[int, int, bool]] = {}
+        self._labels: dict[Any, tuple[int, int]] = {}
+        self._sides: dict[tuple[Any, Any], tuple[int, int, bool]] = {}
         self._ignored: dict[tuple[str, str], int] = {}
 
     # ------------------------------------------------------------------ building
@@ -583,43 +582,40 @@ class DartSimulator:
     def contacts(self) -> ContactSet:
         """The last step's contact points as one :class:`ContactSet`, in DART's order.
 
-        DART hands a list of contact objects; each is read once (its two collision
-        objects, point and force) and the set's arrays are built from the lists in one
-        conversion each. Which side is reported as ``body`` depends only on the pair of
-        collision objects, so it is cached per pair (:meth:`_side`)."""
+        Each of DART's contact objects is read once (its two collision objects, point
+        and force: the wrapper calls are the cost here) and the set's arrays are built
+        from the lists, one conversion each. Which side is reported as ``body``
+        depends only on the pair of collision objects, so it is cached per pair
+        (:meth:`_side`)."""
         self._check_open()
         sides = self._sides
         points: list[Vector] = []
         forces: list[Vector] = []
         chosen: list[tuple[int, int, bool]] = []
         for contact in self._world.getLastCollisionResult().getContacts():
-            first, second = contact.collisionObject1, contact.collisionObject2
-            side = sides.get((id(first), id(second)))
-            if side is None:
-                side = self._side(first, second)
+            pair = (contact.collisionObject1, contact.collisionObject2)
+            side = sides.get(pair) or self._side(pair)
             points.append(contact.point)
-            forces.append(contact.force)
+            # DART's Contact.force acts on collisionObject1 (world frame): negated when
+            # the second body is the one reported
+            forces.append(-contact.force if side[2] else contact.force)
             chosen.append(side)
         if not chosen:
             return ContactSet(self._names, _NO_IDS, _NO_IDS, _NO_POINTS, _NO_POINTS)
         ids = np.array(chosen, dtype=np.intp)
-        force = np.array(forces)
-        # DART's Contact.force acts on collisionObject1 (world frame): negated where the
-        # second body is the one reported
-        np.negative(force, out=force, where=ids[:, 2:3] != 0)
-        return ContactSet(self._names, ids[:, 0], ids[:, 1], np.array(points), force)
+        return ContactSet(self._names, ids[:, 0], ids[:, 1], np.array(points), np.array(forces))
 
-    def _side(self, first: Any, second: Any) -> tuple[int, int, bool]:
+    def _side(self, pair: tuple[Any, Any]) -> tuple[int, int, bool]:
         """(body, other, flipped) of a contact between two DART collision objects: the
         indices in ``_names`` of the body reported and of the one it touches, and
-        whether that body is ``second`` (its force is then minus DART's). Cached per
-        pair of wrappers; the label cache keeps both alive, so their ``id`` stays
-        theirs as long as the entry exists (both caches are emptied together)."""
-        if len(self._labels) > 100_000:  # wrappers not reused after all: stay bounded
+        whether that body is the pair's second (its force is then minus DART's).
+        Cached per pair of wrappers (the cache keeps them alive, so pybind11 keeps
+        handing back the same ones)."""
+        if len(self._sides) > 100_000:  # wrappers not reused after all: stay bounded
             self._forget_labels()
-        a, b = self._label(first), self._label(second)
+        a, b = self._label(pair[0]), self._label(pair[1])
         side = (a[0], b[0], False) if a[1] >= b[1] else (b[0], a[0], True)
-        self._sides[(id(first), id(second))] = side
+        self._sides[pair] = side
         return side
 
     def _label(self, collision_object: Any) -> tuple[int, int]:
@@ -633,9 +629,9 @@ class DartSimulator:
         collision object while one is alive, so the cache (which keeps them alive)
         turns three wrapper calls into a dict look-up.
         """
-        cached = self._labels.get(id(collision_object))
+        cached = self._labels.get(collision_object)
         if cached is not None:
-            return cached[0]
+            return cached
         body = collision_object.getShapeFrame().asShapeNode().getBodyNodePtr()
         skel_name = body.getSkeleton().getName()
         if skel_name == ROBOT_SKELETON:
@@ -649,12 +645,12 @@ class DartSimulator:
             index = self._name_index[name] = len(self._names)
             self._names = (*self._names, name)
         label = (index, rank)
-        self._labels[id(collision_object)] = (label, collision_object)
+        self._labels[collision_object] = label
         return label
 
     def _forget_labels(self) -> None:
-        """Empty the label and side caches, together: the sides are keyed by the ids
-        of the wrappers the labels keep alive."""
+        """Empty the label and side caches (after a reset: DART's collision objects may
+        be new ones)."""
         self._labels.clear()
         self._sides.clear()
 

@@ -57,13 +57,25 @@ def zmp_from_point_forces(
         raise CompileError(
             f"contact points {r.shape} and contact forces {f.shape} must have the same shape"
         )
-    fz = float(f[:, 2].sum())
+    return zmp_of_arrays(r, f, ground_height, min_normal_force)
+
+
+def zmp_of_arrays(
+    points: FloatArray,
+    forces: FloatArray,
+    ground_height: float = 0.0,
+    min_normal_force: float = 1e-6,
+) -> FloatArray | None:
+    """:func:`zmp_from_point_forces` of float arrays already (n, 3) each, unchecked: the
+    control loop's every-step call, on the simulator's contact arrays."""
+    fz = float(forces[:, 2].sum())
     if not fz >= min_normal_force:
         return None
-    lever = r[:, 2] - ground_height
-    px = float((r[:, 0] * f[:, 2] - lever * f[:, 0]).sum()) / fz
-    py = float((r[:, 1] * f[:, 2] - lever * f[:, 1]).sum()) / fz
-    return np.array([px, py])
+    # the moments' x and y terms as the two contiguous rows of one array: each row's
+    # sum is then the sum of that 1-D array, in the same (pairwise) order
+    lever = points[:, 2:3] - ground_height
+    terms = np.ascontiguousarray((points[:, :2] * forces[:, 2:3] - lever * forces[:, :2]).T)
+    return np.asarray(terms.sum(axis=1) / fz)
 
 
 def zmp_from_wrench(

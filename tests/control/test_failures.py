@@ -52,16 +52,17 @@ def test_a_contact_that_slides_while_loaded_is_named_with_the_frictions() -> Non
     n = int(SLIP_WINDOW / dt) + 50
     for k in range(n):
         t = k * dt
-        centres = {
-            "left": np.array([0.0, 0.1, 0.0]),  # still
-            "right": np.array([4 * SLIP_DISTANCE * t / SLIP_WINDOW, -0.1, 0.0]),  # sliding
+        x = 4 * SLIP_DISTANCE * t / SLIP_WINDOW
+        points = {
+            "left": np.array([[0.0, 0.1, 0.0]]),  # still
+            "right": np.array([[x - 0.01, -0.11, 0.0], [x + 0.01, -0.09, 0.0]]),  # sliding
         }
-        checks.watch(t, {"left": HELD, "right": HELD}, centres)
+        checks.watch(t, {"left": HELD, "right": HELD}, points)
     (slip,) = checks.slipping()
     assert slip.startswith("contact 'right' slid 20.0 mm in the 0.50 s before while carrying load")
     assert "the controller assumes μ = 0.8, the ground's is 0.05" in slip
     failure = checks.explain(Failure("solver", 1.0, "the QP was not solved"))
     assert failure.message == f"the QP was not solved; {slip}"
     # a contact that is released may move: it is not followed
-    checks.watch(n * dt, {"left": HELD, "right": SHEDDING}, centres)
+    checks.watch(n * dt, {"left": HELD, "right": SHEDDING}, points)
     assert checks.slipping() == []

@@ -68,8 +68,6 @@ def _reference(
             out[f"sim_force/{name}/{a}"] = w
         out[f"contact/{name}/fz"] = fz[name]
         out[f"contact/{name}/active"] = 1.0 if command.contacts[name].active else 0.0
-        # the failure checks follow the mean of the points
-        np.testing.assert_array_equal(loop.row.centres[name], points.mean(axis=0))
     for f in loop.recorder.schema.frames:
         for a, v in zip("xyz", robot.frame_pose(f).translation, strict=True):
             out[f"frame/{f}/{a}"] = v
@@ -96,10 +94,18 @@ def _run(
         return observe(loop, contacts)
 
     def recording(
-        loop: ControlLoop, t: float, state: Any, tau: Any, solution: Any, command: Any, status: int
+        loop: ControlLoop,
+        t: float,
+        state: Any,
+        tau: Any,
+        solution: Any,
+        command: Any,
+        contacts: ContactSet,
+        status: int,
     ) -> None:
-        record(loop, t, state, tau, solution, command, status)
-        samples = list(last["contacts"])
+        record(loop, t, state, tau, solution, command, contacts, status)
+        assert contacts is last["contacts"]  # the one the step observed
+        samples = list(contacts)
         seen["ground"] += sum(c.other == GROUND_NAME for c in samples)
         seen["other"] += sum(c.other != GROUND_NAME for c in samples)
         bodies = {c.body for c in samples}
