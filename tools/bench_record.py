@@ -226,6 +226,14 @@ def main() -> None:
         loop.recorder.writer = TraceWriter(loop.recorder.schema.columns, {})
         commit = loop.recorder.commit
 
+        # each replayed step one control period later, so that the slip watch's window
+        # slides as in a run (at a fixed time it would only grow)
+        clock = iter(range(1, 1 << 62))
+        dt = loop.program.settings.dt
+
+        def later() -> float:
+            return float(t + next(clock) * dt)
+
         pairs: dict[str, tuple[Callable[[], object], Callable[[], object]]] = {
             "contacts": (lambda: per_sample_contacts(sim), sim.contacts),
             "observe": (
@@ -234,11 +242,13 @@ def main() -> None:
             ),
             "record": (
                 lambda: (
-                    per_sample_record(loop, t, state, tau, solution, command, samples, status),
+                    per_sample_record(
+                        loop, later(), state, tau, solution, command, samples, status
+                    ),
                     commit(1.0),
                 ),
                 lambda: (
-                    loop._record(t, state, tau, solution, command, contact_set, status),
+                    loop._record(later(), state, tau, solution, command, contact_set, status),
                     commit(1.0),
                 ),
             ),

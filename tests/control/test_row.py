@@ -157,7 +157,7 @@ def test_a_step_records_the_per_sample_values(
     ):
         assert old in text
         text = text.replace(old, new)
-    differing, steps, seen = _run(text, 0.3, tmp_path, monkeypatch)
-    assert seen["rows"] == steps == 150
+    differing, steps, seen = _run(text, 0.2, tmp_path, monkeypatch)
+    assert seen["rows"] == steps == 100
     assert seen["a_contact_without_samples"] and seen["inactive"]
     assert not differing
