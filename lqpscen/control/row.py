@@ -145,7 +145,7 @@ class RowSources:
     def qp_forces(self, forces: Mapping[str, FloatArray] | None) -> FloatArray:
         """Each contact's total QP force ``Σ_i f_i`` (N, world), (3 nc,): NaN without a
         solution, or for a contact the solution has no force of."""
-        if forces is None:
+        if forces is None or not self.names:  # (no contact: nothing to concatenate)
             return self._no_qp_force
         nan = self._no_qp_force[:3]
         return np.concatenate(
