@@ -2,6 +2,6 @@
 
 import sys
 
-from lqpscen.cli import main
+from lqpscen.cli import entry
 
-sys.exit(main())
+sys.exit(entry())

@@ -7,6 +7,7 @@ the library's exceptions to exit codes in one place (:func:`main`).
 
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import pkgutil
@@ -23,7 +24,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 from lqpscen.commands.app import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, app  # noqa: E402
 from lqpscen.errors import LqpscenError, OutputError, UsageError  # noqa: E402
 
-__all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "app", "main"]
+__all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "app", "entry", "main"]
 
 
 def _register_commands() -> None:
@@ -66,6 +67,23 @@ def main(argv: list[str] | None = None) -> int:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return int(result or 0)
+
+
+def entry() -> int:
+    """The ``lqpscen`` command and ``python -m lqpscen``: :func:`main`, after which the
+    process exits.
+
+    The interpreter's shutdown runs the cyclic garbage collector over every object still
+    alive — after a run, its program, models and simulator, about 90 000 objects —
+    which took 0.15–0.6 s at the end of every command (docs/performance.md, "The whole
+    run"). Frozen objects are left out of those collections (their memory goes back with
+    the process). Every file a command writes is closed by then (written through a
+    temporary name and renamed), so no finalizer is waited for; the standard streams are
+    flushed by the shutdown itself.
+    """
+    code = main()
+    gc.freeze()
+    return code
 
 
 def _sigterm_as_interrupt() -> Any:

@@ -25,6 +25,7 @@ import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lqpscen.compile.program import Program
 from lqpscen.compile.setup import load_robot, object_shape, quat_xyzw
@@ -35,6 +36,10 @@ from lqpscen.control.signals import StopRequest, stop_on_signals
 from lqpscen.errors import LqpscenError
 from lqpscen.maths.rotations import rpy_to_matrix
 from lqpscen.spec import models as sm
+
+if TYPE_CHECKING:
+    from lqpscen.model import Robot
+    from lqpscen.sim.dartsim import DartSimulator
 
 
 @dataclass(frozen=True)
@@ -77,6 +82,43 @@ def sim_objects(scenario: sm.Scenario) -> list[object]:
             )
         )
     return out
+
+
+def make_simulator(scenario: sm.Scenario, robot: Robot) -> DartSimulator:
+    """The run's simulator: DART with the scenario's world and ``[simulation]`` settings,
+    the robot as ``robot`` (the controller's model) loads it, with the scenario's model
+    error applied to the simulated robot (never to the controller's model)."""
+    from lqpscen.control.realism import sim_model_error, true_ground_friction
+    from lqpscen.sim.dartsim import DartSimulator
+    from lqpscen.sim.model_error import apply_model_error
+    from lqpscen.sim.world import SimSettings
+
+    sim_spec = scenario.simulation
+    simulator = DartSimulator(
+        robot.urdf_path,
+        floating_base=robot.floating_base,
+        objects=sim_objects(scenario),  # type: ignore[arg-type]
+        settings=SimSettings(
+            time_step=sim_spec.dt,
+            gravity=sim_spec.gravity,  # type: ignore[arg-type]
+            ground_height=sim_spec.ground.height,
+            ground_friction=true_ground_friction(scenario),
+            ground=sim_spec.ground.enabled,
+            collision_detector=sim_spec.collision_detector,
+            contact_error_allowance=sim_spec.contact_error_allowance,
+        ),
+        joint_names=robot.joint_names,
+        package_dirs=robot.package_dirs,
+        base_pose=None
+        if robot.fixed_base_placement is None
+        else robot.fixed_base_placement.homogeneous,
+    )
+    try:
+        apply_model_error(simulator.robot_skeleton, sim_model_error(scenario, robot.joint_names))
+    except BaseException:
+        simulator.close()
+        raise
+    return simulator
 
 
 def object_shapes(scenario: sm.Scenario) -> dict[str, dict[str, object]]:
@@ -127,10 +169,6 @@ def run_scenario(
         stop_on_signals() as stop,
         RunDirectory.create(out_dir, scenario.scenario.name, overwrite=overwrite) as rundir,
     ):
-        from lqpscen.control.realism import sim_model_error, true_ground_friction
-        from lqpscen.sim.dartsim import DartSimulator
-        from lqpscen.sim.model_error import apply_model_error
-        from lqpscen.sim.world import SimSettings
         from lqpscen.trace.journal import JOURNAL_FILE
         from lqpscen.trace.provenance import collect_provenance
         from lqpscen.trace.writer import TraceWriter
@@ -142,31 +180,8 @@ def run_scenario(
             program.duration if opts.duration is None else min(opts.duration, program.duration)
         )
         n_steps = int(round(duration / program.settings.dt))
-        sim_spec = scenario.simulation
-        simulator = DartSimulator(
-            robot.urdf_path,
-            floating_base=robot.floating_base,
-            objects=sim_objects(scenario),  # type: ignore[arg-type]
-            settings=SimSettings(
-                time_step=sim_spec.dt,
-                gravity=sim_spec.gravity,  # type: ignore[arg-type]
-                ground_height=sim_spec.ground.height,
-                ground_friction=true_ground_friction(scenario),
-                ground=sim_spec.ground.enabled,
-                collision_detector=sim_spec.collision_detector,
-                contact_error_allowance=sim_spec.contact_error_allowance,
-            ),
-            joint_names=robot.joint_names,
-            package_dirs=robot.package_dirs,
-            base_pose=None
-            if robot.fixed_base_placement is None
-            else robot.fixed_base_placement.homogeneous,
-        )
+        simulator = make_simulator(scenario, robot)
         try:
-            # the simulated robot differs from the controller's model (never the reverse)
-            apply_model_error(
-                simulator.robot_skeleton, sim_model_error(scenario, robot.joint_names)
-            )
             source = scenario.source
             provenance = collect_provenance(
                 source.text if source else "",
@@ -242,7 +257,8 @@ def write_run_directory(
         if result.traceback is not None:
             write_text_atomically(out_dir / "traceback.txt", result.traceback)
         write_replay_files(loop, result, out_dir)
-        trace = Trace.load(trace_path)
+        # the table just written, not the file read back: the same values bit for bit
+        trace = Trace.from_table(loop.writer.written(), trace_path)
         result.continuity = continuity_of(trace).to_dict()
         failed_at = result.failure.time if result.failure is not None else None
         result.disturbances = [

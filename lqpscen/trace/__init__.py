@@ -8,23 +8,68 @@ writes a killed run's trace. Every run's torque continuity (``summary.json``'s
 (:mod:`lqpscen.trace.continuity`).
 """
 
-from lqpscen.trace.continuity import Continuity, continuity_of
-from lqpscen.trace.diff import (
-    DEFAULT_TOLERANCES,
-    DiffReport,
-    Tolerance,
-    Tolerances,
-    compare,
-    load_tolerances,
-)
-from lqpscen.trace.export import export_csv
-from lqpscen.trace.golden import GoldenResult, check_golden, run_golden, update_golden
-from lqpscen.trace.journal import JOURNAL_FILE, read_journal
-from lqpscen.trace.provenance import collect_provenance
-from lqpscen.trace.reader import TRACE_FILE, Trace
-from lqpscen.trace.recorder import TraceRecorder, TraceSchema
-from lqpscen.trace.recover import Recovery, recover_run
-from lqpscen.trace.writer import TraceWriter
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from lqpscen.trace.continuity import Continuity, continuity_of
+    from lqpscen.trace.diff import (
+        DEFAULT_TOLERANCES,
+        DiffReport,
+        Tolerance,
+        Tolerances,
+        compare,
+        load_tolerances,
+    )
+    from lqpscen.trace.export import export_csv
+    from lqpscen.trace.golden import GoldenResult, check_golden, run_golden, update_golden
+    from lqpscen.trace.journal import JOURNAL_FILE, read_journal
+    from lqpscen.trace.provenance import collect_provenance
+    from lqpscen.trace.reader import TRACE_FILE, Trace
+    from lqpscen.trace.recorder import TraceRecorder, TraceSchema
+    from lqpscen.trace.recover import Recovery, recover_run
+    from lqpscen.trace.writer import TraceWriter
+
+#: where each name of the package lives; imported on first use (PEP 562), so that a
+#: module that needs one part of the trace (a run writing its trace) does not import
+#: the others (the golden checks and their rich console, the diff)
+_WHERE = {
+    "Continuity": "continuity",
+    "continuity_of": "continuity",
+    "DEFAULT_TOLERANCES": "diff",
+    "DiffReport": "diff",
+    "Tolerance": "diff",
+    "Tolerances": "diff",
+    "compare": "diff",
+    "load_tolerances": "diff",
+    "export_csv": "export",
+    "GoldenResult": "golden",
+    "check_golden": "golden",
+    "run_golden": "golden",
+    "update_golden": "golden",
+    "JOURNAL_FILE": "journal",
+    "read_journal": "journal",
+    "collect_provenance": "provenance",
+    "TRACE_FILE": "reader",
+    "Trace": "reader",
+    "TraceRecorder": "recorder",
+    "TraceSchema": "recorder",
+    "Recovery": "recover",
+    "recover_run": "recover",
+    "TraceWriter": "writer",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'lqpscen.trace' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"lqpscen.trace.{module}"), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "DEFAULT_TOLERANCES",

@@ -18,6 +18,8 @@ temporary name in the destination directory, fsync'd, and renames it, so a reade
 never sees a half-written file (:mod:`lqpscen.trace.durable`); then it removes the
 journal. Without a journal it may be called at any time and more than once (a
 run that stops early writes what it has); with one, it ends the writer.
+:meth:`TraceWriter.written` hands back the table written, from which a run's
+summaries are computed without reading the file again.
 
 Parquet pages carry CRC checksums (``write_page_checksum``), which the reader
 verifies: a trace damaged on disk is an error, not different numbers.
@@ -158,6 +160,7 @@ class TraceWriter:
         #: the journal, open while the writer streams to it (closed after an error)
         self.journal: J.JournalFile | None = None
         self._written: Path | None = None  # where write() put the trace, with a journal
+        self._table: pa.Table | None = None  # the table write() wrote last
         if journal is not None:
             self.journal = J.JournalFile(Path(journal), self.columns, self.metadata)
         self._flush_sim, self._flush_wall, self._fsync_wall = flush_sim, flush_wall, fsync_wall
@@ -296,8 +299,17 @@ class TraceWriter:
             with contextlib.suppress(TraceError, OSError):  # a failing journal: not needed now
                 self._flush()
                 journal.fsync()
-        write_table_atomically(self.to_table(), out)
+        table = self.to_table()
+        write_table_atomically(table, out)
+        self._table = table
         if journal is not None:
             journal.remove()
             self._written = out
         return out
+
+    def written(self) -> pa.Table:
+        """The table the last :meth:`write` wrote: the file's columns, metadata and events,
+        the same values bit for bit, without reading the file back."""
+        if self._table is None:
+            raise TraceError("the trace has not been written yet (TraceWriter.write)")
+        return self._table

@@ -210,3 +210,25 @@ def test_time_must_increase() -> None:
         Trace({"time": np.array([0.0, 0.1, 0.1])})
     with pytest.raises(TraceError, match="no 'time' column"):
         Trace({"tau/a": np.zeros(2)})
+
+
+def test_written_table_is_the_file_bit_for_bit(tmp_path: Path) -> None:
+    """A run's summaries are computed from :meth:`TraceWriter.written` instead of the file
+    read back: the two traces must be the same, bytes, metadata and events."""
+    rng = np.random.default_rng(7)
+    rows = _awkward(rng, 29)
+    w = TraceWriter(COLS, {"robot": "icub"}, chunk_rows=8, journal=tmp_path / "trace.journal")
+    for r in rows:
+        w.append(r)
+    w.add_event(0.004, "switch", [{"contact": "left_foot"}])
+    with pytest.raises(TraceError, match="not been written"):
+        w.written()
+    path = w.write(tmp_path / "trace.parquet")
+
+    on_disk = Trace.load(path)
+    in_memory = Trace.from_table(w.written(), path)
+    assert in_memory.columns == on_disk.columns
+    for c in COLS:
+        assert in_memory.array(c).tobytes() == on_disk.array(c).tobytes()
+    assert in_memory.metadata == on_disk.metadata
+    assert in_memory.events == on_disk.events
