@@ -51,6 +51,7 @@ from lqpscen.spec.pushes import scenario_pushes  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
 
 FloatArray = np.ndarray
+_FAR = 1e3  # m or rad: a replay beyond this has diverged
 
 
 def _immobile(sim: DartSimulator) -> None:
@@ -143,6 +144,8 @@ def replay(
         qs = np.empty((len(taus), robot.model.nq))
         vs = np.empty((len(taus), robot.model.nv))
         option = world.getConstraintSolver().getCollisionOption()
+        skeleton = sim.robot_skeleton
+        diverged: float | None = None
         clock = time.perf_counter
         for k, tau in enumerate(taus):
             t0 = clock()
@@ -154,7 +157,7 @@ def replay(
             states_us.append((t1 - t0) * 1e6)
             torques_us.append((t3 - t2) * 1e6)
             qs[k], vs[k] = state.q, state.v
-            for _ in range(n):
+            for j in range(n):
                 t4 = clock()
                 world.step(False)
                 world_us.append((clock() - t4) * 1e6)
@@ -166,6 +169,15 @@ def replay(
                     contacts.append(result.getNumContacts())
                 else:
                     contacts.append(world.getLastCollisionResult().getNumContacts())
+                # a variant whose physics departs from the run's may throw the robot away
+                # open loop; ODE aborts the process on a body beyond its range
+                positions = skeleton.getPositions()
+                if not np.all(np.abs(positions) < _FAR):
+                    diverged = (k * n + j + 1) * sim.time_step
+                    break
+            if diverged is not None:
+                qs, vs = qs[:k], vs[:k]
+                break
         out: dict[str, Any] = {
             "state": _stats(states_us),
             "command_set_torques": _stats(torques_us),
@@ -178,6 +190,8 @@ def replay(
         }
         if collision:
             out["check_collision"] = _stats(collide_us)
+        if diverged is not None:
+            out["diverged_at_s"] = round(diverged, 4)
         return {"times": out, "q": qs, "v": vs}
     finally:
         sim.close()

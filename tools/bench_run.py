@@ -9,11 +9,13 @@ Two measurements, each printed in one JSON document on stdout:
   checkout's ``lqpscen`` (put first on ``PYTHONPATH``) in the same rounds, alternating
   with this one: before / after comparisons on a loaded machine.
 - ``phases`` (``--phases``): one more process per checkout in which the same command
-  runs through :func:`lqpscen.cli.main` with timers around the run's stages (imports,
+  runs through :func:`lqpscen.cli.entry` (``main`` where there is none) with timers around the run's stages (imports,
   validation, the program's compile, DART's construction — URDF parsing, leaf pruning,
   ``addSkeleton`` —, the loop's construction, the reset, the control steps, and each
   output written), inclusive seconds; ``…/other`` is a stage's time outside its timed
-  parts, and ``process/start`` the interpreter's start-up before the first timer.
+  parts, and ``process/start`` the interpreter's start-up before the first timer,
+  ``process/exit`` its shutdown after the run's last output. ``cpu_phases``: the same
+  stages in the process's CPU time, which waiting for a busy CPU does not inflate.
 
     uv run python tools/bench_run.py [scenarios/walk.toml] [--duration 8] [--rounds 3] [--phases]
         [--checkout /tmp/before]
@@ -89,19 +91,19 @@ class Phases:
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {}
-        self.calls: dict[str, int] = {}
+        self.cpu: dict[str, float] = {}  # the process's CPU time: not inflated by waiting
 
-    def add(self, name: str, seconds: float) -> None:
+    def add(self, name: str, seconds: float, cpu: float) -> None:
         self.seconds[name] = self.seconds.get(name, 0.0) + seconds
-        self.calls[name] = self.calls.get(name, 0) + 1
+        self.cpu[name] = self.cpu.get(name, 0.0) + cpu
 
     @contextmanager
     def timing(self, name: str) -> Iterator[None]:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             yield
         finally:
-            self.add(name, time.perf_counter() - t0)
+            self.add(name, time.perf_counter() - t0, time.process_time() - c0)
 
     def wrap(self, owner: Any, attr: str, name: str) -> None:
         """Time every call of ``owner.attr`` (a module function, a method, a pybind
@@ -110,37 +112,39 @@ class Phases:
         phases = self
 
         def wrapper(*args: Any, **kwargs: Any) -> Any:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 return original(*args, **kwargs)
             finally:
-                phases.add(name, time.perf_counter() - t0)
+                phases.add(name, time.perf_counter() - t0, time.process_time() - c0)
 
         if isinstance(owner, type) and isinstance(owner.__dict__.get(attr), classmethod):
             setattr(owner, attr, classmethod(lambda cls, *a, **k: wrapper(*a, **k)))
         else:
             setattr(owner, attr, wrapper)
 
-    def table(self, total: float) -> dict[str, Any]:
-        """Each stage's seconds, with ``<stage>/other`` for its untimed remainder."""
+    def table(self, total: float, cpu: bool = False) -> dict[str, Any]:
+        """Each stage's seconds (wall, or the process's CPU time), with ``<stage>/other``
+        for its untimed remainder."""
+        seconds = self.cpu if cpu else self.seconds
         out: dict[str, Any] = {}
-        names = sorted(self.seconds)
+        names = sorted(seconds)
         for name in names:
-            out[name] = round(self.seconds[name], 4)
+            out[name] = round(seconds[name], 4)
             children = [
                 n for n in names if n.startswith(name + "/") and "/" not in n[len(name) + 1 :]
             ]
             if children:
-                rest = self.seconds[name] - sum(self.seconds[c] for c in children)
+                rest = seconds[name] - sum(seconds[c] for c in children)
                 out[name + "/other"] = round(rest, 4)
         top = [n for n in names if "/" not in n]
-        out["other"] = round(total - sum(self.seconds[n] for n in top), 4)
+        out["other"] = round(total - sum(seconds[n] for n in top), 4)
         return out
 
 
 def child(args: argparse.Namespace) -> None:
     """The instrumented run: import, wrap the stages, run through the CLI."""
-    t_main = time.perf_counter()
+    t_main, c_main = time.perf_counter(), time.process_time()
     phases = Phases()
     with phases.timing("imports"):
         with phases.timing("imports/cli"):
@@ -209,7 +213,13 @@ def child(args: argparse.Namespace) -> None:
     table["cli/run/loop/other"] = round(
         table["cli/run/loop/other"] - table["cli/run/loop/steps"], 4
     )
-    doc = {"in_main_s": round(total, 4), "phases": table, "sim_time": summary["sim_time"]}
+    cpu = phases.table(time.process_time() - c_main, cpu=True)
+    doc = {
+        "in_main_s": round(total, 4),
+        "phases": table,
+        "cpu_phases": cpu,
+        "sim_time": summary["sim_time"],
+    }
     print(json.dumps(doc), flush=True)
 
 
