@@ -66,17 +66,16 @@ def _no_split_impulse(sim: DartSimulator) -> None:
     sim.world.getConstraintSolver().setSplitImpulseEnabled(False)
 
 
-def _lcp(primary: str, secondary: str | None) -> Callable[[DartSimulator], None]:
-    def apply(sim: DartSimulator) -> None:
-        solver = sim.world.getConstraintSolver()
-        make = {
-            "dantzig": dart.constraint.DantzigBoxedLcpSolver,
-            "pgs": dart.constraint.PgsBoxedLcpSolver,
-        }
-        solver.setBoxedLcpSolver(make[primary]())
-        solver.setSecondaryBoxedLcpSolver(None if secondary is None else make[secondary]())
+def _pgs_alone(sim: DartSimulator) -> None:
+    # dartpy constructs neither solver: the PGS is the world's fallback, made primary
+    solver = sim.world.getConstraintSolver()
+    pgs = solver.getSecondaryBoxedLcpSolver()
+    solver.setSecondaryBoxedLcpSolver(None)
+    solver.setBoxedLcpSolver(pgs)
 
-    return apply
+
+def _dantzig_only(sim: DartSimulator) -> None:
+    sim.world.getConstraintSolver().setSecondaryBoxedLcpSolver(None)
 
 
 def _detector(kind: str) -> Callable[[DartSimulator], None]:
@@ -95,8 +94,8 @@ VARIANTS: dict[str, Callable[[DartSimulator], None] | None] = {
     "baseline": None,
     "immobile": _immobile,
     "no_split_impulse": _no_split_impulse,
-    "pgs": _lcp("pgs", None),
-    "dantzig_only": _lcp("dantzig", None),
+    "pgs": _pgs_alone,
+    "dantzig_only": _dantzig_only,
     "fcl": _detector("fcl"),
     "bullet": _detector("bullet"),
     "dart": _detector("dart"),
@@ -237,11 +236,17 @@ def main() -> None:
                     reference = got
             entry = results.setdefault(v, {"rounds": []})
             entry["rounds"].append(got["times"])
-            dq = np.abs(got["q"] - reference["q"])
-            dv = np.abs(got["v"] - reference["v"])
+            m = min(len(got["q"]), len(reference["q"]))  # a diverged replay is shorter
+            dq = np.abs(got["q"][:m] - reference["q"][:m])
+            dv = np.abs(got["v"][:m] - reference["v"][:m])
             entry["identical_to_baseline"] = bool(
-                np.array_equal(got["q"], reference["q"])
+                len(got["q"]) == len(reference["q"])
+                and np.array_equal(got["q"], reference["q"])
                 and np.array_equal(got["v"], reference["v"])
+            )
+            differs = np.flatnonzero((dq.max(axis=1) > 0) | (dv.max(axis=1) > 0))
+            entry["first_difference_s"] = (
+                None if differs.size == 0 else round(float(differs[0]) * scenario.controller.dt, 4)
             )
             entry["max_dq_joints_rad"] = float(dq[:, 7:].max())
             entry["max_dq_base_m"] = float(dq[:, :3].max())
