@@ -75,9 +75,9 @@ def entry() -> int:
 
     The interpreter's shutdown runs the cyclic garbage collector over every object still
     alive — after a run, its program, models and simulator, about 90 000 objects —
-    which took 0.15–0.6 s at the end of every command (docs/performance.md, "The whole
-    run"). Frozen objects are left out of those collections (their memory goes back with
-    the process). Every file a command writes is closed by then (written through a
+    which took 0.15–0.8 s at the end of a run on a loaded machine (docs/performance.md,
+    "The whole run"). Frozen objects are left out of those collections (their memory
+    goes back with the process). Every file a command writes is closed by then (written through a
     temporary name and renamed), so no finalizer is waited for; the standard streams are
     flushed by the shutdown itself.
     """
