@@ -16,7 +16,8 @@ consistent with it:
 - torques are applied as given, without clipping at the URDF effort limits (the iCub's
   upper-body limits there are placeholders; the controller bounds τ, eq. 2);
 - only the URDF's ``<collision>`` elements are loaded (visuals are dropped: nothing
-  is rendered here, and the meshes would double the load time);
+  is rendered here, and the meshes would double the load time); a robot is parsed once
+  per process and every simulator of it gets a clone (:data:`_PARSED`);
 - self-collision is off; robot–ground, robot–object, object–ground and object–object
   collisions are on — every world object against every robot link that has collision
   geometry — using the URDF's ``<collision>`` geometry (the sole boxes of the feet,
@@ -98,6 +99,14 @@ _GROUND_THICKNESS = 1.0  # m
 # DynamicJointConstraint, shared by WeldJointConstraint and BallJointConstraint.
 _GRASP_ERROR_REDUCTION = 0.2
 _MAX_START_PENETRATION = 0.005  # m; deeper overlaps at reset are refused
+#: The robots parsed in this process, pruned, by (URDF path, its text without visuals, base,
+#: package roots): a simulator of the same robot clones one (0.03 s for the iCub) instead of
+#: parsing its URDF again (0.25 s, mostly assimp reading the collision meshes), which serves
+#: the processes that run several scenarios (golden checks, sweeps, tests). At most
+#: _PARSED_KEPT robots are kept, the oldest dropped first. Mesh files are not in the key: a
+#: mesh replaced on disk while the process runs is not read again.
+_PARSED: dict[tuple[str, str, bool, tuple[tuple[str, str], ...]], Any] = {}
+_PARSED_KEPT = 4
 
 
 def default_package_dirs(urdf: Path | None = None) -> dict[str, Path]:
@@ -265,15 +274,23 @@ class DartSimulator:
             text = _without_visuals(urdf)
         except ET.ParseError as e:
             raise ModelError(f"URDF '{urdf}' is not valid XML: {e}") from e
-        skel = loader.parseSkeletonString(text, dart.common.Uri.createFromPath(str(urdf)))
-        if skel is None:
-            raise ModelError(
-                f"DART could not load '{urdf}' (a mesh under an unknown package:// root? "
-                f"known roots: {sorted(dirs) or 'none'})"
-            )
+        key = (str(urdf), text, self._floating, tuple(sorted((k, str(v)) for k, v in dirs.items())))
+        parsed = _PARSED.get(key)
+        if parsed is None:
+            parsed = loader.parseSkeletonString(text, dart.common.Uri.createFromPath(str(urdf)))
+            if parsed is None:
+                raise ModelError(
+                    f"DART could not load '{urdf}' (a mesh under an unknown package:// root? "
+                    f"known roots: {sorted(dirs) or 'none'})"
+                )
+            _prune_inert_leaves(parsed)
+            while len(_PARSED) >= _PARSED_KEPT:
+                _PARSED.pop(next(iter(_PARSED)))
+            _PARSED[key] = parsed
+        # every simulator gets a copy: the parsed robot is never simulated nor changed
+        skel = parsed.clone(ROBOT_SKELETON)
         skel.setName(ROBOT_SKELETON)
         skel.setSelfCollisionCheck(False)
-        _prune_inert_leaves(skel)
         for i in range(skel.getNumDofs()):
             dof = skel.getDof(i)
             dof.setDampingCoefficient(0.0)
