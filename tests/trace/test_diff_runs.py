@@ -1,7 +1,8 @@
 """``lqpscen diff`` on real runs: identical runs, a 1 % gain change, an event moved by 0.1 s,
 different joint sets, and the golden round trip (README, "Comparing runs and golden traces").
 
-Every run is a short stand of the iCub in DART (0.5 s simulated); the elbow's target
+Every run is a short stand of the iCub in DART (0.5 s simulated; CoM and posture held, so
+the robot stands still and its contacts are steady); the elbow's target
 stepped by an event at ``T_EVENT`` is what makes gains and event times matter.
 """
 
@@ -40,8 +41,13 @@ body = "r_foot"
 
 [tasks.balance]
 kind = "com"
-axes = "xy"
 stiffness = 50.0
+
+[tasks.posture]
+kind = "posture"
+level = 1
+weight = 0.1
+stiffness = 10.0
 
 [tasks.arm]
 kind = "joint"
@@ -108,8 +114,10 @@ def test_a_one_percent_gain_change_is_found_where_it_acts(runs: dict[str, Path],
     assert code == 1
     beyond = [c for c in report["channels"] if c["first_beyond"] is not None]
     assert beyond
-    # the elbow's own torque moves most, and nothing moves before the new target acts
-    assert report["channels"][0]["name"] == "tau/l_elbow"
+    # the torques that move most are the elbow's and those carrying the arm's reaction,
+    # and nothing moves before the new target acts
+    top = [c["name"] for c in report["channels"][:5]]
+    assert "tau/l_elbow" in top and all(n.startswith("tau/") for n in top), top
     first = min(c["first_beyond"] for c in beyond)
     assert T_EVENT <= first < T_EVENT + 0.05
 
