@@ -124,27 +124,44 @@ def test_leaning_on_the_table_reaches_farther(tmp_path: Path) -> None:
 def test_reach_around_keeps_off_the_pole(tmp_path: Path) -> None:
     """The hand reaches its target on the far side of the pole (within 1.5 cm) and the
     hand, wrist and forearm stay d_safe from the pole at every recorded step — the
-    distances recomputed from the trace's states with the scenario's own term."""
+    distances recomputed from the trace's states with the scenario's own term — while
+    the same reach without the constraint goes through the pole (a negative distance).
+    The arm reaches alone: every torque step and velocity reversal meets the continuity
+    goals (docs/simulation.md, "Continuity of the scenarios of the task kinds")."""
     from lqpscen import spec
     from lqpscen.compile.program import Program
     from lqpscen.compile.setup import load_robot
     from lqpscen.constraints.collision import Collision
     from lqpscen.model import State
+    from lqpscen.trace.continuity import continuity_of
 
     path = SCENARIOS / "reach_around.toml"
-    trace = _run(path, tmp_path, 1.4)
+    text = path.read_text()
+    free_path = tmp_path / "free.toml"
+    free_path.write_text(
+        text[: text.index("[constraints.avoid_pole]")] + text[text.index("[tasks.balance]") :]
+    )
+    trace = _run(path, tmp_path / "avoid", 2.0)
+    free = _run(free_path, tmp_path / "free", 1.0)
     scenario = spec.load(path)
     program = Program(scenario, load_robot(scenario))
     robot, term = program.robot, program.constraint_terms[0]
     assert isinstance(term, Collision)
-    base = np.stack([trace.array(f"base/{k}") for k in ("x", "y", "z", "qx", "qy", "qz", "qw")], 1)
-    joints = np.stack([trace.array(f"q/{j}") for j in robot.joint_names], 1)
-    distances = []
-    for i in range(0, len(trace.time), 2):
-        robot.update(State(np.concatenate((base[i], joints[i])), np.zeros(robot.nv_robot)))
-        distances.append(term.distances_at(robot))
-    d_min = float(np.min(distances))
+
+    def distances(tr: Trace) -> np.ndarray:
+        base = np.stack([tr.array(f"base/{k}") for k in ("x", "y", "z", "qx", "qy", "qz", "qw")], 1)
+        joints = np.stack([tr.array(f"q/{j}") for j in robot.joint_names], 1)
+        out = []
+        for i in range(0, len(tr.time), 2):
+            robot.update(State(np.concatenate((base[i], joints[i])), np.zeros(robot.nv_robot)))
+            out.append(term.distances_at(robot))
+        return np.array(out)
+
+    d_min = float(distances(trace).min())
     assert d_min >= term.d_safe, f"smallest distance {d_min * 1e3:.1f} mm"
     assert d_min < term.d_safe + 0.01  # it did pass close: the constraint was at work
+    assert distances(free).min() < 0.0  # without it the arm goes through the pole
     hand = _xyz(trace, "frame/l_hand")[-1]
-    assert np.linalg.norm(hand - [0.22, -0.06, 0.62]) < 0.015
+    assert np.linalg.norm(hand - [0.134, 0.295, 0.586]) < 0.015
+    continuity = continuity_of(trace)
+    assert continuity.meets_goal, continuity
