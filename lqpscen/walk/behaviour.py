@@ -61,10 +61,35 @@ every control step:
   from ``W_max`` just after touch-down, so the force is (close to) zero when the
   contact switches and the torques stay continuous.
 
-  A foot that has not reached the ground at its planned touch-down (its sole still
-  more than :data:`TOUCH_DOWN_TOLERANCE` above its landing height, measured) keeps
-  its contact off and its reference continues down at :data:`DESCENT_SPEED` until it
-  does; the contact is switched on then, with the force weight at ``W_max``.
+- **touch-down, decided by the measured contact** (:meth:`WalkBehaviour.update`). The
+  contact of eq. 5 (``J v̇ + J̇ v = 0`` on the sole's points) holds a foot where it is:
+  switched on while the sole is still in the air, it keeps the foot hovering there
+  (and keeps its velocity, rising or not) while the QP counts on its force. So a foot
+  lands only when the simulator says it carries load:
+
+  - *the approach*: from ``t_a = t_td − T_a`` (``t_td`` the planned touch-down,
+    ``T_a`` = :data:`APPROACH_TIME`) the swing reference's height gets the offset
+    ``o(u) = −v_a ∫₀^u σ(s/T_a) ds``, ``u = t − t_a``, ``σ(x) = 3x² − 2x³`` clipped to
+    [0, 1] (``v_a`` = :data:`DESCENT_SPEED`, m/s): its velocity ``−v_a σ(u/T_a)`` and
+    acceleration ``−v_a σ'(u/T_a)/T_a`` start at 0, so the reference stays smooth
+    (position, velocity and acceleration continuous), and it arrives at the landing
+    height at ``t_td`` ``v_a T_a / 2`` below it, moving down at ``v_a``: the swing
+    ends in contact rather than at rest just above the ground. It keeps descending at
+    ``v_a`` until the foot lands.
+  - *landed*: with its sole frame within :data:`TOUCH_DOWN_TOLERANCE` of the landing
+    height, the foot's measured normal force ``f_z`` (``Observation.contact_fz`` of its
+    contact, N) is at least ``ρ m g`` (``ρ`` = :data:`TOUCH_DOWN_LOAD`, ``m`` the
+    robot's mass), or at least ``ρ_flat m g`` (:data:`FLAT_TOUCH_LOAD`) with every
+    contact point of the sole within :data:`FLAT_TOLERANCE` of the ground (the points'
+    heights at the start, relative to the sole frame, moved to the landing pose), at any
+    time from ``t_a`` on: a foot that arrives early lands early, one that
+    arrives late keeps its contact off (its swing task on, descending) until it touches.
+    Without a measurement of that contact (no simulator: the observation carries no
+    force for it) the geometric test alone decides, from ``t_td`` on.
+  - from the measured touch-down ``t_l`` the contact is on with its force weight at
+    ``W_max``; the touch-down ramp runs from ``t_l``, and the plan's load share takes
+    over where it asks for more force (before ``t_td`` the share of a landing foot is 0,
+    so an early foot carries (almost) nothing until its double support begins).
 
 Units: m, s, rad, N; weights are dimensionless.
 """
@@ -97,7 +122,13 @@ from lqpscen.tasks.frame_pose import FramePoseTask
 from lqpscen.tasks.references import RefSample, Trajectory
 from lqpscen.walk.footsteps import Footstep, FootstepPlan
 from lqpscen.walk.pose import FEET, Foot, FootPose
-from lqpscen.walk.preview import CartTableState, PreviewController, PreviewStep, PreviewTracker
+from lqpscen.walk.preview import (
+    GRAVITY,
+    CartTableState,
+    PreviewController,
+    PreviewStep,
+    PreviewTracker,
+)
 
 if TYPE_CHECKING:
     from lqpscen.model import Robot
@@ -269,13 +300,27 @@ class WalkSpec(TaskSpec):
 #: :func:`build_plan` for tools that rebuild an iCub plan from a trace.
 SOLE_BOX_CENTRE = (0.0265, 0.005)
 
-#: A foot counts as landed once its sole frame is within this height of its landing
-#: pose (m).
+#: A foot lands only with its sole frame within this height of its landing pose (m).
 TOUCH_DOWN_TOLERANCE = 0.002
 
-#: Speed (m/s) at which a late foot's reference keeps descending after its planned
-#: touch-down, until it lands.
-DESCENT_SPEED = 0.05
+#: ... and carrying, measured, at least this fraction of the robot's weight (-) ...
+TOUCH_DOWN_LOAD = 0.02
+
+#: ... or, with every contact point of the sole within :data:`FLAT_TOLERANCE` of the
+#: ground, at least this fraction (-): a flat foot that touches (a swing task presses a
+#: resting foot with a few newtons only).
+FLAT_TOUCH_LOAD = 0.002
+
+#: Height (m) above the ground within which every contact point of a flat, touching sole
+#: lies.
+FLAT_TOLERANCE = 0.0001
+
+#: Speed (m/s) at which a landing foot's reference approaches the ground and keeps
+#: descending until the foot lands (``v_a`` in the module docstring).
+DESCENT_SPEED = 0.02
+
+#: Duration of the approach's speed ramp before the planned touch-down (s, ``T_a``).
+APPROACH_TIME = 0.04
 
 #: Final double support and settle time of generated plans (s): the ZMP returns between
 #: the feet, then stays there while the CoM comes to rest.
@@ -300,6 +345,24 @@ def log_ramp(u: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
     """``w_max^u`` for ``u`` clipped to [0, 1]: 1 at 0, ``w_max`` at 1, geometric between
     (a force weight changes over decades, so it is ramped in its logarithm)."""
     return float(w_max ** min(1.0, max(0.0, u)))
+
+
+def approach_offset(
+    u: float, speed: float = DESCENT_SPEED, duration: float = APPROACH_TIME
+) -> tuple[float, float, float]:
+    """Height offset (m), its rate (m/s) and acceleration (m/s²) of a landing foot's
+    reference ``u`` seconds into its approach (module docstring): ``−v ∫₀^u σ(s/T) ds``,
+    ``σ(x) = 3x² − 2x³`` on [0, 1], 1 beyond; ``v = speed``, ``T = duration``."""
+    if u <= 0.0:
+        return 0.0, 0.0, 0.0
+    if duration <= 0.0 or u >= duration:
+        return -speed * (u - 0.5 * duration), -speed, 0.0
+    x = u / duration
+    return (
+        -speed * duration * (x**3 - 0.5 * x**4),
+        -speed * x * x * (3.0 - 2.0 * x),
+        -speed * 6.0 * x * (1.0 - x) / duration,
+    )
 
 
 def build_plan(
@@ -362,8 +425,9 @@ class _FootReference:
     """Pose reference of one sole frame (a 4×4 value, twist and acceleration (6,)).
 
     Samples the plan's ``foot_reference``; before the plan exists the foot's pose
-    at construction, at rest; after a late touch-down, the landing pose lowered by
-    ``DESCENT_SPEED (t − t_td)`` until the runtime sees the foot land."""
+    at construction, at rest; while it lands (from ``APPROACH_TIME`` before its planned
+    touch-down until the runtime sees it land) the plan's height plus
+    :func:`approach_offset`."""
 
     def __init__(self, runtime: WalkBehaviour, foot: Foot, initial: FloatArray) -> None:
         self.runtime = runtime
@@ -383,17 +447,15 @@ class _FootReference:
         T = np.eye(4)
         T[:3, :3] = s.rotation
         T[:3, 3] = s.position
-        late = self.runtime.late_since(self.foot)
-        if late is not None:
-            T[2, 3] -= DESCENT_SPEED * max(0.0, t - late)
-            vel = np.zeros(6)
-            vel[2] = -DESCENT_SPEED
-            return RefSample(T, vel, self._zero)
-        return RefSample(
-            T,
-            np.concatenate((s.velocity, s.angular_velocity)),
-            np.concatenate((s.acceleration, s.angular_acceleration)),
-        )
+        vel = np.concatenate((s.velocity, s.angular_velocity))
+        acc = np.concatenate((s.acceleration, s.angular_acceleration))
+        since = self.runtime.approach_since(self.foot, t)
+        if since is not None:
+            dz, vz, az = approach_offset(t - since, DESCENT_SPEED, APPROACH_TIME)
+            T[2, 3] += dz
+            vel[2] += vz
+            acc[2] += az
+        return RefSample(T, vel, acc)
 
 
 class WalkBehaviour(Behaviour):
@@ -423,6 +485,7 @@ class WalkBehaviour(Behaviour):
             self.sole[foot] = frame
             self.contact[foot] = fs.contact
         self.frames = (self.sole["left"], self.sole["right"])
+        self._contact_points = {c: ctx.contacts[c] for c in self.contact.values()}
         self.sole_centre = self._sole_centre(ctx)
         self.active = False
         self.plan: FootstepPlan | None = None
@@ -433,10 +496,15 @@ class WalkBehaviour(Behaviour):
         self._out: PreviewStep | None = None
         self._hold = self.robot.com().copy()
         self._z = Trajectory(self._hold[2:3], self._hold[2:3], 0.0, 0.0)
-        #: feet whose planned touch-down passed before they reached the ground: since when
-        self._late: dict[Foot, float] = {}
-        #: feet that landed late: when their contact came on (their ramp starts there)
-        self._landed: dict[Foot, float] = {}
+        #: each foot's last landing: (its planned touch-down, when it landed) (s)
+        self._landed: dict[Foot, tuple[float, float]] = {}
+        #: the measured normal force (N) from which a landing foot counts as landed
+        weight = self.robot.total_mass * GRAVITY
+        self.touch_down_force = TOUCH_DOWN_LOAD * weight
+        #: ... or this one (N) while the sole is flat on the ground
+        self.flat_touch_force = FLAT_TOUCH_LOAD * weight
+        #: each foot's contact points' heights below its sole frame at the start (m)
+        self._point_drop = {f: self._points_height(f) for f in FEET}
         self._com_task: Task = ComTask(
             name,
             self.robot,
@@ -460,6 +528,12 @@ class WalkBehaviour(Behaviour):
                 kp=swing.stiffness,
             )
             self._feet.append(BehaviourTask(task.name, "frame", task, swing.level, swing.weight))
+
+    def _points_height(self, foot: Foot) -> FloatArray:
+        """Heights (m) of ``foot``'s contact points relative to its sole frame, now."""
+        points = self._contact_points[self.contact[foot]]
+        z = self.robot.points_kinematics(points.frame, points.points).positions[:, 2]
+        return np.asarray(z - self.robot.frame_pose(self.sole[foot]).translation[2])
 
     def _sole_centre(self, ctx: BuildContext) -> tuple[float, float]:
         """Centre of the feet's contact points in their sole frames (m, x forward, y
@@ -491,7 +565,7 @@ class WalkBehaviour(Behaviour):
 
     def step(self, t: float, observation: Observation) -> BehaviourStep:
         """Advance the preview to ``t``; the swing tasks' weights and the feet's contacts."""
-        self.update(t)
+        self.update(t, observation)
         # a foot's task only acts while its contact is off: it is not evaluated otherwise
         # (a frame pose task costs about 0.2 ms a step)
         weights = {
@@ -539,12 +613,12 @@ class WalkBehaviour(Behaviour):
         self.tracker = PreviewTracker(preview, plan, t, state=state)
         self.t_start = t
         self._out = None
-        self._late.clear()
         self._landed.clear()
         self.active = True
 
-    def update(self, t: float) -> None:
-        """Advance the preview to control time ``t`` and watch the feet land."""
+    def update(self, t: float, observation: Observation | None = None) -> None:
+        """Advance the preview to control time ``t`` and watch the feet land (the
+        simulator's measured contact forces in ``observation``, module docstring)."""
         tracker = self.tracker
         if tracker is None:
             return
@@ -553,31 +627,52 @@ class WalkBehaviour(Behaviour):
             self._out = tracker.step()
         if abs(tracker.time - t) < half:
             self._out = tracker.step()
-        self._watch_landings(t)
+        self._watch_landings(t, observation)
 
-    def _watch_landings(self, t: float) -> None:
-        """A foot whose planned touch-down has come is on the ground, or late until it is."""
+    def _watch_landings(self, t: float, observation: Observation | None) -> None:
+        """A foot whose approach has begun lands once it touches (module docstring)."""
         for foot in FEET:
-            td = self._planned_touch_down(foot, t)
-            if td is None:
+            td = self._current_touch_down(foot, t)
+            if td is None or self._landed_for(foot, td):
                 continue
-            if foot in self._late:
-                if self._on_ground(foot, td):
-                    self._late.pop(foot)
-                    self._landed[foot] = t
-                continue
-            if self._landed.get(foot, -math.inf) >= td:
-                continue  # this touch-down is handled
-            if self._on_ground(foot, td):
-                self._landed[foot] = td
-            else:
-                self._late[foot] = td
+            if self._touches(foot, td, t, observation):
+                self._landed[foot] = (td, t)
+
+    def _touches(self, foot: Foot, td: float, t: float, observation: Observation | None) -> bool:
+        """Whether ``foot``, landing at ``td`` by the plan, is on the ground at ``t``: its
+        sole within :data:`TOUCH_DOWN_TOLERANCE` of the landing height and, measured,
+        carrying at least :attr:`touch_down_force`; unmeasured, from ``td`` on."""
+        fz = None if observation is None else observation.contact_fz.get(self.contact[foot])
+        if fz is None:
+            return t >= td - 1e-9 and self._on_ground(foot, td)
+        if fz < self.flat_touch_force or not self._on_ground(foot, td):
+            return False
+        return fz >= self.touch_down_force or self._flat(foot, td)
+
+    def _flat(self, foot: Foot, td: float) -> bool:
+        """Every contact point of ``foot`` within :data:`FLAT_TOLERANCE` of the ground."""
+        plan = self.plan
+        if plan is None:
+            return True
+        landing = plan.phase_at(td).poses[foot].position[2]
+        points = self._contact_points[self.contact[foot]]
+        z = self.robot.points_kinematics(points.frame, points.points).positions[:, 2]
+        return bool(np.all(z <= landing + self._point_drop[foot] + FLAT_TOLERANCE))
 
     def _planned_touch_down(self, foot: Foot, t: float) -> float | None:
         """The plan's last touch-down of ``foot`` at or before ``t`` (s), if any."""
         times = self._touch_downs[foot]
         i = bisect.bisect_right(times, t + 1e-9)
         return times[i - 1] if i else None
+
+    def _current_touch_down(self, foot: Foot, t: float) -> float | None:
+        """The plan's last touch-down of ``foot`` whose approach (``APPROACH_TIME``
+        before it) has begun at ``t`` (s), if any."""
+        return self._planned_touch_down(foot, t + APPROACH_TIME)
+
+    def _landed_for(self, foot: Foot, td: float) -> bool:
+        landed = self._landed.get(foot)
+        return landed is not None and landed[0] >= td - 1e-9
 
     def _on_ground(self, foot: Foot, td: float) -> bool:
         plan = self.plan
@@ -587,16 +682,33 @@ class WalkBehaviour(Behaviour):
         z = float(self.robot.frame_pose(self.sole[foot]).translation[2])
         return z <= landing + TOUCH_DOWN_TOLERANCE
 
-    def late_since(self, foot: Foot) -> float | None:
-        """Planned touch-down time of ``foot`` if it has not landed yet, else ``None``."""
-        return self._late.get(foot)
+    def approach_since(self, foot: Foot, t: float) -> float | None:
+        """When ``foot``'s approach to its current touch-down began (s), while it has not
+        landed yet; ``None`` otherwise."""
+        td = self._current_touch_down(foot, t)
+        if td is None or self._landed_for(foot, td):
+            return None
+        return td - APPROACH_TIME
+
+    def landed_at(self, foot: Foot) -> float | None:
+        """When ``foot`` last landed (s, measured), ``None`` before its first landing."""
+        landed = self._landed.get(foot)
+        return None if landed is None else landed[1]
 
     def swinging(self, foot: Foot, t: float) -> bool:
-        """True while ``foot``'s contact is off (in the air by the plan, or late) and the
-        walk task is active (once deactivated, its plan no longer drives the feet)."""
-        if self.plan is None or not self.active:
+        """True while ``foot``'s contact is off (in the air by the plan, or landing and not
+        yet touching) and the walk task is active (once deactivated, its plan no longer
+        drives the feet)."""
+        plan = self.plan
+        if plan is None or not self.active:
             return False
-        return foot in self._late or foot not in self.plan.support_feet(t)
+        td = self._current_touch_down(foot, t)
+        if td is not None:
+            if not self._landed_for(foot, td):
+                return True
+            if t < td:
+                return False  # landed early
+        return foot not in plan.support_feet(t)
 
     def contact_commands(self, t: float) -> dict[str, ContactCommand]:
         """Each foot's contact: on unless the foot swings; force weight from its load share
@@ -625,11 +737,12 @@ class WalkBehaviour(Behaviour):
         return out
 
     def _last_touch_down(self, foot: Foot, t: float) -> float | None:
-        """When ``foot``'s contact last came on (planned touch-down, or a late landing)."""
+        """When ``foot``'s contact last came on: its measured landing, or the plan's
+        touch-down when it never had to land (s)."""
         td = self._planned_touch_down(foot, t)
         landed = self._landed.get(foot)
-        if landed is not None and td is not None and landed >= td:
-            return landed
+        if landed is not None and (td is None or landed[0] >= td - 1e-9):
+            return landed[1]
         return td
 
     # ------------------------------------------------------------------ references
@@ -709,12 +822,16 @@ KIND = register_task_kind(
 )
 
 __all__ = [
+    "APPROACH_TIME",
     "DESCENT_SPEED",
     "KIND",
     "SOLE_BOX_CENTRE",
+    "TOUCH_DOWN_LOAD",
+    "TOUCH_DOWN_TOLERANCE",
     "FootstepSpec",
     "WalkBehaviour",
     "WalkSpec",
+    "approach_offset",
     "build_plan",
     "force_weight",
     "log_ramp",

@@ -156,3 +156,27 @@ def test_resting_sole_contacts_do_not_chatter(run: Path) -> None:
     stance = (t[1:-1] > 1.0 + 0.02) & (t[1:-1] < 1.6 - 0.02)
     assert stance.sum() > 250
     assert spikes[stance].max() <= VELOCITY_REVERSAL_GOAL
+
+
+def test_a_landing_foot_is_loaded_only_once_dart_has_it_touching(run: Path) -> None:
+    """The touch-down is decided by the measured contact (lqpscen.walk.behaviour): a
+    foot's contact comes on at a row where DART measures a force on it, and on no row
+    does the controller put a large force (5 % of the weight) on a foot DART sees
+    carrying nothing — the hovering landing, where the contact (eq. 5) held a foot just
+    above the ground while the QP counted on its force."""
+    from lqpscen.compile.setup import load_robot
+    from lqpscen.walk.behaviour import FLAT_TOUCH_LOAD
+    from lqpscen.walk.preview import GRAVITY
+
+    trace = Trace.load(run)
+    weight = load_robot(spec.load(WALK_FLAT)).total_mass * GRAVITY
+    landings = 0
+    for foot in ("left_foot", "right_foot"):
+        active = trace.array(f"contact/{foot}/active") > 0.5
+        qp, sim = trace.array(f"qp_force/{foot}/z"), trace.array(f"sim_force/{foot}/z")
+        rows = slice(1, None)  # row 0 precedes any simulated step
+        assert not np.any((qp[rows] > 0.05 * weight) & (sim[rows] < 1.0))
+        for k in np.flatnonzero(~active[:-1] & active[1:]) + 1:
+            landings += 1
+            assert sim[k] >= FLAT_TOUCH_LOAD * weight
+    assert landings == 2  # both feet of the first two steps

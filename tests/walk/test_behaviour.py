@@ -17,9 +17,13 @@ from lqpscen.tasks import Observation
 from lqpscen.tasks.behaviour import RELEASE_FORCE_WEIGHT
 from lqpscen.walk import FEET, Footprint, signed_distance
 from lqpscen.walk.behaviour import (
+    APPROACH_TIME,
     DESCENT_SPEED,
+    FLAT_TOUCH_LOAD,
     SOLE_BOX_CENTRE,
+    TOUCH_DOWN_LOAD,
     WalkBehaviour,
+    approach_offset,
     force_weight,
     log_ramp,
 )
@@ -215,6 +219,8 @@ def test_swing_tasks_track_the_plan_only_while_the_foot_is_off(
 
 
 def test_a_late_foot_keeps_its_contact_off_and_descends_until_it_lands() -> None:
+    """Without a measured force (no simulator) the sole's height alone decides, from the
+    planned touch-down on."""
     program = _program()
     walk = _walk(program)
     plan = walk.plan
@@ -230,14 +236,115 @@ def test_a_late_foot_keeps_its_contact_off_and_descends_until_it_lands() -> None
     assert walk.step(t, Observation()).contacts[name].active is False
     T_ref = walk.tasks()[FEET.index(first.foot)].task.reference.sample(t + 0.1)
     landing = plan.phase_at(t).poses[first.foot].position[2]
-    assert T_ref.value[2, 3] == pytest.approx(landing - DESCENT_SPEED * 0.1)
+    # the approach began APPROACH_TIME before the touch-down: v_a T_a / 2 behind, then v_a
+    depth = DESCENT_SPEED * (0.1 + APPROACH_TIME - APPROACH_TIME / 2)
+    assert T_ref.value[2, 3] == pytest.approx(landing - depth)
+    assert T_ref.velocity[2] == pytest.approx(-DESCENT_SPEED)
     # back on the ground: the contact comes on, its force weight starts from W_max
     robot.update(program.initial_state)
     t_land = t + 10 * dt
     cmd = walk.step(t_land, Observation()).contacts[name]
     assert cmd.active and cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
     assert not cmd.carries_load
-    assert walk.late_since(first.foot) is None
+    assert walk.approach_since(first.foot, t_land) is None
+    assert walk.landed_at(first.foot) == pytest.approx(t_land)
+
+
+def test_the_approach_offset_is_smooth_and_ends_moving_down() -> None:
+    """o(u) = −v ∫σ: its rate and acceleration are its derivatives (central differences),
+    all three start at 0 and join the constant descent at u = T continuously."""
+    v, T, h = DESCENT_SPEED, APPROACH_TIME, 1e-6
+    for u in np.linspace(0.0, 1.5 * T, 31)[1:]:
+        o, ov, oa = approach_offset(u, v, T)
+        assert (approach_offset(u + h, v, T)[0] - approach_offset(u - h, v, T)[0]) / (
+            2 * h
+        ) == pytest.approx(ov, abs=1e-8)
+        assert (approach_offset(u + h, v, T)[1] - approach_offset(u - h, v, T)[1]) / (
+            2 * h
+        ) == pytest.approx(oa, abs=1e-4)  # peak 1.9 m/s²
+    assert approach_offset(0.0, v, T) == (0.0, 0.0, 0.0)
+    assert approach_offset(1e-9, v, T) == pytest.approx((0.0, 0.0, 0.0), abs=1e-6)
+    inside, beyond = approach_offset(T - 1e-9, v, T), approach_offset(T + 1e-9, v, T)
+    assert inside == pytest.approx(beyond, abs=1e-6)
+    assert beyond == pytest.approx((-v * T / 2, -v, 0.0), abs=1e-6)
+
+
+def _landing(lift: float) -> tuple[Program, WalkBehaviour, float, str, str]:
+    """walk_flat's program with the robot ``lift`` metres above its initial state, at its
+    first planned touch-down; the landing foot's and the other foot's contact names."""
+    program = _program()
+    walk = _walk(program)
+    plan = walk.plan
+    assert plan is not None
+    first = next(sw for sw in plan.contact_switches() if sw.kind == "touch_down")
+    q = program.initial_state.q.copy()
+    q[2] += lift
+    program.robot.update(State(q, np.zeros(program.robot.nv)))
+    other = next(f for f in FEET if f != first.foot)
+    return program, walk, first.time, walk.contact[first.foot], walk.contact[other]
+
+
+def test_a_foot_hovering_unloaded_has_not_landed_and_a_loaded_one_has() -> None:
+    """Measured: 0.3 mm above the ground (inside TOUCH_DOWN_TOLERANCE) and carrying 0 N,
+    the foot is not landed — its contact stays off, its reference keeps descending; on
+    the ground and loaded it is, and its touch-down ramp starts then, at W_max."""
+    program, walk, td, name, other = _landing(0.0003)
+    weight = program.robot.total_mass * GRAVITY
+    foot = next(f for f in FEET if walk.contact[f] == name)
+    hovering = Observation(contact_fz={name: 0.0, other: weight})
+    for k in range(5):
+        t = td + k * program.settings.dt
+        assert walk.step(t, hovering).contacts[name].active is False
+    assert walk.approach_since(foot, t) == pytest.approx(td - APPROACH_TIME)
+    # a touch below the threshold is not a landing either
+    light = Observation(contact_fz={name: 0.5 * TOUCH_DOWN_LOAD * weight, other: weight})
+    assert walk.step(t, light).contacts[name].active is False
+    program.robot.update(program.initial_state)
+    t_land = t + program.settings.dt
+    loaded = Observation(contact_fz={name: 2 * TOUCH_DOWN_LOAD * weight, other: weight})
+    cmd = walk.step(t_land, loaded).contacts[name]
+    assert cmd.active and cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
+    assert walk.landed_at(foot) == pytest.approx(t_land)
+    # the ramp runs from the measured landing: half-way (in the logarithm) after ramp/2
+    ramp = walk.spec.swing.contact_ramp
+    half = walk.step(t_land + ramp / 2, loaded).contacts[name]
+    share_w = force_weight(walk.plan.load_share(foot, t_land + ramp / 2))  # type: ignore[union-attr]
+    assert half.weight == pytest.approx(max(share_w, math.sqrt(RELEASE_FORCE_WEIGHT)))
+
+
+def test_a_foot_loaded_before_its_planned_touch_down_lands_early() -> None:
+    """Measured load during the approach: the contact comes on then (at W_max, no load
+    expected of it yet), the swing task goes off; before the approach it does not."""
+    program, walk, td, name, other = _landing(0.0)
+    weight = program.robot.total_mass * GRAVITY
+    foot = next(f for f in FEET if walk.contact[f] == name)
+    loaded = Observation(contact_fz={name: 0.1 * weight, other: weight})
+    before = td - APPROACH_TIME - 0.01
+    assert walk.step(before, loaded).contacts[name].active is False
+    early = td - APPROACH_TIME / 2
+    step = walk.step(early, loaded)
+    cmd = step.contacts[name]
+    assert cmd.active and not cmd.carries_load
+    assert cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
+    assert step.tasks[f"walk/{foot}_foot"] is None
+    assert walk.landed_at(foot) == pytest.approx(early)
+    # and it stays on through the planned touch-down
+    assert walk.step(td + 0.01, loaded).contacts[name].active
+
+
+def test_a_flat_foot_touching_lightly_has_landed() -> None:
+    """Below TOUCH_DOWN_LOAD but above FLAT_TOUCH_LOAD, the sole's points decide: every
+    point on the ground (the initial state) is landed; 0.3 mm up it is not; below
+    FLAT_TOUCH_LOAD it is not, even flat."""
+    for lift, share, expected in (
+        (0.0, 0.5 * TOUCH_DOWN_LOAD, True),
+        (0.0003, 0.5 * TOUCH_DOWN_LOAD, False),
+        (0.0, 0.5 * FLAT_TOUCH_LOAD, False),
+    ):
+        program, walk, td, name, other = _landing(lift)
+        weight = program.robot.total_mass * GRAVITY
+        obs = Observation(contact_fz={name: share * weight, other: weight})
+        assert walk.step(td, obs).contacts[name].active is expected
 
 
 def test_the_program_commands_the_contacts_the_walk_drives() -> None:
