@@ -70,12 +70,17 @@ every control step:
   - *the approach*: from ``t_a = t_td − T_a`` (``t_td`` the planned touch-down,
     ``T_a`` = :data:`APPROACH_TIME`) the swing reference's height gets the offset
     ``o(u) = −v_a ∫₀^u σ(s/T_a) ds``, ``u = t − t_a``, ``σ(x) = 3x² − 2x³`` clipped to
-    [0, 1] (``v_a`` = :data:`DESCENT_SPEED`, m/s): its velocity ``−v_a σ(u/T_a)`` and
+    [0, 1] (``v_a`` = ``swing.approach_speed``, m/s, default :data:`DESCENT_SPEED`): its velocity ``−v_a σ(u/T_a)`` and
     acceleration ``−v_a σ'(u/T_a)/T_a`` start at 0, so the reference stays smooth
     (position, velocity and acceleration continuous), and it arrives at the landing
     height at ``t_td`` ``v_a T_a / 2`` below it, moving down at ``v_a``: the swing
     ends in contact rather than at rest just above the ground. It keeps descending at
-    ``v_a`` until the foot lands.
+    ``v_a`` until the foot lands. With ``approach_speed = 0`` the swing ends at rest on
+    the ground as planned, and a foot not landed at ``t_td`` gets the same offset from
+    ``t_a = t_td`` at ``v_a`` = :data:`DESCENT_SPEED` (a position-controlled robot, whose
+    stiff joint servos would press a reference below the ground into it).
+    ``swing.touch_down = "planned"`` keeps the geometric test alone (below), no approach
+    below the ground, a late foot descending as with ``approach_speed = 0``.
   - *landed*: with its sole frame within :data:`TOUCH_DOWN_TOLERANCE` of the landing
     height, the foot's measured normal force ``f_z`` (``Observation.contact_fz`` of its
     contact, N) is at least ``ρ m g`` (``ρ`` = :data:`TOUCH_DOWN_LOAD`, ``m`` the
@@ -239,6 +244,21 @@ class SwingSettings(SpecModel):
         default=0.05,
         ge=0,
         description="force-weight ramp before lift-off and after touch-down (s)",
+    )
+    touch_down: Literal["measured", "planned"] = Field(
+        default="measured",
+        description="when a landing foot's contact comes on: 'measured', once the "
+        "simulator measures it loaded, from 40 ms before its planned touch-down; "
+        "'planned', at its planned touch-down once its sole is within 2 mm of the ground "
+        "(no approach below it)",
+    )
+    approach_speed: float = Field(
+        default=0.02,
+        ge=0,
+        description="downward speed of the swing reference at the planned touch-down (m/s): "
+        "it reaches the ground moving down and keeps descending until the foot touches "
+        "(measured); 0: it ends at rest on the ground, and a foot not touching by then "
+        "descends at 0.02 m/s",
     )
 
 
@@ -451,7 +471,7 @@ class _FootReference:
         acc = np.concatenate((s.acceleration, s.angular_acceleration))
         since = self.runtime.approach_since(self.foot, t)
         if since is not None:
-            dz, vz, az = approach_offset(t - since, DESCENT_SPEED, APPROACH_TIME)
+            dz, vz, az = approach_offset(t - since, self.runtime.approach_speed, APPROACH_TIME)
             T[2, 3] += dz
             vel[2] += vz
             acc[2] += az
@@ -498,6 +518,13 @@ class WalkBehaviour(Behaviour):
         self._z = Trajectory(self._hold[2:3], self._hold[2:3], 0.0, 0.0)
         #: each foot's last landing: (its planned touch-down, when it landed) (s)
         self._landed: dict[Foot, tuple[float, float]] = {}
+        #: the approach (module docstring): its speed v_a (m/s), and how long before the
+        #: planned touch-down it begins (s)
+        self.measured = spec.swing.touch_down == "measured"
+        self.approach_speed = spec.swing.approach_speed or DESCENT_SPEED
+        self.approach_lead = (
+            APPROACH_TIME if self.measured and spec.swing.approach_speed > 0 else 0.0
+        )
         #: the measured normal force (N) from which a landing foot counts as landed
         weight = self.robot.total_mass * GRAVITY
         self.touch_down_force = TOUCH_DOWN_LOAD * weight
@@ -643,7 +670,7 @@ class WalkBehaviour(Behaviour):
         sole within :data:`TOUCH_DOWN_TOLERANCE` of the landing height and, measured,
         carrying at least :attr:`touch_down_force`; unmeasured, from ``td`` on."""
         fz = None if observation is None else observation.contact_fz.get(self.contact[foot])
-        if fz is None:
+        if fz is None or not self.measured:
             return t >= td - 1e-9 and self._on_ground(foot, td)
         if fz < self.flat_touch_force or not self._on_ground(foot, td):
             return False
@@ -688,7 +715,7 @@ class WalkBehaviour(Behaviour):
         td = self._current_touch_down(foot, t)
         if td is None or self._landed_for(foot, td):
             return None
-        return td - APPROACH_TIME
+        return td - self.approach_lead
 
     def landed_at(self, foot: Foot) -> float | None:
         """When ``foot`` last landed (s, measured), ``None`` before its first landing."""

@@ -17,7 +17,7 @@ from lqpscen import api, spec
 from lqpscen.cli import main
 from lqpscen.trace.reader import Trace
 from lqpscen.walk import FootPose
-from lqpscen.walk.behaviour import FootstepSpec, WalkSpec, build_plan
+from lqpscen.walk.behaviour import APPROACH_TIME, FootstepSpec, WalkSpec, build_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 WALK_FLAT = ROOT / "scenarios" / "walk_flat.toml"
@@ -97,7 +97,9 @@ def test_each_swing_foot_clears_the_ground_and_lands_on_its_footstep(
         swings, plan.steps, [p for p in plan.phases if p.swing], strict=False
     ):
         assert s["lift_off"] == pytest.approx(phase.t_begin, abs=dt / 2)
-        assert s["touch_down"] == pytest.approx(phase.t_end, abs=dt / 2)
+        # the touch-down is DART's (lqpscen.walk.behaviour): within the approach before
+        # the planned one, or a little after it
+        assert phase.t_end - APPROACH_TIME - dt / 2 <= s["touch_down"] <= phase.t_end + 0.02
         frame = "l_sole" if step.foot == "left" else "r_sole"
         k = int(np.searchsorted(t, phase.t_end + 0.1))
         landed = np.array([trace.array(f"frame/{frame}/{a}")[k] for a in "xy"])
