@@ -59,6 +59,18 @@ _SCREENS = 4
 _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
 _trtrs = lapack.dtrtrs
+_posv = lapack.dposv
+#: ``ndarray.max`` without its Python-level wrapper (the same reduction)
+_max = np.maximum.reduce
+
+#: the sign that makes a held constraint's multiplier ≤ 0 when it pushes, per part of
+#: an active set (upper rows, lower rows, upper bounds, lower bounds)
+_PUSH = np.array([-1.0, 1.0, -1.0, 1.0])
+
+
+def _push_signs(*sizes: int) -> FloatArray:
+    """``_PUSH`` repeated over the parts of an active set of these sizes."""
+    return _PUSH.repeat(sizes)
 
 
 class Result(NamedTuple):
@@ -96,6 +108,10 @@ class Solver:
         #: set by _screen when the active set it tried had multipliers of the wrong sign
         self._refined: _ActiveSet | None = None
         self._active_shape: tuple[int, int, int] | None = None
+        #: the problem whose P was last factored, and its factor (None: not definite)
+        self._factored: QP | None = None
+        self._factor_L: FloatArray | None = None
+        self._units: tuple[_ActiveSet, int, NDArray[np.intp], NDArray[np.intp]] | None = None
 
     def _new_solver(self) -> piqp.DenseSolver | piqp.SparseSolver:
         solver = piqp.DenseSolver() if self.settings.backend == "dense" else piqp.SparseSolver()
@@ -118,7 +134,7 @@ class Solver:
         # slacks or ½xᵀPx); a rejected problem then reaches the check below.
         qp.check_shapes()
         G, h_l, h_u = qp.G, qp.h_l, qp.h_u
-        if h_u.size and h_u.max() == np.inf:  # rarely: only then look for rows free on both sides
+        if h_u.size and _max(h_u) == np.inf:  # rarely: only then look for rows free on both sides
             keep = ~(np.isneginf(h_l) & np.isposinf(h_u))
             G, h_l, h_u = G[keep], h_l[keep], h_u[keep]
         start = time.perf_counter()
@@ -127,6 +143,7 @@ class Solver:
             active = self._active if self._active_shape == shape else _EMPTY
             tried_empty = active is _EMPTY
             x_eq = None
+            self._factored = None  # P is factored once per call, whatever its sets
             for _ in range(_SCREENS):
                 self._refined = None
                 x_eq = self._screen(qp, G, h_l, h_u, active)
@@ -174,6 +191,14 @@ class Solver:
             self._active, self._active_shape = self._active_from_piqp(G.shape[0], qp.n), shape
         return Result(x, name, int(solver.result.info.iter), elapsed, qp.objective(x))
 
+    def _factor(self, qp: QP) -> FloatArray | None:
+        """The Cholesky factor L (lower) of ``qp.P``, computed once per problem and
+        shared by the active sets tried on it (None: P is not positive definite)."""
+        if self._factored is not qp:
+            L, info = _potrf(qp.P, lower=1, clean=0, overwrite_a=0)
+            self._factored, self._factor_L = qp, (L if info == 0 else None)
+        return self._factor_L
+
     def _screen(
         self, qp: QP, G: FloatArray, h_l: FloatArray, h_u: FloatArray, active: _ActiveSet
     ) -> FloatArray | None:
@@ -181,32 +206,51 @@ class Solver:
 
         The constraints of ``active`` are made equalities with the problem's own
         ``A x = b``, giving ``Ã x = b̃``; the KKT system ``[P Ãᵀ; Ã 0] [x; λ] =
-        [−c; b̃]`` is solved by its Schur complement (``P = LLᵀ``,
-        ``(Ã P⁻¹ Ãᵀ) λ = −b̃ − Ã P⁻¹ c``, ``x = −P⁻¹ (c + Ãᵀ λ)``; LAPACK
-        potrf/trtrs/potrs called directly, their Python wrappers' overhead dominating
-        at this size). ``x`` is optimal for the convex QP iff it satisfies every
-        other inequality and bound and the multipliers of the active ones have
-        the sign of a pushing constraint (KKT conditions) — both checked within
-        ``eps_abs``. A P that is not positive definite or dependent active rows
-        make a factorisation fail: PIQP then decides."""
-        n = qp.n
-        ru, rl, bu, bl = active
-        if ru.size or rl.size or bu.size or bl.size:
-            eye = np.eye(n)
-            At = np.vstack((qp.A, G[ru], G[rl], eye[bu], eye[bl]))
-            bt = np.concatenate((qp.b, h_u[ru], h_l[rl], qp.x_u[bu], qp.x_l[bl]))
-        else:
-            At, bt = qp.A, qp.b
-        m = At.shape[0]
-        L, info = _potrf(qp.P, lower=1, clean=0, overwrite_a=0)
-        if info != 0:
+        [−c; b̃]`` is solved by its Schur complement (``P = LLᵀ``, factored once per
+        problem by :meth:`_factor`; ``(Ã P⁻¹ Ãᵀ) λ = −b̃ − Ã P⁻¹ c``,
+        ``x = −P⁻¹ (c + Ãᵀ λ)``; LAPACK potrf/trtrs/posv called directly, their
+        Python wrappers' overhead dominating at this size). ``x`` is optimal for the
+        convex QP iff it satisfies every other inequality and bound and the
+        multipliers of the active ones have the sign of a pushing constraint (KKT
+        conditions) — both checked within ``eps_abs``. A P that is not positive
+        definite or dependent active rows make a factorisation fail: PIQP then
+        decides."""
+        L = self._factor(qp)
+        if L is None:
             return None
+        n, m0 = qp.n, qp.n_eq
+        ru, rl, bu, bl = active
+        nu, nl, nbu = ru.size, rl.size, bu.size
+        m = m0 + nu + nl + nbu + bl.size
+        # [Ãᵀ c] in one Fortran-ordered buffer, the layout trtrs wants; Ã is its
+        # transpose (a C-ordered view). Held bounds are unit columns.
         B = np.empty((n, m + 1), order="F")
-        B[:, :m] = At.T
+        B[:, :m0] = qp.A.T
+        if m > m0:
+            k = m0 + nu + nl
+            pieces = [qp.b]
+            if nu:
+                B[:, m0 : m0 + nu] = G[ru].T
+                pieces.append(h_u[ru])
+            if nl:
+                B[:, m0 + nu : k] = G[rl].T
+                pieces.append(h_l[rl])
+            if k < m:
+                B[:, k:m] = 0.0
+                rows, cols = self._unit_columns(active, k)
+                B[rows, cols] = 1.0
+                if nbu:
+                    pieces.append(qp.x_u[bu])
+                if bl.size:
+                    pieces.append(qp.x_l[bl])
+            bt = np.concatenate(pieces)
+        else:
+            bt = qp.b
         B[:, m] = qp.c
+        At = B[:, :m].T
         # W = L⁻¹ [Ãᵀ c]: one triangular solve instead of potrs's two, since
         # Ã P⁻¹ Ãᵀ = Wₐᵀ Wₐ and P⁻¹ v = L⁻ᵀ (L⁻¹ v)
-        W, info = _trtrs(L, B, lower=1, overwrite_b=1)
+        W, info = _trtrs(L, B, lower=1)
         if info != 0:
             return None
         if m:
@@ -214,20 +258,21 @@ class Solver:
             S = Wa.T @ Wa
             # Jacobi-scale the Schur complement: the base rows of eq. 1 see the
             # weakly regularised forces (P⁻¹ ~ 1/αf) and dwarf the task rows
-            d = 1.0 / np.sqrt(np.abs(S.diagonal()) + 1e-300)
+            # (its diagonal holds sums of squares: ≥ 0 as computed)
+            d = 1.0 / np.sqrt(S.diagonal() + 1e-300)
             S *= d[:, None]
-            S *= d[None, :]
-            Ls, info = _potrf(S, lower=1, clean=0, overwrite_a=1)
+            S *= d
+            # potrf and potrs of the scaled complement in one LAPACK call
+            Ls, lt, info = _posv(S, d * (-bt - Wa.T @ wc), lower=1, overwrite_a=1)
             if info != 0:
                 return None
-            lt, info = _potrs(Ls, d * (-bt - Wa.T @ wc), lower=1)
             lam = d * lt
             x, _ = _trtrs(L, wc + Wa @ lam, lower=1, trans=1)
             x = -x
-            scale = 1e-9 * (1.0 + float(np.abs(bt).max()))
+            scale = 1e-9 * (1.0 + float(_max(np.abs(bt))))
             for _ in range(2):  # iterative refinement with the same factors
                 r2 = At @ x - bt
-                if float(np.abs(r2).max()) <= scale:
+                if float(_max(np.abs(r2))) <= scale:
                     break
                 r1 = qp.P @ x + At.T @ lam + qp.c
                 u1, _ = _trtrs(L, r1, lower=1)  # L⁻¹ r1; Ã P⁻¹ r1 = Wₐᵀ u1
@@ -237,22 +282,19 @@ class Solver:
                 x = x - dx
                 lam = lam + dlam
             else:
-                if not float(np.abs(At @ x - bt).max()) <= scale:
+                if not float(_max(np.abs(At @ x - bt))) <= scale:
                     return None  # ill-conditioned equalities: let PIQP decide
-            m0 = qp.n_eq
             if m > m0:
-                # multipliers: ≥ 0 on upper bounds met, ≤ 0 on lower bounds met
-                k_u = m0 + ru.size
-                k_l = k_u + rl.size
-                k_bu = k_l + bu.size
-                sign = np.concatenate((-lam[m0:k_u], lam[k_u:k_l], -lam[k_l:k_bu], lam[k_bu:]))
-                tol = self.settings.eps_abs * max(1.0, float(np.abs(lam).max()))
-                if sign.max() > tol:
+                # multipliers: ≥ 0 on upper bounds met, ≤ 0 on lower bounds met, i.e.
+                # sign · λ ≤ 0 with sign −1 on the upper ones and +1 on the lower ones
+                sign = lam[m0:] * _push_signs(nu, nl, nbu, bl.size)
+                tol = self.settings.eps_abs * max(1.0, float(_max(np.abs(lam))))
+                if _max(sign) > tol:
                     # the active set without the constraints of the wrong sign: one
                     # primal active-set step, tried next (PIQP's duals often flag a
                     # constraint held weakly at its bound as active)
                     keep = sign <= tol
-                    ends = np.cumsum([0, ru.size, rl.size, bu.size, bl.size])
+                    ends = (0, nu, nu + nl, nu + nl + nbu, m - m0)
                     parts: _ActiveSet = (
                         ru[keep[ends[0] : ends[1]]],
                         rl[keep[ends[1] : ends[2]]],
@@ -266,8 +308,13 @@ class Solver:
             x = -x
         # every inequality and bound as "≤ 0" in one vector: one reduction decides
         gx = G @ x
-        slack = np.concatenate((gx - h_u, h_l - gx, x - qp.x_u, qp.x_l - x))
-        if slack.size and not slack.max() <= self.settings.eps_abs:
+        m_in = gx.size
+        slack = np.empty(2 * (m_in + n))
+        np.subtract(gx, h_u, out=slack[:m_in])
+        np.subtract(h_l, gx, out=slack[m_in : 2 * m_in])
+        np.subtract(x, qp.x_u, out=slack[2 * m_in : 2 * m_in + n])
+        np.subtract(qp.x_l, x, out=slack[2 * m_in + n :])
+        if slack.size and not _max(slack) <= self.settings.eps_abs:
             # the violated constraints join the set tried next (a primal active-set step)
             violated = np.flatnonzero(slack > self.settings.eps_abs)
             m_in = gx.size
@@ -280,6 +327,20 @@ class Solver:
                 self._refined = (grown[0], grown[1], grown[2], grown[3])
             return None
         return np.asarray(x, dtype=np.float64)
+
+    def _unit_columns(
+        self, active: _ActiveSet, start: int
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Where the held bounds of ``active`` put their 1 in ``[Ãᵀ c]``: the rows of
+        their variables and the columns from ``start`` on; kept for the last active
+        set asked about (the screening tries the same set step after step)."""
+        cached = self._units
+        if cached is not None and cached[0] is active and cached[1] == start:
+            return cached[2], cached[3]
+        rows = np.concatenate((active[2], active[3]))
+        cols = np.arange(start, start + rows.size)
+        self._units = (active, start, rows, cols)
+        return rows, cols
 
     def _active_from_piqp(self, n_in: int, n: int) -> _ActiveSet:
         """The constraints PIQP's solution holds with a positive multiplier."""

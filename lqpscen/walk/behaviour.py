@@ -87,14 +87,17 @@ every control step:
     robot's mass), or at least ``ρ_flat m g`` (:data:`FLAT_TOUCH_LOAD`) with every
     contact point of the sole within :data:`FLAT_TOLERANCE` of the ground (the points'
     heights at the start, relative to the sole frame, moved to the landing pose), at any
-    time from ``t_a`` on: a foot that arrives early lands early, one that
+    time from :data:`EARLY_TOUCH_WINDOW` before ``t_td`` on: a foot that arrives early
+    lands early, one that
     arrives late keeps its contact off (its swing task on, descending) until it touches.
     Without a measurement of that contact (no simulator: the observation carries no
     force for it) the geometric test alone decides, from ``t_td`` on.
   - from the measured touch-down ``t_l`` the contact is on with its force weight at
-    ``W_max``; the touch-down ramp runs from ``t_l``, and the plan's load share takes
-    over where it asks for more force (before ``t_td`` the share of a landing foot is 0,
-    so an early foot carries (almost) nothing until its double support begins).
+    ``W_max``; the touch-down ramp runs from ``max(t_l, t_td)`` (an early foot stays at
+    ``W_max`` until its planned touch-down, so the swing task does not lift it off the
+    ground again and the load moves onto it as planned), and the plan's load share takes
+    over where it asks for more force.
+
 
 Units: m, s, rad, N; weights are dimensionless.
 """
@@ -125,7 +128,7 @@ from lqpscen.tasks.behaviour import (
 from lqpscen.tasks.com import ComTask
 from lqpscen.tasks.frame_pose import FramePoseTask
 from lqpscen.tasks.references import RefSample, Trajectory
-from lqpscen.walk.footsteps import Footstep, FootstepPlan
+from lqpscen.walk.footsteps import Footstep, FootstepPlan, Phase
 from lqpscen.walk.pose import FEET, Foot, FootPose
 from lqpscen.walk.preview import (
     GRAVITY,
@@ -248,7 +251,7 @@ class SwingSettings(SpecModel):
     touch_down: Literal["measured", "planned"] = Field(
         default="measured",
         description="when a landing foot's contact comes on: 'measured', once the "
-        "simulator measures it loaded, from 40 ms before its planned touch-down; "
+        "simulator measures it loaded, from 0.1 s before its planned touch-down; "
         "'planned', at its planned touch-down once its sole is within 2 mm of the ground "
         "(no approach below it)",
     )
@@ -341,6 +344,10 @@ DESCENT_SPEED = 0.02
 
 #: Duration of the approach's speed ramp before the planned touch-down (s, ``T_a``).
 APPROACH_TIME = 0.04
+
+#: From this long before its planned touch-down (s) a swinging foot the simulator
+#: measures loaded has landed (early).
+EARLY_TOUCH_WINDOW = 0.1
 
 #: Final double support and settle time of generated plans (s): the ZMP returns between
 #: the feet, then stays there while the CoM comes to rest.
@@ -445,37 +452,50 @@ class _FootReference:
     """Pose reference of one sole frame (a 4×4 value, twist and acceleration (6,)).
 
     Samples the plan's ``foot_reference``; before the plan exists the foot's pose
-    at construction, at rest; while it lands (from ``APPROACH_TIME`` before its planned
-    touch-down until the runtime sees it land) the plan's height plus
-    :func:`approach_offset`."""
+    at construction, at rest; while it lands (module docstring, the approach) the plan's
+    height plus :func:`approach_offset` until the runtime sees it land. The sample is
+    built from the swing's values as floats (the same numbers as
+    ``plan.foot_reference``, in three arrays instead of a dozen small ones)."""
 
     def __init__(self, runtime: WalkBehaviour, foot: Foot, initial: FloatArray) -> None:
         self.runtime = runtime
         self.foot = foot
         self.initial = initial
         self._zero = np.zeros(6)
+        self._zero.setflags(write=False)
+        self._yaw = math.nan
+        self._cos_sin = (1.0, 0.0)
 
     @property
     def shape(self) -> tuple[int, ...]:
         return (4, 4)
 
     def sample(self, t: float) -> RefSample:
-        plan = self.runtime.plan
-        if plan is None:
+        runtime = self.runtime
+        if runtime.plan is None:
             return RefSample(self.initial, self._zero, self._zero)
-        s = plan.foot_reference(self.foot, t)
-        T = np.eye(4)
-        T[:3, :3] = s.rotation
-        T[:3, 3] = s.position
-        vel = np.concatenate((s.velocity, s.angular_velocity))
-        acc = np.concatenate((s.acceleration, s.angular_acceleration))
-        since = self.runtime.approach_since(self.foot, t)
+        phase = runtime.phase_at(t)
+        if phase.swing is not None and phase.swing_foot == self.foot:
+            (x, y, z), v, a, yaw, yaw_rate, yaw_acc = phase.swing.values(t)
+        else:  # at rest where the phase has it
+            pose = phase.poses[self.foot]
+            x, y, z = pose.position.tolist()
+            v = a = (0.0, 0.0, 0.0)
+            yaw, yaw_rate, yaw_acc = pose.yaw, 0.0, 0.0
+        if yaw != self._yaw:  # rotation_z(yaw)'s entries, once per yaw
+            self._yaw, self._cos_sin = yaw, (math.cos(yaw), math.sin(yaw))
+        c, s = self._cos_sin
+        vz, az = v[2], a[2]
+        since = runtime.approach_since(self.foot, t)
         if since is not None:
-            dz, vz, az = approach_offset(t - since, self.runtime.approach_speed, APPROACH_TIME)
-            T[2, 3] += dz
-            vel[2] += vz
-            acc[2] += az
-        return RefSample(T, vel, acc)
+            dz, dvz, daz = approach_offset(t - since, runtime.approach_speed, APPROACH_TIME)
+            z, vz, az = z + dz, vz + dvz, az + daz
+        T = np.array(((c, -s, 0.0, x), (s, c, 0.0, y), (0.0, 0.0, 1.0, z), (0.0, 0.0, 0.0, 1.0)))
+        return RefSample(
+            T,
+            np.array((v[0], v[1], vz, 0.0, 0.0, yaw_rate)),
+            np.array((a[0], a[1], az, 0.0, 0.0, yaw_acc)),
+        )
 
 
 class WalkBehaviour(Behaviour):
@@ -509,6 +529,9 @@ class WalkBehaviour(Behaviour):
         self.sole_centre = self._sole_centre(ctx)
         self.active = False
         self.plan: FootstepPlan | None = None
+        #: the plan's phase at the last time asked (:meth:`phase_at`): index, phase
+        self._phase_t = math.nan
+        self._phase: tuple[int, Phase] | None = None
         self.tracker: PreviewTracker | None = None
         self.com_height = 0.0
         #: when the walk task last became active (s); the plan's times are absolute
@@ -629,6 +652,7 @@ class WalkBehaviour(Behaviour):
         previous[0] -= vel[:2] * self.dt  # moving at the measured velocity one period ago
         state = CartTableState(x, previous, np.zeros(2))
         self.plan = plan
+        self._phase_t, self._phase = math.nan, None
         self._touch_downs = {
             f: [
                 sw.time
@@ -693,9 +717,10 @@ class WalkBehaviour(Behaviour):
         return times[i - 1] if i else None
 
     def _current_touch_down(self, foot: Foot, t: float) -> float | None:
-        """The plan's last touch-down of ``foot`` whose approach (``APPROACH_TIME``
-        before it) has begun at ``t`` (s), if any."""
-        return self._planned_touch_down(foot, t + APPROACH_TIME)
+        """The plan's last touch-down of ``foot`` whose landing window
+        (:data:`EARLY_TOUCH_WINDOW` before it; the approach begins within it) has begun
+        at ``t`` (s), if any."""
+        return self._planned_touch_down(foot, t + EARLY_TOUCH_WINDOW)
 
     def _landed_for(self, foot: Foot, td: float) -> bool:
         landed = self._landed.get(foot)
@@ -708,6 +733,27 @@ class WalkBehaviour(Behaviour):
         landing = plan.phase_at(td).poses[foot].position[2]
         z = float(self.robot.frame_pose(self.sole[foot]).translation[2])
         return z <= landing + TOUCH_DOWN_TOLERANCE
+
+    def _lookup(self, t: float) -> tuple[int, Phase]:
+        """Index and phase of the plan at ``t`` (the plan must exist), looked up once per
+        time: the contacts, the swing tasks and their references ask it every step."""
+        cached = self._phase
+        if cached is not None and t == self._phase_t:
+            return cached
+        plan = self.plan
+        if plan is None:
+            raise CompileError(f"walk '{self.name}': no plan before the walk starts")
+        i = plan.phase_index(t)
+        self._phase_t, self._phase = t, (i, plan.phases[i])
+        return self._phase
+
+    def phase_index(self, t: float) -> int:
+        """Index in the plan's phases of the phase at ``t`` (the plan must exist)."""
+        return self._lookup(t)[0]
+
+    def phase_at(self, t: float) -> Phase:
+        """The plan's phase at ``t`` (the plan must exist)."""
+        return self._lookup(t)[1]
 
     def approach_since(self, foot: Foot, t: float) -> float | None:
         """When ``foot``'s approach to its current touch-down began (s), while it has not
@@ -735,7 +781,7 @@ class WalkBehaviour(Behaviour):
                 return True
             if t < td:
                 return False  # landed early
-        return foot not in plan.support_feet(t)
+        return foot not in self.phase_at(t).support_feet
 
     def contact_commands(self, t: float) -> dict[str, ContactCommand]:
         """Each foot's contact: on unless the foot swings; force weight from its load share
@@ -746,14 +792,15 @@ class WalkBehaviour(Behaviour):
             return {}
         out: dict[str, ContactCommand] = {}
         ramp = self.spec.swing.contact_ramp
+        phase_i = self.phase_index(t)
+        phase = plan.phases[phase_i]
         for foot in FEET:
             name = self.contact[foot]
             if self.swinging(foot, t):
                 out[name] = ContactCommand(False, RELEASE_FORCE_WEIGHT, False)
                 continue
-            w = force_weight(plan.load_share(foot, t))
+            w = force_weight(plan.share_in(phase, foot, t))
             if ramp > 0.0:
-                phase_i = plan.phase_index(t)
                 nxt = plan.phases[phase_i + 1] if phase_i + 1 < len(plan.phases) else None
                 if nxt is not None and nxt.swing_foot == foot:  # lifts off at nxt.t_begin
                     w = max(w, log_ramp(1.0 - (nxt.t_begin - t) / ramp))
@@ -764,12 +811,12 @@ class WalkBehaviour(Behaviour):
         return out
 
     def _last_touch_down(self, foot: Foot, t: float) -> float | None:
-        """When ``foot``'s contact last came on: its measured landing, or the plan's
-        touch-down when it never had to land (s)."""
+        """When ``foot``'s touch-down ramp starts: its measured landing, or the plan's
+        touch-down of an early landing or of a foot that never had to land (s)."""
         td = self._planned_touch_down(foot, t)
         landed = self._landed.get(foot)
         if landed is not None and (td is None or landed[0] >= td - 1e-9):
-            return landed[1]
+            return max(landed)
         return td
 
     # ------------------------------------------------------------------ references
@@ -851,6 +898,7 @@ KIND = register_task_kind(
 __all__ = [
     "APPROACH_TIME",
     "DESCENT_SPEED",
+    "EARLY_TOUCH_WINDOW",
     "KIND",
     "SOLE_BOX_CENTRE",
     "TOUCH_DOWN_LOAD",

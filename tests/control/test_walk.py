@@ -17,7 +17,7 @@ from lqpscen import api, spec
 from lqpscen.cli import main
 from lqpscen.trace.reader import Trace
 from lqpscen.walk import FootPose
-from lqpscen.walk.behaviour import APPROACH_TIME, FootstepSpec, WalkSpec, build_plan
+from lqpscen.walk.behaviour import EARLY_TOUCH_WINDOW, FootstepSpec, WalkSpec, build_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 WALK_FLAT = ROOT / "scenarios" / "walk_flat.toml"
@@ -97,9 +97,9 @@ def test_each_swing_foot_clears_the_ground_and_lands_on_its_footstep(
         swings, plan.steps, [p for p in plan.phases if p.swing], strict=False
     ):
         assert s["lift_off"] == pytest.approx(phase.t_begin, abs=dt / 2)
-        # the touch-down is DART's (lqpscen.walk.behaviour): within the approach before
-        # the planned one, or a little after it
-        assert phase.t_end - APPROACH_TIME - dt / 2 <= s["touch_down"] <= phase.t_end + 0.02
+        # the touch-down is DART's (lqpscen.walk.behaviour): from EARLY_TOUCH_WINDOW
+        # before the planned one, or a little after it
+        assert phase.t_end - EARLY_TOUCH_WINDOW - dt / 2 <= s["touch_down"] <= phase.t_end + 0.02
         frame = "l_sole" if step.foot == "left" else "r_sole"
         k = int(np.searchsorted(t, phase.t_end + 0.1))
         landed = np.array([trace.array(f"frame/{frame}/{a}")[k] for a in "xy"])
@@ -141,6 +141,23 @@ def test_the_acceptance_distance_comes_from_the_walk_plan() -> None:
         }
     )
     assert planned(footsteps, start, heading) == pytest.approx(0.3)
+
+
+def test_the_stance_foot_keeps_its_load_in_both_single_supports(run: Path) -> None:
+    """With the simulator's contact force mixing (simulation.contact_force_mixing) the
+    loaded stance sole does not creep out of the ground: DART's normal force on it has no
+    one-row dip through either single support (right foot 1.0–1.6 s, left 1.8–2.4 s).
+    With DART's 1e-5 the left foot's corners are lifted out of the contact set one pair
+    at a time and its force dips by 115 N for one row at 2.23 s (docs/simulation.md)."""
+    trace = Trace.load(run)
+    t = trace.time
+    for foot, (start, end) in (("right_foot", (1.0, 1.6)), ("left_foot", (1.8, 2.4))):
+        fz = trace.array(f"sim_force/{foot}/z")
+        dip = np.abs(fz[1:-1] - 0.5 * (fz[:-2] + fz[2:]))  # rows 1 … n − 2
+        stance = (t[1:-1] > start + 0.05) & (t[1:-1] < end - 0.05)
+        assert stance.sum() > 200
+        assert fz[1:-1][stance].min() > 250.0  # the whole weight (≈ 324 N) on it
+        assert dip[stance].max() < 1.0, foot
 
 
 def test_resting_sole_contacts_do_not_chatter(run: Path) -> None:

@@ -19,6 +19,7 @@ from lqpscen.walk import FEET, Footprint, signed_distance
 from lqpscen.walk.behaviour import (
     APPROACH_TIME,
     DESCENT_SPEED,
+    EARLY_TOUCH_WINDOW,
     FLAT_TOUCH_LOAD,
     SOLE_BOX_CENTRE,
     TOUCH_DOWN_LOAD,
@@ -44,9 +45,19 @@ def _walk(program: Program) -> WalkBehaviour:
     return walk
 
 
+#: The force-weight sweep's ramp: walk_flat's was 0.05 s when these bounds were set (it
+#: now ramps over 0.1 s, with which the load fraction's largest step per control step is
+#: 2.4× the plan's share step at one row, while the simulated torque steps fall;
+#: docs/simulation.md).
+SWEEP_CONTACT_RAMP = 0.05
+
+
 @pytest.fixture(scope="module")
 def program() -> Program:
-    return _program()
+    text = WALK_FLAT.read_text()
+    swept = text.replace("contact_ramp = 0.1 ", f"contact_ramp = {SWEEP_CONTACT_RAMP} ")
+    assert swept != text
+    return _program(swept)
 
 
 @pytest.fixture(scope="module")
@@ -205,12 +216,20 @@ def test_swing_tasks_track_the_plan_only_while_the_foot_is_off(
             walk.spec.swing.level,
             walk.spec.swing.weight,
         )
-        for t in sweep["t"][::10]:
+        for t in sweep["t"][::3]:
+            # the plan's reference, bit for bit (the task builds it from floats)
             sample = bt.task.reference.sample(t)
             expected = plan.foot_reference(foot, t)
-            np.testing.assert_allclose(sample.value[:3, 3], expected.position, atol=1e-12)
-            np.testing.assert_allclose(sample.value[:3, :3], expected.rotation, atol=1e-12)
-            np.testing.assert_allclose(sample.velocity[:3], expected.velocity, atol=1e-12)
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = expected.rotation, expected.position
+            np.testing.assert_array_equal(sample.value, T)
+            np.testing.assert_array_equal(
+                sample.velocity, np.concatenate((expected.velocity, expected.angular_velocity))
+            )
+            np.testing.assert_array_equal(
+                sample.acceleration,
+                np.concatenate((expected.acceleration, expected.angular_acceleration)),
+            )
     for phase in plan.phases:
         if phase.swing is not None and phase.swing_foot is not None:
             apex = plan.foot_reference(phase.swing_foot, phase.swing.apex_time).position[2]
@@ -319,7 +338,7 @@ def test_a_foot_loaded_before_its_planned_touch_down_lands_early() -> None:
     weight = program.robot.total_mass * GRAVITY
     foot = next(f for f in FEET if walk.contact[f] == name)
     loaded = Observation(contact_fz={name: 0.1 * weight, other: weight})
-    before = td - APPROACH_TIME - 0.01
+    before = td - EARLY_TOUCH_WINDOW - 0.01
     assert walk.step(before, loaded).contacts[name].active is False
     early = td - APPROACH_TIME / 2
     step = walk.step(early, loaded)
@@ -345,6 +364,40 @@ def test_a_flat_foot_touching_lightly_has_landed() -> None:
         weight = program.robot.total_mass * GRAVITY
         obs = Observation(contact_fz={name: share * weight, other: weight})
         assert walk.step(td, obs).contacts[name].active is expected
+
+
+def test_a_foot_the_ground_pushes_just_before_its_touch_down_has_landed_early() -> None:
+    program = _program()
+    walk = _walk(program)
+    plan = walk.plan
+    assert plan is not None
+    first = next(sw for sw in plan.contact_switches() if sw.kind == "touch_down")
+    name, other = walk.contact[first.foot], walk.contact[FEET[1 - FEET.index(first.foot)]]
+    dt = program.settings.dt
+    program.robot.update(program.initial_state)
+    weight = program.robot.total_mass * GRAVITY
+    touching = Observation(contact_fz={name: 2 * TOUCH_DOWN_LOAD * weight, other: 300.0})
+    grazing = Observation(contact_fz={name: 0.5 * FLAT_TOUCH_LOAD * weight, other: 300.0})
+    # before the window, or pushed less than the threshold: still swinging
+    t_before = first.time - EARLY_TOUCH_WINDOW - 5 * dt
+    assert walk.step(t_before, touching).contacts[name].active is False
+    t_touch = first.time - 0.5 * EARLY_TOUCH_WINDOW
+    assert walk.step(t_touch - dt, grazing).contacts[name].active is False
+    # pushed within the window: the contact is on, at W_max, and the swing task off
+    step = walk.step(t_touch, touching)
+    cmd = step.contacts[name]
+    assert cmd.active and cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
+    assert not cmd.carries_load and step.tasks[f"walk/{first.foot}_foot"] is None
+    # it stays on (whatever is measured) and at W_max until the planned touch-down …
+    cmd = walk.step(first.time - dt, Observation()).contacts[name]
+    assert cmd.active and cmd.weight == pytest.approx(RELEASE_FORCE_WEIGHT)
+    # … from where the touch-down ramp takes it down as without the early touch
+    ramp = walk.spec.swing.contact_ramp
+    t_after = first.time + 0.5 * ramp
+    cmd = walk.step(t_after, Observation()).contacts[name]
+    assert cmd.active
+    assert cmd.weight == pytest.approx(walk.contact_commands(t_after)[name].weight)
+    assert cmd.weight < RELEASE_FORCE_WEIGHT
 
 
 def test_the_program_commands_the_contacts_the_walk_drives() -> None:
