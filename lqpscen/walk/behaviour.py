@@ -70,8 +70,9 @@ every control step:
   - *the approach*: from ``t_a = t_td − T_a`` (``t_td`` the planned touch-down,
     ``T_a`` = :data:`APPROACH_TIME`) the swing reference's height gets the offset
     ``o(u) = −v_a ∫₀^u σ(s/T_a) ds``, ``u = t − t_a``, ``σ(x) = 3x² − 2x³`` clipped to
-    [0, 1] (``v_a`` = ``swing.approach_speed``, m/s, default :data:`DESCENT_SPEED`): its velocity ``−v_a σ(u/T_a)`` and
-    acceleration ``−v_a σ'(u/T_a)/T_a`` start at 0, so the reference stays smooth
+    [0, 1] (``v_a`` = ``swing.approach_speed``, m/s, default :data:`DESCENT_SPEED`):
+    its velocity ``−v_a σ(u/T_a)`` and acceleration ``−v_a σ'(u/T_a)/T_a`` start at 0,
+    so the reference stays smooth
     (position, velocity and acceleration continuous), and it arrives at the landing
     height at ``t_td`` ``v_a T_a / 2`` below it, moving down at ``v_a``: the swing
     ends in contact rather than at rest just above the ground. It keeps descending at
@@ -88,8 +89,8 @@ every control step:
     contact point of the sole within :data:`FLAT_TOLERANCE` of the ground (the points'
     heights at the start, relative to the sole frame, moved to the landing pose), at any
     time from :data:`EARLY_TOUCH_WINDOW` before ``t_td`` on: a foot that arrives early
-    lands early, one that
-    arrives late keeps its contact off (its swing task on, descending) until it touches.
+    lands early, one that arrives late keeps its contact off (its swing task on,
+    descending) until it touches.
     Without a measurement of that contact (no simulator: the observation carries no
     force for it) the geometric test alone decides, from ``t_td`` on.
   - from the measured touch-down ``t_l`` the contact is on with its force weight at
