@@ -61,14 +61,44 @@ every control step:
   from ``W_max`` just after touch-down, so the force is (close to) zero when the
   contact switches and the torques stay continuous.
 
-  A foot that has not reached the ground at its planned touch-down (its sole still
-  more than :data:`TOUCH_DOWN_TOLERANCE` above its landing height, measured) keeps
-  its contact off and its reference continues down at :data:`DESCENT_SPEED` until it
-  does; the contact is switched on then, with the force weight at ``W_max``. A foot
-  that the ground already pushes (the simulator's normal force on it above
-  :data:`EARLY_TOUCH_FORCE`) within :data:`EARLY_TOUCH_WINDOW` of its planned
-  touch-down has landed early: its contact comes on then, at ``W_max`` until the
-  planned touch-down, so the swing task does not lift it off the ground again.
+- **touch-down, decided by the measured contact** (:meth:`WalkBehaviour.update`). The
+  contact of eq. 5 (``J v̇ + J̇ v = 0`` on the sole's points) holds a foot where it is:
+  switched on while the sole is still in the air, it keeps the foot hovering there
+  (and keeps its velocity, rising or not) while the QP counts on its force. So a foot
+  lands only when the simulator says it carries load:
+
+  - *the approach*: from ``t_a = t_td − T_a`` (``t_td`` the planned touch-down,
+    ``T_a`` = :data:`APPROACH_TIME`) the swing reference's height gets the offset
+    ``o(u) = −v_a ∫₀^u σ(s/T_a) ds``, ``u = t − t_a``, ``σ(x) = 3x² − 2x³`` clipped to
+    [0, 1] (``v_a`` = ``swing.approach_speed``, m/s, default :data:`DESCENT_SPEED`):
+    its velocity ``−v_a σ(u/T_a)`` and acceleration ``−v_a σ'(u/T_a)/T_a`` start at 0,
+    so the reference stays smooth
+    (position, velocity and acceleration continuous), and it arrives at the landing
+    height at ``t_td`` ``v_a T_a / 2`` below it, moving down at ``v_a``: the swing
+    ends in contact rather than at rest just above the ground. It keeps descending at
+    ``v_a`` until the foot lands. With ``approach_speed = 0`` the swing ends at rest on
+    the ground as planned, and a foot not landed at ``t_td`` gets the same offset from
+    ``t_a = t_td`` at ``v_a`` = :data:`DESCENT_SPEED` (a position-controlled robot, whose
+    stiff joint servos would press a reference below the ground into it).
+    ``swing.touch_down = "planned"`` keeps the geometric test alone (below), no approach
+    below the ground, a late foot descending as with ``approach_speed = 0``.
+  - *landed*: with its sole frame within :data:`TOUCH_DOWN_TOLERANCE` of the landing
+    height, the foot's measured normal force ``f_z`` (``Observation.contact_fz`` of its
+    contact, N) is at least ``ρ m g`` (``ρ`` = :data:`TOUCH_DOWN_LOAD`, ``m`` the
+    robot's mass), or at least ``ρ_flat m g`` (:data:`FLAT_TOUCH_LOAD`) with every
+    contact point of the sole within :data:`FLAT_TOLERANCE` of the ground (the points'
+    heights at the start, relative to the sole frame, moved to the landing pose), at any
+    time from :data:`EARLY_TOUCH_WINDOW` before ``t_td`` on: a foot that arrives early
+    lands early, one that arrives late keeps its contact off (its swing task on,
+    descending) until it touches.
+    Without a measurement of that contact (no simulator: the observation carries no
+    force for it) the geometric test alone decides, from ``t_td`` on.
+  - from the measured touch-down ``t_l`` the contact is on with its force weight at
+    ``W_max``; the touch-down ramp runs from ``max(t_l, t_td)`` (an early foot stays at
+    ``W_max`` until its planned touch-down, so the swing task does not lift it off the
+    ground again and the load moves onto it as planned), and the plan's load share takes
+    over where it asks for more force.
+
 
 Units: m, s, rad, N; weights are dimensionless.
 """
@@ -101,7 +131,13 @@ from lqpscen.tasks.frame_pose import FramePoseTask
 from lqpscen.tasks.references import RefSample, Trajectory
 from lqpscen.walk.footsteps import Footstep, FootstepPlan, Phase
 from lqpscen.walk.pose import FEET, Foot, FootPose
-from lqpscen.walk.preview import CartTableState, PreviewController, PreviewStep, PreviewTracker
+from lqpscen.walk.preview import (
+    GRAVITY,
+    CartTableState,
+    PreviewController,
+    PreviewStep,
+    PreviewTracker,
+)
 
 if TYPE_CHECKING:
     from lqpscen.model import Robot
@@ -213,6 +249,21 @@ class SwingSettings(SpecModel):
         ge=0,
         description="force-weight ramp before lift-off and after touch-down (s)",
     )
+    touch_down: Literal["measured", "planned"] = Field(
+        default="measured",
+        description="when a landing foot's contact comes on: 'measured', once the "
+        "simulator measures it loaded, from 0.1 s before its planned touch-down; "
+        "'planned', at its planned touch-down once its sole is within 2 mm of the ground "
+        "(no approach below it)",
+    )
+    approach_speed: float = Field(
+        default=0.02,
+        ge=0,
+        description="downward speed of the swing reference at the planned touch-down (m/s): "
+        "it reaches the ground moving down and keeps descending until the foot touches "
+        "(measured); 0: it ends at rest on the ground, and a foot not touching by then "
+        "descends at 0.02 m/s",
+    )
 
 
 class WalkSpec(TaskSpec):
@@ -273,17 +324,30 @@ class WalkSpec(TaskSpec):
 #: :func:`build_plan` for tools that rebuild an iCub plan from a trace.
 SOLE_BOX_CENTRE = (0.0265, 0.005)
 
-#: A foot counts as landed once its sole frame is within this height of its landing
-#: pose (m).
+#: A foot lands only with its sole frame within this height of its landing pose (m).
 TOUCH_DOWN_TOLERANCE = 0.002
 
-#: Speed (m/s) at which a late foot's reference keeps descending after its planned
-#: touch-down, until it lands.
-DESCENT_SPEED = 0.05
+#: ... and carrying, measured, at least this fraction of the robot's weight (-) ...
+TOUCH_DOWN_LOAD = 0.02
 
-#: A swinging foot on which the simulator measures more than this normal force (N)
-#: within :data:`EARLY_TOUCH_WINDOW` seconds of its planned touch-down has landed early.
-EARLY_TOUCH_FORCE = 5.0
+#: ... or, with every contact point of the sole within :data:`FLAT_TOLERANCE` of the
+#: ground, at least this fraction (-): a flat foot that touches (a swing task presses a
+#: resting foot with a few newtons only).
+FLAT_TOUCH_LOAD = 0.002
+
+#: Height (m) above the ground within which every contact point of a flat, touching sole
+#: lies.
+FLAT_TOLERANCE = 0.0001
+
+#: Speed (m/s) at which a landing foot's reference approaches the ground and keeps
+#: descending until the foot lands (``v_a`` in the module docstring).
+DESCENT_SPEED = 0.02
+
+#: Duration of the approach's speed ramp before the planned touch-down (s, ``T_a``).
+APPROACH_TIME = 0.04
+
+#: From this long before its planned touch-down (s) a swinging foot the simulator
+#: measures loaded has landed (early).
 EARLY_TOUCH_WINDOW = 0.1
 
 #: Final double support and settle time of generated plans (s): the ZMP returns between
@@ -309,6 +373,24 @@ def log_ramp(u: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
     """``w_max^u`` for ``u`` clipped to [0, 1]: 1 at 0, ``w_max`` at 1, geometric between
     (a force weight changes over decades, so it is ramped in its logarithm)."""
     return float(w_max ** min(1.0, max(0.0, u)))
+
+
+def approach_offset(
+    u: float, speed: float = DESCENT_SPEED, duration: float = APPROACH_TIME
+) -> tuple[float, float, float]:
+    """Height offset (m), its rate (m/s) and acceleration (m/s²) of a landing foot's
+    reference ``u`` seconds into its approach (module docstring): ``−v ∫₀^u σ(s/T) ds``,
+    ``σ(x) = 3x² − 2x³`` on [0, 1], 1 beyond; ``v = speed``, ``T = duration``."""
+    if u <= 0.0:
+        return 0.0, 0.0, 0.0
+    if duration <= 0.0 or u >= duration:
+        return -speed * (u - 0.5 * duration), -speed, 0.0
+    x = u / duration
+    return (
+        -speed * duration * (x**3 - 0.5 * x**4),
+        -speed * x * x * (3.0 - 2.0 * x),
+        -speed * 6.0 * x * (1.0 - x) / duration,
+    )
 
 
 def build_plan(
@@ -371,8 +453,8 @@ class _FootReference:
     """Pose reference of one sole frame (a 4×4 value, twist and acceleration (6,)).
 
     Samples the plan's ``foot_reference``; before the plan exists the foot's pose
-    at construction, at rest; after a late touch-down, the landing pose lowered by
-    ``DESCENT_SPEED (t − t_td)`` until the runtime sees the foot land. The sample is
+    at construction, at rest; while it lands (module docstring, the approach) the plan's
+    height plus :func:`approach_offset` until the runtime sees it land. The sample is
     built from the swing's values as floats (the same numbers as
     ``plan.foot_reference``, in three arrays instead of a dozen small ones)."""
 
@@ -404,13 +486,17 @@ class _FootReference:
         if yaw != self._yaw:  # rotation_z(yaw)'s entries, once per yaw
             self._yaw, self._cos_sin = yaw, (math.cos(yaw), math.sin(yaw))
         c, s = self._cos_sin
-        late = runtime.late_since(self.foot)
-        if late is not None:
-            z -= DESCENT_SPEED * max(0.0, t - late)
+        vz, az = v[2], a[2]
+        since = runtime.approach_since(self.foot, t)
+        if since is not None:
+            dz, dvz, daz = approach_offset(t - since, runtime.approach_speed, APPROACH_TIME)
+            z, vz, az = z + dz, vz + dvz, az + daz
         T = np.array(((c, -s, 0.0, x), (s, c, 0.0, y), (0.0, 0.0, 1.0, z), (0.0, 0.0, 0.0, 1.0)))
-        if late is not None:
-            return RefSample(T, np.array((0.0, 0.0, -DESCENT_SPEED, 0.0, 0.0, 0.0)), self._zero)
-        return RefSample(T, np.array((*v, 0.0, 0.0, yaw_rate)), np.array((*a, 0.0, 0.0, yaw_acc)))
+        return RefSample(
+            T,
+            np.array((v[0], v[1], vz, 0.0, 0.0, yaw_rate)),
+            np.array((a[0], a[1], az, 0.0, 0.0, yaw_acc)),
+        )
 
 
 class WalkBehaviour(Behaviour):
@@ -440,6 +526,7 @@ class WalkBehaviour(Behaviour):
             self.sole[foot] = frame
             self.contact[foot] = fs.contact
         self.frames = (self.sole["left"], self.sole["right"])
+        self._contact_points = {c: ctx.contacts[c] for c in self.contact.values()}
         self.sole_centre = self._sole_centre(ctx)
         self.active = False
         self.plan: FootstepPlan | None = None
@@ -453,12 +540,22 @@ class WalkBehaviour(Behaviour):
         self._out: PreviewStep | None = None
         self._hold = self.robot.com().copy()
         self._z = Trajectory(self._hold[2:3], self._hold[2:3], 0.0, 0.0)
-        #: feet whose planned touch-down passed before they reached the ground: since when
-        self._late: dict[Foot, float] = {}
-        #: feet that landed late: when their contact came on (their ramp starts there)
-        self._landed: dict[Foot, float] = {}
-        #: feet that touched the ground before their planned touch-down: that touch-down
-        self._early: dict[Foot, float] = {}
+        #: each foot's last landing: (its planned touch-down, when it landed) (s)
+        self._landed: dict[Foot, tuple[float, float]] = {}
+        #: the approach (module docstring): its speed v_a (m/s), and how long before the
+        #: planned touch-down it begins (s)
+        self.measured = spec.swing.touch_down == "measured"
+        self.approach_speed = spec.swing.approach_speed or DESCENT_SPEED
+        self.approach_lead = (
+            APPROACH_TIME if self.measured and spec.swing.approach_speed > 0 else 0.0
+        )
+        #: the measured normal force (N) from which a landing foot counts as landed
+        weight = self.robot.total_mass * GRAVITY
+        self.touch_down_force = TOUCH_DOWN_LOAD * weight
+        #: ... or this one (N) while the sole is flat on the ground
+        self.flat_touch_force = FLAT_TOUCH_LOAD * weight
+        #: each foot's contact points' heights below its sole frame at the start (m)
+        self._point_drop = {f: self._points_height(f) for f in FEET}
         self._com_task: Task = ComTask(
             name,
             self.robot,
@@ -482,6 +579,12 @@ class WalkBehaviour(Behaviour):
                 kp=swing.stiffness,
             )
             self._feet.append(BehaviourTask(task.name, "frame", task, swing.level, swing.weight))
+
+    def _points_height(self, foot: Foot) -> FloatArray:
+        """Heights (m) of ``foot``'s contact points relative to its sole frame, now."""
+        points = self._contact_points[self.contact[foot]]
+        z = self.robot.points_kinematics(points.frame, points.points).positions[:, 2]
+        return np.asarray(z - self.robot.frame_pose(self.sole[foot]).translation[2])
 
     def _sole_centre(self, ctx: BuildContext) -> tuple[float, float]:
         """Centre of the feet's contact points in their sole frames (m, x forward, y
@@ -513,8 +616,7 @@ class WalkBehaviour(Behaviour):
 
     def step(self, t: float, observation: Observation) -> BehaviourStep:
         """Advance the preview to ``t``; the swing tasks' weights and the feet's contacts."""
-        self.update(t)
-        self._watch_early_touches(t, observation)
+        self.update(t, observation)
         # a foot's task only acts while its contact is off: it is not evaluated otherwise
         # (a frame pose task costs about 0.2 ms a step)
         weights = {
@@ -563,13 +665,12 @@ class WalkBehaviour(Behaviour):
         self.tracker = PreviewTracker(preview, plan, t, state=state)
         self.t_start = t
         self._out = None
-        self._late.clear()
         self._landed.clear()
-        self._early.clear()
         self.active = True
 
-    def update(self, t: float) -> None:
-        """Advance the preview to control time ``t`` and watch the feet land."""
+    def update(self, t: float, observation: Observation | None = None) -> None:
+        """Advance the preview to control time ``t`` and watch the feet land (the
+        simulator's measured contact forces in ``observation``, module docstring)."""
         tracker = self.tracker
         if tracker is None:
             return
@@ -578,54 +679,53 @@ class WalkBehaviour(Behaviour):
             self._out = tracker.step()
         if abs(tracker.time - t) < half:
             self._out = tracker.step()
-        self._watch_landings(t)
+        self._watch_landings(t, observation)
 
-    def _watch_landings(self, t: float) -> None:
-        """A foot whose planned touch-down has come is on the ground, or late until it is."""
+    def _watch_landings(self, t: float, observation: Observation | None) -> None:
+        """A foot whose approach has begun lands once it touches (module docstring)."""
         for foot in FEET:
-            early = self._early.get(foot)
-            if early is not None and early <= t + 1e-9:
-                self._early.pop(foot)  # its planned touch-down: on the ground already
-            td = self._planned_touch_down(foot, t)
-            if td is None:
+            td = self._current_touch_down(foot, t)
+            if td is None or self._landed_for(foot, td):
                 continue
-            if foot in self._late:
-                if self._on_ground(foot, td):
-                    self._late.pop(foot)
-                    self._landed[foot] = t
-                continue
-            if self._landed.get(foot, -math.inf) >= td:
-                continue  # this touch-down is handled
-            if self._on_ground(foot, td):
-                self._landed[foot] = td
-            else:
-                self._late[foot] = td
+            if self._touches(foot, td, t, observation):
+                self._landed[foot] = (td, t)
 
-    def _watch_early_touches(self, t: float, observation: Observation) -> None:
-        """A swinging foot that the ground already pushes (more than
-        :data:`EARLY_TOUCH_FORCE`) in the last :data:`EARLY_TOUCH_WINDOW` seconds before
-        its planned touch-down has landed: its contact comes on now, so that the swing
-        task does not lift it off again and the contact does not come on at the planned
-        time with the foot back in the air (docs/simulation.md). Its force weight stays
-        ``W_max`` until that planned touch-down, so the load moves onto it as planned."""
+    def _touches(self, foot: Foot, td: float, t: float, observation: Observation | None) -> bool:
+        """Whether ``foot``, landing at ``td`` by the plan, is on the ground at ``t``: its
+        sole within :data:`TOUCH_DOWN_TOLERANCE` of the landing height and, measured,
+        carrying at least :attr:`touch_down_force`; unmeasured, from ``td`` on."""
+        fz = None if observation is None else observation.contact_fz.get(self.contact[foot])
+        if fz is None or not self.measured:
+            return t >= td - 1e-9 and self._on_ground(foot, td)
+        if fz < self.flat_touch_force or not self._on_ground(foot, td):
+            return False
+        return fz >= self.touch_down_force or self._flat(foot, td)
+
+    def _flat(self, foot: Foot, td: float) -> bool:
+        """Every contact point of ``foot`` within :data:`FLAT_TOLERANCE` of the ground."""
         plan = self.plan
-        if plan is None or not self.active:
-            return
-        for foot in FEET:
-            if foot in self._early or foot in self._late or foot in plan.support_feet(t):
-                continue
-            times = self._touch_downs[foot]
-            i = bisect.bisect_right(times, t + 1e-9)
-            if i == len(times) or times[i] - t > EARLY_TOUCH_WINDOW:
-                continue
-            if observation.contact_fz.get(self.contact[foot], 0.0) > EARLY_TOUCH_FORCE:
-                self._early[foot] = times[i]
+        if plan is None:
+            return True
+        landing = plan.phase_at(td).poses[foot].position[2]
+        points = self._contact_points[self.contact[foot]]
+        z = self.robot.points_kinematics(points.frame, points.points).positions[:, 2]
+        return bool(np.all(z <= landing + self._point_drop[foot] + FLAT_TOLERANCE))
 
     def _planned_touch_down(self, foot: Foot, t: float) -> float | None:
         """The plan's last touch-down of ``foot`` at or before ``t`` (s), if any."""
         times = self._touch_downs[foot]
         i = bisect.bisect_right(times, t + 1e-9)
         return times[i - 1] if i else None
+
+    def _current_touch_down(self, foot: Foot, t: float) -> float | None:
+        """The plan's last touch-down of ``foot`` whose landing window
+        (:data:`EARLY_TOUCH_WINDOW` before it; the approach begins within it) has begun
+        at ``t`` (s), if any."""
+        return self._planned_touch_down(foot, t + EARLY_TOUCH_WINDOW)
+
+    def _landed_for(self, foot: Foot, td: float) -> bool:
+        landed = self._landed.get(foot)
+        return landed is not None and landed[0] >= td - 1e-9
 
     def _on_ground(self, foot: Foot, td: float) -> bool:
         plan = self.plan
@@ -656,18 +756,33 @@ class WalkBehaviour(Behaviour):
         """The plan's phase at ``t`` (the plan must exist)."""
         return self._lookup(t)[1]
 
-    def late_since(self, foot: Foot) -> float | None:
-        """Planned touch-down time of ``foot`` if it has not landed yet, else ``None``."""
-        return self._late.get(foot)
+    def approach_since(self, foot: Foot, t: float) -> float | None:
+        """When ``foot``'s approach to its current touch-down began (s), while it has not
+        landed yet; ``None`` otherwise."""
+        td = self._current_touch_down(foot, t)
+        if td is None or self._landed_for(foot, td):
+            return None
+        return td - self.approach_lead
+
+    def landed_at(self, foot: Foot) -> float | None:
+        """When ``foot`` last landed (s, measured), ``None`` before its first landing."""
+        landed = self._landed.get(foot)
+        return None if landed is None else landed[1]
 
     def swinging(self, foot: Foot, t: float) -> bool:
-        """True while ``foot``'s contact is off (in the air by the plan, or late) and the
-        walk task is active (once deactivated, its plan no longer drives the feet)."""
-        if self.plan is None or not self.active:
+        """True while ``foot``'s contact is off (in the air by the plan, or landing and not
+        yet touching) and the walk task is active (once deactivated, its plan no longer
+        drives the feet)."""
+        plan = self.plan
+        if plan is None or not self.active:
             return False
-        if foot in self._late:
-            return True
-        return foot not in self._early and foot not in self.phase_at(t).support_feet
+        td = self._current_touch_down(foot, t)
+        if td is not None:
+            if not self._landed_for(foot, td):
+                return True
+            if t < td:
+                return False  # landed early
+        return foot not in self.phase_at(t).support_feet
 
     def contact_commands(self, t: float) -> dict[str, ContactCommand]:
         """Each foot's contact: on unless the foot swings; force weight from its load share
@@ -697,11 +812,12 @@ class WalkBehaviour(Behaviour):
         return out
 
     def _last_touch_down(self, foot: Foot, t: float) -> float | None:
-        """When ``foot``'s contact last came on (planned touch-down, or a late landing)."""
+        """When ``foot``'s touch-down ramp starts: its measured landing, or the plan's
+        touch-down of an early landing or of a foot that never had to land (s)."""
         td = self._planned_touch_down(foot, t)
         landed = self._landed.get(foot)
-        if landed is not None and td is not None and landed >= td:
-            return landed
+        if landed is not None and (td is None or landed[0] >= td - 1e-9):
+            return max(landed)
         return td
 
     # ------------------------------------------------------------------ references
@@ -781,12 +897,17 @@ KIND = register_task_kind(
 )
 
 __all__ = [
+    "APPROACH_TIME",
     "DESCENT_SPEED",
+    "EARLY_TOUCH_WINDOW",
     "KIND",
     "SOLE_BOX_CENTRE",
+    "TOUCH_DOWN_LOAD",
+    "TOUCH_DOWN_TOLERANCE",
     "FootstepSpec",
     "WalkBehaviour",
     "WalkSpec",
+    "approach_offset",
     "build_plan",
     "force_weight",
     "log_ramp",
