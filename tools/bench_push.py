@@ -22,15 +22,13 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import sys  # noqa: E402
 import tempfile  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_record import timed  # noqa: E402
 
 from lqpscen import spec  # noqa: E402
 from lqpscen.control.loop import ControlLoop  # noqa: E402
@@ -38,6 +36,18 @@ from lqpscen.control.result import RunOptions  # noqa: E402
 from lqpscen.control.run import run_scenario  # noqa: E402
 from lqpscen.sim.dartsim import DartSimulator  # noqa: E402
 from lqpscen.spec import models as sm  # noqa: E402
+
+
+def timed(fn: Callable[..., Any], into: list[float]) -> Callable[..., Any]:
+    """``fn`` that appends each call's wall time (µs) to ``into``."""
+
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        out = fn(*args, **kwargs)
+        into.append((time.perf_counter() - t0) * 1e6)
+        return out
+
+    return wrapper
 
 
 def _stats(us: list[float]) -> dict[str, float]:
