@@ -51,8 +51,10 @@ every control step:
   regularisation ``αf ‖f‖²`` of that contact. The minimum of
   ``Σ_f W_f ‖f_f‖²`` under a fixed total load splits it as ``f_f ∝ 1/W_f``, so
   ``W_f = 1/(2 s_f)`` (``s_f`` the plan's load share, ``Σ s_f = 1``) makes the
-  forces shift between the feet with the ZMP reference (:func:`force_weight`;
-  the moment balance the QP enforces decides the exact split). It is clipped to
+  forces shift between the feet with the ZMP reference; with ``swing.force_split =
+  "share"``, ``W_f = (1 − s_f)/s_f`` for the lighter foot gives each foot exactly its
+  share, at the plan's rate (:func:`force_weight`; the moment balance the QP enforces
+  decides the exact split). It is clipped to
   ``[1, W_max]``
   (``W_max`` = :data:`lqpscen.tasks.behaviour.RELEASE_FORCE_WEIGHT`): 1 while the
   foot carries half the load or more, growing as its share vanishes before
@@ -249,6 +251,13 @@ class SwingSettings(SpecModel):
         ge=0,
         description="force-weight ramp before lift-off and after touch-down (s)",
     )
+    force_split: Literal["inverse_share", "share"] = Field(
+        default="inverse_share",
+        description="how the force weights split the load in double support: "
+        "'inverse_share', W = 1/(2 s) on the lighter foot (share s < 1/2), which takes "
+        "s/(s + 1/2) of the load; 'share', W = (1 - s)/s, which takes its share s (an "
+        "even transfer, meant with contact_ramp = 0)",
+    )
     touch_down: Literal["measured", "planned"] = Field(
         default="measured",
         description="when a landing foot's contact comes on: 'measured', once the "
@@ -356,14 +365,26 @@ FINAL_DOUBLE_SUPPORT = 0.6
 SETTLE_TIME = 0.8
 
 
-def force_weight(share: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
+def force_weight(
+    share: float, w_max: float = RELEASE_FORCE_WEIGHT, split: str = "inverse_share"
+) -> float:
     """Force weight of a contact carrying the load share ``share`` ∈ [0, 1].
 
-    ``W = 1/(2 s)`` clipped to ``[1, w_max]``. Forces split as ``1/W`` between the feet,
-    so the lighter foot (share ``s < ½``, the other one has weight 1) takes
-    ``s / (s + ½)`` of the load: ½ at ``s = ½``, 0 at ``s = 0``, monotonic and
-    continuous in between; from half the load on the weight is 1 (the nominal
-    regularisation)."""
+    Forces split as ``1/W`` between the feet; from half the load on the weight is 1
+    (the nominal regularisation), below it (share ``s < ½``, the other foot at weight 1)
+    clipped to ``[1, w_max]``:
+
+    - ``split = "inverse_share"``: ``W = 1/(2 s)``; the lighter foot takes
+      ``s / (s + ½)`` of the load: ½ at ``s = ½``, 0 at ``s = 0``, monotonic and
+      continuous in between, but moving up to four times as fast near ``s = 0`` as at
+      ``s = ½`` (``d/ds = ½/(s + ½)²``);
+    - ``split = "share"``: ``W = (1 − s)/s``; it takes ``1/(1 + W) = s``, so its force
+      follows the share at the plan's own rate (docs/simulation.md, "Continuity of the
+      bundled scenarios")."""
+    if split == "share":
+        if share <= 1.0 / (1.0 + w_max):
+            return w_max
+        return min(w_max, max(1.0, (1.0 - share) / share))
     if share <= 0.5 / w_max:
         return w_max
     return min(w_max, max(1.0, 0.5 / share))
@@ -800,7 +821,7 @@ class WalkBehaviour(Behaviour):
             if self.swinging(foot, t):
                 out[name] = ContactCommand(False, RELEASE_FORCE_WEIGHT, False)
                 continue
-            w = force_weight(plan.share_in(phase, foot, t))
+            w = force_weight(plan.share_in(phase, foot, t), split=self.spec.swing.force_split)
             if ramp > 0.0:
                 nxt = plan.phases[phase_i + 1] if phase_i + 1 < len(plan.phases) else None
                 if nxt is not None and nxt.swing_foot == foot:  # lifts off at nxt.t_begin

@@ -148,6 +148,19 @@ def test_force_weights_give_the_lighter_foot_share_over_share_plus_half() -> Non
         f_light = (1.0 / w_light) / (1.0 / w_light + 1.0 / w_heavy)
         assert f_light == pytest.approx(s / (s + 0.5))  # = share / (share + 1/2)
         assert 2.0 * s * w_light == pytest.approx(1.0)
+
+
+def test_share_force_weights_give_the_lighter_foot_its_share() -> None:
+    # the same minimum with the weights (1 − s)/s: the lighter foot carries s
+    for s in (0.05, 0.2, 0.35, 0.5):
+        w_light, w_heavy = force_weight(s, split="share"), force_weight(1.0 - s, split="share")
+        assert w_heavy == 1.0
+        f_light = (1.0 / w_light) / (1.0 / w_light + 1.0 / w_heavy)
+        assert f_light == pytest.approx(s)
+    # continuous where the clip to W_max takes over, W_max below it
+    s_clip = 1.0 / (1.0 + RELEASE_FORCE_WEIGHT)
+    assert force_weight(s_clip * (1 + 1e-9), split="share") == pytest.approx(RELEASE_FORCE_WEIGHT)
+    assert force_weight(0.0, split="share") == RELEASE_FORCE_WEIGHT
     assert force_weight(0.0) == RELEASE_FORCE_WEIGHT
     assert log_ramp(0.0) == 1.0 and log_ramp(1.0) == RELEASE_FORCE_WEIGHT
     assert log_ramp(0.5) == pytest.approx(math.sqrt(RELEASE_FORCE_WEIGHT))
