@@ -8,7 +8,9 @@ Each variant adds to the scenario (``scenarios/walk_flat.toml`` by default) a
 (``ḣdes = Kp (0 − L)``, :mod:`lqpscen.tasks.momentum`) at level 1 with the weight,
 stiffness Kp (1/s) and axes its name gives (``xyz-w5-k5``: all three axes, weight 5,
 Kp 5), and may change the walk's ``swing.contact_ramp`` (``-r0.1``: 0.1 s) or set
-``controller.joint_limits.damping = "critical"`` (``-crit``). In a scenario whose walk
+``controller.joint_limits.damping = "critical"`` (``-crit``); ``-s0.8-a0.4``: the task's
+weight starts at 0 and slides to the variant's over 0.8 s from t = 0.4 s (an event; ``-a``
+defaults to 0). In a scenario whose walk
 starts inactive (``walk.toml``: getting up from the chair first, which needs the
 angular momentum to lean), the task starts at weight 0 and its weight slides to the
 variant's over 0.3 s (smoothstep) in the event that activates the walk. ``base`` (and
@@ -84,11 +86,22 @@ def variant_text(text: str, name: str) -> str:
         return text
     weight = m.group("w")
     delayed = 'activate = ["walk"]' in text
-    if delayed:
+    slide = re.search(r"-s([\d.]+)(?:-a([\d.]+))?", rest)
+    if slide and not delayed:
+        # an event of its own: the weight slides from 0 to the variant's
+        at = slide.group(2) or "0.0"
+        text += (
+            f'\n[[events]]\nname = "momentum_in"\nat = {at}\n'
+            "set_weight = { angular_momentum = "
+            f'{{ to = {weight}, over = {slide.group(1)}, ease = "smoothstep" }} }}\n'
+        )
+        delayed = True
+    elif delayed:
         text = text.replace(
             'activate = ["walk"]',
             'activate = ["walk"]\nset_weight = { angular_momentum = '
-            f'{{ to = {weight}, over = 0.3, ease = "smoothstep" }} }}',
+            f"{{ to = {weight}, over = {slide.group(1) if slide else 0.3}, "
+            f'ease = "smoothstep" }} }}',
             1,
         )
     # a table appended after the events' array of tables: TOML allows it
