@@ -3,7 +3,8 @@ torque continuity it costs. One whole run per variant, one table row each.
 
     uv run python tools/momentum_study.py [SCENARIO] [--only NAME...] [--keep DIR]
 
-Each variant adds to the scenario (``scenarios/walk_flat.toml`` by default) a
+Each variant adds to the scenario (``scenarios/walk_flat.toml`` by default, which now
+carries the adopted variant ``xyz-w5-k3-s1.0-a0.4-crit``: study a copy without it) a
 ``momentum`` task regulating the angular momentum about the CoM to zero
 (``ḣdes = Kp (0 − L)``, :mod:`lqpscen.tasks.momentum`) at level 1 with the weight,
 stiffness Kp (1/s) and axes its name gives (``xyz-w5-k5``: all three axes, weight 5,
@@ -73,6 +74,15 @@ def variant_text(text: str, name: str) -> str:
     if m is None:
         raise SystemExit(f"unknown variant '{name}' (e.g. {', '.join(VARIANTS[:4])})")
     rest = m.group("rest")
+    if (m.group("axes") is not None and "[tasks.angular_momentum]" in text) or (
+        "-crit" in rest and 'damping = "critical"' in text
+    ):
+        # walk_flat.toml and walk.toml carry the adopted variant: study a copy without it
+        # (e.g. `git show 06770f6:scenarios/walk_flat.toml`, before it was adopted)
+        raise SystemExit(
+            f"variant '{name}': the scenario already has an 'angular_momentum' task or "
+            "critical joint-limit damping; give a copy without them (docs/simulation.md)"
+        )
     ramp = re.search(r"-r([\d.]+)", rest)
     if ramp:
         text, n = re.subn(r"contact_ramp = [\d.]+", f"contact_ramp = {ramp.group(1)}", text)
