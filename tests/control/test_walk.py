@@ -73,6 +73,15 @@ def test_stance_feet_do_not_slip(figures: dict[str, Any]) -> None:
     assert max(figures["slip"].values()) < 0.005
 
 
+def test_the_measured_zmp_follows_the_plan(figures: dict[str, Any]) -> None:
+    """DART's ZMP near the preview's plan away from contact switches: the angular-momentum
+    task (slid in over 0.4-1.4 s) removes the ZMP shift of ``L̇`` that the cart-table
+    plan ignores (docs/simulation.md: 18.0 mm RMS over these 2.6 s without it, 12.2 with)."""
+    error = figures["zmp_plan_error"]
+    assert error is not None and error["rows"] > 1000
+    assert error["rms"] < 0.015
+
+
 def test_each_swing_foot_clears_the_ground_and_lands_on_its_footstep(
     run: Path, figures: dict[str, Any]
 ) -> None:
