@@ -7,8 +7,9 @@ does not import it.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from lqpscen.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from lqpscen.model.geometry import ContactPointSet
@@ -36,18 +37,7 @@ _WHERE = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'lqpscen.model' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_WHERE))
-
+__getattr__, __dir__ = lazy_exports(globals(), _WHERE)
 
 __all__ = [
     "ICUB_LIMITS",

@@ -6,8 +6,9 @@ values does not load DART (validation and compilation never need it).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from lqpscen.lazy import lazy_exports
 from lqpscen.sim.protocol import Simulator
 from lqpscen.sim.world import (
     GROUND_NAME,
@@ -39,9 +40,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name == "DartSimulator":
-        from lqpscen.sim.dartsim import DartSimulator
-
-        return DartSimulator
-    raise AttributeError(f"module 'lqpscen.sim' has no attribute '{name}'")
+__getattr__, __dir__ = lazy_exports(globals(), {"DartSimulator": "lqpscen.sim.dartsim"})

@@ -10,8 +10,9 @@ writes a killed run's trace. Every run's torque continuity (``summary.json``'s
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from lqpscen.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from lqpscen.trace.continuity import Continuity, continuity_of
@@ -62,14 +63,9 @@ _WHERE = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'lqpscen.trace' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"lqpscen.trace.{module}"), name)
-    globals()[name] = value
-    return value
-
+__getattr__, __dir__ = lazy_exports(
+    globals(), {name: f"lqpscen.trace.{module}" for name, module in _WHERE.items()}
+)
 
 __all__ = [
     "DEFAULT_TOLERANCES",
