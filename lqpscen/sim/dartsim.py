@@ -99,8 +99,6 @@ _GROUND_THICKNESS = 1.0  # m
 # DynamicJointConstraint, shared by WeldJointConstraint and BallJointConstraint.
 _GRASP_ERROR_REDUCTION = 0.2
 _MAX_START_PENETRATION = 0.005  # m; deeper overlaps at reset are refused
-_NO_IDS: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
-_NO_POINTS: Vector = np.zeros((0, 3))
 #: The robots parsed in this process, pruned, by (URDF path, its text without visuals, base,
 #: package roots): a simulator of the same robot clones one (0.03 s for the iCub) instead of
 #: parsing its URDF again (0.25 s, mostly assimp reading the collision meshes), which serves
@@ -627,7 +625,7 @@ class DartSimulator:
             forces.append(-contact.force if side[2] else contact.force)
             chosen.append(side)
         if not chosen:
-            return ContactSet(self._names, _NO_IDS, _NO_IDS, _NO_POINTS, _NO_POINTS)
+            return ContactSet.empty(self._names)
         ids = np.array(chosen, dtype=np.intp)
         return ContactSet(self._names, ids[:, 0], ids[:, 1], np.array(points), np.array(forces))
 

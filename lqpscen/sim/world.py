@@ -280,11 +280,16 @@ class ContactSet(Sequence[ContactSample]):
         self.forces = forces
 
     @classmethod
+    def empty(cls, names: tuple[str, ...] = ()) -> ContactSet:
+        """The set of no contact (``names`` the bodies it may index, none used)."""
+        return cls(names, _NO_IDS, _NO_IDS, _NO_POINTS, _NO_POINTS)
+
+    @classmethod
     def from_samples(cls, samples: Iterable[ContactSample]) -> ContactSet:
         """The set holding ``samples`` in their order (names in order of appearance)."""
         listed = list(samples)
         if not listed:
-            return cls((), _NO_IDS, _NO_IDS, _NO_POINTS, _NO_POINTS)
+            return cls.empty()
         ids: dict[str, int] = {}
         for s in listed:
             ids.setdefault(s.body, len(ids))
