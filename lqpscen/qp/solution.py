@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -56,10 +57,11 @@ class Solution:
     assemble_ms: float
     forces: dict[str, FloatArray] = field(default_factory=dict)
 
-    @property
+    # summed once: the control loop reads them several times per step
+    @cached_property
     def solve_ms(self) -> float:
         return float(sum(r.solve_ms for r in self.levels))
 
-    @property
+    @cached_property
     def iterations(self) -> int:
         return int(sum(r.iterations for r in self.levels))
