@@ -9,14 +9,14 @@ controller's points, or the mass, gravity or ground height differed, the checks 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from lqpscen.model import Robot, State
-from lqpscen.sim import ContactSample, DartSimulator, SimSettings
+from lqpscen.sim import ContactSample, ContactSet, DartSimulator, SimSettings
 from lqpscen.sim.world import COLLISION_DETECTORS
 
 GROUND_Z = 0.05  # m, not 0, so that a wrong ground placement shows
@@ -30,7 +30,7 @@ SETTLE_STEPS = 600  # 0.6 s at 1 ms
 class Standing:
     sim: DartSimulator
     start: State
-    first_contacts: list[ContactSample]
+    first_contacts: Sequence[ContactSample]
     forces_z: list[float]  # total vertical ground force at every step (N)
 
 
@@ -53,7 +53,7 @@ def standing(
     )
     control = standing_controller(icub, start.q)
     sim.reset(start)
-    first: list[ContactSample] = []
+    first: ContactSet = ContactSet.empty()
     forces_z: list[float] = []
     for k in range(SETTLE_STEPS):
         sim.set_torques(control(sim.state()))
@@ -75,7 +75,7 @@ def _match_distance(a: np.ndarray, b: np.ndarray) -> float:
 def _check_points_coincide(
     robot: Robot,
     q: np.ndarray,
-    contacts: list[ContactSample],
+    contacts: Sequence[ContactSample],
     contact_point_world: Callable[[Robot, np.ndarray, str], np.ndarray],
 ) -> None:
     assert {c.body for c in contacts} == set(FEET)
