@@ -132,8 +132,8 @@ def per_sample_record(
             f += c.force
     cslots = program.contacts.values()
     points = [_points(loop, c.spec.frame, c.spec.points) for c in cslots]
-    centres = {n: p.mean(axis=0) for n, p in zip(program.contacts, points, strict=True)}
-    assert len(centres) == len(points)  # the slip watch's centres, as it computed them
+    # the slip watch's centres, as the old code computed them (their cost is the point)
+    _centres = {n: p.mean(axis=0) for n, p in zip(program.contacts, points, strict=True)}
     loop.checks.watch(t, command.contacts, dict(zip(program.contacts, points, strict=True)))
     contact_forces = solution.contact_forces if solution is not None else {}
     no_force = np.full(3, np.nan)

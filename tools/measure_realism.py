@@ -12,8 +12,8 @@ minus the QP's torques (N·m); the real-time factor (from summary.json).
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +64,17 @@ def measure(run: Path) -> None:
         print("  summary:", {k: s[k] for k in keys if k in s})
 
 
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR", help="run directories")
+    args = parser.parse_args(argv)
+    missing = [run for run in args.runs if not (run / "trace.parquet").is_file()]
+    if missing:
+        parser.error("no trace.parquet in " + ", ".join(str(run) for run in missing))
+    for run in args.runs:
+        measure(run)
+    return 0
+
+
 if __name__ == "__main__":
-    for arg in sys.argv[1:]:
-        measure(Path(arg))
+    raise SystemExit(main())
