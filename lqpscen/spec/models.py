@@ -80,10 +80,15 @@ PointName = Annotated[
 
 
 class SpecModel(BaseModel):
-    """Base of every model of the language: strict, closed, finite numbers."""
+    """Base of every model of the language: strict, closed, finite numbers.
+
+    The validators are built on first use (``defer_build``): a model nested in the
+    :class:`Scenario` gets its validator inside the scenario's, which is built once when
+    the language is complete (:func:`lqpscen.spec.kinds.ensure_language`), instead of
+    one per model when its module is imported (``docs/performance.md``, start-up)."""
 
     model_config = ConfigDict(
-        extra="forbid", strict=True, allow_inf_nan=False, validate_default=False
+        extra="forbid", strict=True, allow_inf_nan=False, validate_default=False, defer_build=True
     )
 
 
@@ -163,8 +168,7 @@ class RobotSpec(SpecModel):
     """The controlled robot: a built-in model or a URDF, its base and initial state."""
 
     # RobotModelName: the Literal of the registered robot profiles (lqpscen.spec.robots),
-    # completed by lqpscen.spec.kinds.ensure_language
-    model_config = ConfigDict(**SpecModel.model_config, defer_build=True)
+    # completed by lqpscen.spec.kinds.ensure_language (SpecModel defers the build)
 
     model: RobotModelName | None = Field(  # type: ignore[name-defined]  # noqa: F821
         default=None,
@@ -919,8 +923,6 @@ class Scenario(SpecModel):
 
     The model is completed once every task kind is registered
     (:func:`lqpscen.spec.kinds.ensure_language`; the loader calls it)."""
-
-    model_config = ConfigDict(**SpecModel.model_config, defer_build=True)
 
     scenario: ScenarioInfo
     robot: RobotSpec = Field(default_factory=RobotSpec)  # type: ignore[arg-type]

@@ -36,7 +36,7 @@ class _Strict(BaseModel):
     finite numbers); repeated here because that module imports this one."""
 
     model_config = ConfigDict(
-        extra="forbid", strict=True, allow_inf_nan=False, validate_default=False
+        extra="forbid", strict=True, allow_inf_nan=False, validate_default=False, defer_build=True
     )
 
 
