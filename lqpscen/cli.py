@@ -13,6 +13,7 @@ import os
 import pkgutil
 import signal
 import sys
+from collections.abc import Sequence
 from types import FrameType
 from typing import Any
 
@@ -27,16 +28,31 @@ from lqpscen.errors import LqpscenError, OutputError, UsageError  # noqa: E402
 __all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "app", "entry", "main"]
 
 
-def _register_commands() -> None:
+def _register_commands(args: Sequence[str] = ()) -> None:
+    """Import the command modules, each registering its command on the app.
+
+    When the command line starts with a command's name, only that command's module
+    (``lqpscen.commands.<name>``, which registers ``<name>``) is imported: typer builds
+    the command-line interface of every registered command on each call, and the
+    others' modules and interfaces are start-up time a ``validate`` does not need
+    (``docs/performance.md``, start-up). Anything else — no arguments, an option such
+    as ``--help`` first, a mistyped name — registers every command, so that the help
+    lists them all and an unknown name gets its suggestions."""
     import lqpscen.commands as commands
 
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        importlib.import_module(f"lqpscen.commands.{info.name}")
+    names = sorted(info.name for info in pkgutil.iter_modules(commands.__path__))
+    first = args[0] if args else ""
+    if first in names:
+        importlib.import_module(f"lqpscen.commands.{first}")
+        if any(command.name == first for command in app.registered_commands):
+            return
+    for name in names:
+        importlib.import_module(f"lqpscen.commands.{name}")
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit code (also used by tests)."""
-    _register_commands()
+    _register_commands(sys.argv[1:] if argv is None else argv)
     previous = _sigterm_as_interrupt()
     try:
         result = app(args=argv, standalone_mode=False)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import ast
 import subprocess
 import sys
 from pathlib import Path
@@ -50,3 +51,35 @@ def test_trace_submodules_import_without_the_rest_of_the_package() -> None:
     lines = proc.stdout.splitlines()
     assert lines[0] == "[]"  # a run's trace needs neither the golden checks nor the diff
     assert lines[1] == "23 True [] lqpscen.trace.journal"
+
+
+def test_a_command_line_naming_a_command_imports_only_that_commands_module() -> None:
+    code = (
+        "import sys\n"
+        "from lqpscen.cli import _register_commands, app, main\n"
+        "rc = main(['validate', 'scenarios/stand.toml'])\n"
+        "print(rc, sorted(m for m in sys.modules if m.startswith('lqpscen.commands.')),"
+        " [c.name for c in app.registered_commands])\n"
+        "_register_commands(['--help'])\n"
+        "print(sorted((c.callback.__module__, c.name) for c in app.registered_commands))\n"
+    )
+    proc = _python(code)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[-2] == "0 ['lqpscen.commands.app', 'lqpscen.commands.validate'] ['validate']"
+    # the convention it rests on: each command's module is named after the command
+    registered = ast.literal_eval(lines[-1])
+    assert {"validate", "run", "golden", "sweep", "version"} <= {n for _, n in registered}
+    assert all(module == f"lqpscen.commands.{name}" for module, name in registered)
+
+
+def test_a_mistyped_command_still_gets_every_command_as_suggestion() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "lqpscen", "valdate", "x.toml"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2
+    assert "No such command 'valdate'. Did you mean 'validate'?" in proc.stderr

@@ -107,7 +107,7 @@ def child_phases(scenario: str) -> None:
     import lqpscen.cli as cli
 
     mark("import lqpscen.cli")
-    cli._register_commands()
+    cli._register_commands(["validate"])
     mark("register commands")
     import typer._adapters  # noqa: F401  # what typer's parameter coercion imports
 

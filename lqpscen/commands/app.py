@@ -1,8 +1,9 @@
 """The typer application every command registers on, and the exit codes they share.
 
-Each command lives in its own module of this package and registers itself on
-:data:`app` (``@app.command(...)``); :mod:`lqpscen.cli` imports them all and maps the
-library's exceptions to exit codes in one place.
+Each command lives in its own module of this package, named after the command, and
+registers itself on :data:`app` (``@app.command(...)``); :mod:`lqpscen.cli` imports
+the one the command line names (all of them otherwise) and maps the library's
+exceptions to exit codes in one place.
 """
 
 from __future__ import annotations
