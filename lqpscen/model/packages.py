@@ -23,14 +23,19 @@ one is reported when the scenario is validated, never first when it runs.
 
 from __future__ import annotations
 
+import csv
 import functools
 import os
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lqpscen.errors import ModelError, did_you_mean
+
+if TYPE_CHECKING:
+    from importlib.metadata import Distribution
 
 #: Installed distributions that ship robot descriptions under ``<prefix>/share``.
 INSTALLED_DESCRIPTIONS: tuple[str, ...] = ("icub-models", "example-robot-data")
@@ -96,8 +101,7 @@ def installed_share_dirs() -> tuple[tuple[str, Path], ...]:
             dist = distribution(dist_name)
         except PackageNotFoundError:
             continue
-        for f in dist.files or ():
-            parts = f.parts
+        for parts in _installed_parts(dist):
             if "share" in parts:
                 i = parts.index("share")
                 share = Path(str(dist.locate_file(Path(*parts[: i + 1]))))
@@ -105,6 +109,20 @@ def installed_share_dirs() -> tuple[tuple[str, Path], ...]:
                     out.append((dist_name, share.resolve()))
                     break
     return tuple(out)
+
+
+def _installed_parts(dist: Distribution) -> Iterator[tuple[str, ...]]:
+    """The path parts of each file ``dist`` installed, in its list's order, read from the
+    wheel's ``RECORD`` as text (its paths are ``/``-separated): ``dist.files`` makes a
+    path object of each of a description's thousand files before the first is looked
+    at. A distribution without a ``RECORD`` falls back to ``dist.files``."""
+    text = dist.read_text("RECORD")
+    if text is None:
+        yield from (f.parts for f in dist.files or ())
+        return
+    for row in csv.reader(text.splitlines()):
+        if row:
+            yield tuple(row[0].split("/"))
 
 
 def mesh_uris(urdf: Path) -> list[tuple[str, str, str]]:
@@ -198,7 +216,11 @@ class Packages:
     def package_dir(self, name: str, rest: str = "", urdf: Path | None = None) -> Path:
         """The directory of package ``name`` (the first root that holds it, and ``rest``
         under it when given); raises :class:`PackageError` listing the roots searched."""
-        roots = self._roots_for(name, urdf)
+        return self._package_dir(name, rest, urdf, self._roots_for(name, urdf))
+
+    def _package_dir(
+        self, name: str, rest: str, urdf: Path | None, roots: list[PackageRoot]
+    ) -> Path:
         for root in roots:
             for d in root.candidates(name):
                 if (d / rest).is_file() if rest else d.is_dir():
@@ -239,10 +261,20 @@ class Packages:
         """The file a mesh URI of ``urdf`` names; raises :class:`PackageError`."""
         return self._resolve(uri, urdf)[0]
 
-    def _resolve(self, uri: str, urdf: Path) -> tuple[Path, str | None, Path | None]:
+    def _resolve(
+        self, uri: str, urdf: Path, roots: dict[str, list[PackageRoot]] | None = None
+    ) -> tuple[Path, str | None, Path | None]:
+        """``(file, package name, package directory)`` of ``uri``; ``roots`` keeps each
+        package's roots between the calls for the meshes of one URDF (they depend only
+        on the package, the URDF and the environment)."""
         if uri.startswith("package://"):
             name, _, rest = uri[len("package://") :].partition("/")
-            d = self.package_dir(name, rest, urdf)
+            if roots is None:
+                d = self.package_dir(name, rest, urdf)
+            else:
+                if name not in roots:
+                    roots[name] = self._roots_for(name, urdf)
+                d = self._package_dir(name, rest, urdf, roots[name])
             return d / rest, name, d
         path = Path(uri[len("file://") :] if uri.startswith("file://") else uri)
         if not path.is_absolute():
@@ -257,9 +289,10 @@ class Packages:
         naming the link."""
         self.check_explicit()
         dirs: dict[str, Path] = {}
+        roots: dict[str, list[PackageRoot]] = {}
         for link, part, uri in mesh_uris(urdf):
             try:
-                _, name, d = self._resolve(uri, urdf)
+                _, name, d = self._resolve(uri, urdf, roots)
             except PackageError as exc:
                 raise PackageError(
                     f"link '{link}': {part} mesh {exc}",

@@ -146,3 +146,30 @@ def test_validate_locates_a_wrong_package_at_robot_packages(tmp_path: Path) -> N
     _package(tmp_path, dir_name="meshes_here2")
     path.write_text(SCENARIO.format(packages='[robot.packages]\npkg = "meshes_here2"\n'))
     assert validate(path).robot.packages == {"pkg": "meshes_here2"}
+
+
+def test_installed_files_read_from_the_record_are_the_distributions_files() -> None:
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    from lqpscen.model.packages import INSTALLED_DESCRIPTIONS, _installed_parts
+
+    for name in INSTALLED_DESCRIPTIONS:
+        try:
+            dist = distribution(name)
+        except PackageNotFoundError:
+            continue
+        assert list(_installed_parts(dist)) == [f.parts for f in dist.files or ()]
+
+
+def test_check_urdf_finds_each_package_where_package_dir_does() -> None:
+    from lqpscen.model.packages import mesh_uris
+    from lqpscen.model.profiles import robot_profile
+
+    for robot in ("icub", "talos"):
+        urdf = robot_profile(robot).urdf()
+        dirs = Packages().check_urdf(urdf)
+        first = {}
+        for _, _, uri in mesh_uris(urdf):
+            name, _, rest = uri[len("package://") :].partition("/")
+            first.setdefault(name, rest)
+        assert dirs and dirs == {n: Packages().package_dir(n, r, urdf) for n, r in first.items()}
