@@ -96,10 +96,25 @@ def entry() -> int:
     goes back with the process). Every file a command writes is closed by then (written through a
     temporary name and renamed), so no finalizer is waited for; the standard streams are
     flushed by the shutdown itself.
+
+    Before the command, the collector's youngest generation is given a threshold of
+    :data:`YOUNG_GENERATION_THRESHOLD` allocations instead of 700: a command's start-up
+    (its modules, the language's models and validators) allocates tens of thousands of
+    objects that live as long as the process, and the default threshold traversed them
+    about a hundred times — 40–70 ms of a ``validate``'s 0.3 s (docs/performance.md,
+    "Start-up"). Short-lived objects are freed by their reference counts as before; only
+    cycles wait longer for their collection.
     """
+    gc.set_threshold(YOUNG_GENERATION_THRESHOLD, *gc.get_threshold()[1:])
     code = main()
     gc.freeze()
     return code
+
+
+#: The collector's threshold for its youngest generation in the ``lqpscen`` process
+#: (allocations less deallocations of tracked objects between two collections; CPython's
+#: default is 700): above what a ``validate`` allocates, so its start-up runs no collection.
+YOUNG_GENERATION_THRESHOLD = 100_000
 
 
 def _sigterm_as_interrupt() -> Any:

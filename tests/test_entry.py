@@ -17,21 +17,27 @@ def _python(code: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_entry_returns_mains_code_and_freezes_the_collector() -> None:
+def test_entry_returns_mains_code_raises_the_young_threshold_and_freezes() -> None:
     # in a process of its own: a frozen collector would stay frozen in the test session
     code = (
         "import gc, sys\n"
         "sys.argv = ['lqpscen', 'validate', 'scenarios/no-such-file.toml']\n"
-        "from lqpscen.cli import entry\n"
+        "from lqpscen.cli import YOUNG_GENERATION_THRESHOLD, entry\n"
         "before = gc.get_freeze_count()\n"
-        "print(entry(), before, gc.get_freeze_count() > before)\n"
+        "default = gc.get_threshold()\n"
+        "code = entry()\n"
+        "print(code, before, gc.get_freeze_count() > before,"
+        " gc.get_threshold() == (YOUNG_GENERATION_THRESHOLD, *default[1:]),"
+        " default[0] < YOUNG_GENERATION_THRESHOLD)\n"
     )
     proc = _python(code)
     assert proc.returncode == 0, proc.stderr
-    exit_code, before, frozen = proc.stdout.splitlines()[-1].split()
+    exit_code, before, frozen, raised, larger = proc.stdout.splitlines()[-1].split()
     assert exit_code != "0"  # main's code for a missing file, handed back as is
     assert before == "0"
     assert frozen == "True"
+    # the young generation's threshold is raised for the command, the older ones kept
+    assert raised == "True" and larger == "True"
 
 
 def test_trace_submodules_import_without_the_rest_of_the_package() -> None:

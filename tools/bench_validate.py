@@ -107,7 +107,10 @@ def child_phases(scenario: str) -> None:
     import lqpscen.cli as cli
 
     mark("import lqpscen.cli")
-    cli._register_commands(["validate"])
+    try:
+        cli._register_commands(["validate"])
+    except TypeError:  # a checkout whose CLI registers every command, always
+        cli._register_commands()  # type: ignore[call-arg]
     mark("register commands")
     import typer._adapters  # noqa: F401  # what typer's parameter coercion imports
 
@@ -136,8 +139,10 @@ def phases(checkout: Path | None, scenario: str, runs: int) -> dict[str, Any]:
     docs = []
     for _ in range(runs):
         proc = subprocess.run(
-            cmd, env=child_env(checkout), cwd=HERE, capture_output=True, text=True, check=True
+            cmd, env=child_env(checkout), cwd=HERE, capture_output=True, text=True, check=False
         )
+        if proc.returncode != 0:
+            raise SystemExit(f"phases of {checkout or 'this checkout'} failed:\n{proc.stderr}")
         docs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     out: dict[str, Any] = {}
     for name in docs[0]["stages"]:
