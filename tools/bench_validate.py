@@ -106,6 +106,10 @@ def child_phases(scenario: str) -> None:
 
     import lqpscen.cli as cli
 
+    if hasattr(cli, "YOUNG_GENERATION_THRESHOLD"):  # what cli.entry sets for the command
+        import gc
+
+        gc.set_threshold(cli.YOUNG_GENERATION_THRESHOLD, *gc.get_threshold()[1:])
     mark("import lqpscen.cli")
     try:
         cli._register_commands(["validate"])

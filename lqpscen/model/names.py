@@ -74,7 +74,8 @@ def _load(urdf: str, floating_base: bool, builtin: str | None, pk: Packages) -> 
         file = where / f"{nc.cache_key(path, floating_base, builtin, pk, srdf)}.json"
         record = nc.read_record(file)
         if record is not None:
-            pk.check_urdf(path)  # meshes are no part of the key: resolved every time
+            # the mesh files are no part of the key: resolved every time
+            pk.check_urdf(path, [(m[0], m[1], m[2]) for m in record["meshes"]])
     if record is None:
         robot = build()
         record = nc.record_of(robot)

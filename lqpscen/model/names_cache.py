@@ -12,9 +12,10 @@ name and its SRDF's bytes, the package roots (:attr:`Packages.key`), lqpscen's
 version and the size and modification time of every module of ``lqpscen.model``
 (so an edited profile or loader invalidates it). A file is written to a temporary
 name and renamed (atomic); a file that cannot be read or parsed, or does not have
-the expected fields, is ignored (and rewritten). Mesh files are not part of the key:
-they are resolved again at every validation (:meth:`Packages.check_urdf`), so a
-missing one is still reported.
+the expected fields, is ignored (and rewritten). The record also keeps the URDF's mesh
+URIs (a function of its bytes), but the mesh files are not part of the key: they are
+resolved again at every validation (:meth:`Packages.check_urdf`), so a missing one is
+still reported.
 """
 
 from __future__ import annotations
@@ -28,10 +29,10 @@ from pathlib import Path
 from typing import Any
 
 from lqpscen.errors import ModelError
-from lqpscen.model.packages import Packages
+from lqpscen.model.packages import Packages, mesh_uris
 
 #: bumped when the record's fields change
-FORMAT = 1
+FORMAT = 2
 
 
 def cache_dir() -> Path | None:
@@ -90,6 +91,8 @@ def read_record(path: Path) -> dict[str, Any] | None:
                 isinstance(v, list) and len(v) == 2 and all(isinstance(x, float) for x in v)
                 for v in data["limits"].values()
             )
+            and isinstance(data["meshes"], list)
+            and all(isinstance(m, list) and len(m) == 3 and strings(m) for m in data["meshes"])
             and isinstance(data["contacts"], dict)
             and all(v is None or isinstance(v, str) for v in data["contacts"].values())
             and (
@@ -187,7 +190,9 @@ class CachedModel:
 
 
 def record_of(robot: Any) -> dict[str, Any]:
-    """A fresh record of ``robot`` (an :class:`lqpscen.model.Robot`; no contact answers yet)."""
+    """A fresh record of ``robot`` (an :class:`lqpscen.model.Robot`; no contact answers
+    yet); ``meshes`` are its URDF's mesh URIs (:func:`mesh_uris`), which a hit resolves
+    again without parsing the URDF."""
     lim = robot.limits
     srdf = robot.srdf
     joints = list(robot.joint_names)
@@ -200,6 +205,7 @@ def record_of(robot: Any) -> dict[str, Any]:
             n: [float(lo), float(hi)]
             for n, lo, hi in zip(lim.names, lim.q_min, lim.q_max, strict=True)
         },
+        "meshes": [list(m) for m in mesh_uris(robot.urdf_path)],
         "contacts": {},
         "srdf": None
         if srdf is None

@@ -283,14 +283,17 @@ class Packages:
             raise PackageError(f"'{uri}' not found: '{path}' is not a file")
         return path, None, None
 
-    def check_urdf(self, urdf: Path) -> dict[str, Path]:
+    def check_urdf(
+        self, urdf: Path, meshes: Iterable[tuple[str, str, str]] | None = None
+    ) -> dict[str, Path]:
         """Resolve every mesh of ``urdf``: the directory of each package it uses (what
         DART's loader is given), or :class:`PackageError` for the first that fails,
-        naming the link."""
+        naming the link. ``meshes``: the URDF's :func:`mesh_uris` when the caller has
+        them already (the names cache keeps them with the URDF's hash)."""
         self.check_explicit()
         dirs: dict[str, Path] = {}
         roots: dict[str, list[PackageRoot]] = {}
-        for link, part, uri in mesh_uris(urdf):
+        for link, part, uri in mesh_uris(urdf) if meshes is None else meshes:
             try:
                 _, name, d = self._resolve(uri, urdf, roots)
             except PackageError as exc:

@@ -112,3 +112,35 @@ def test_cache_directory_from_the_environment(
     assert names_cache.cache_dir() == tmp_path / "home" / ".cache" / "lqpscen" / "names"
     monkeypatch.setenv("LQPSCEN_NO_CACHE", "1")
     assert names_cache.cache_dir() is None
+
+
+def test_a_hit_resolves_the_recorded_meshes_again(
+    tmp_path: Path, cache_home: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from lqpscen.errors import ModelError
+    from lqpscen.model import packages
+
+    mesh = tmp_path / "meshes" / "base.stl"
+    mesh.parent.mkdir()
+    mesh.write_text("solid x\nendsolid x\n")
+    urdf = tmp_path / "meshy.urdf"
+    urdf.write_text(
+        "<robot name='meshy'><link name='base'><inertial><mass value='1'/>"
+        "<inertia ixx='0.01' iyy='0.01' izz='0.01' ixy='0' ixz='0' iyz='0'/></inertial>"
+        "<visual><geometry><mesh filename='meshes/base.stl'/></geometry></visual>"
+        "</link></robot>"
+    )
+    names.robot_names(str(urdf), False)  # a miss: the record keeps the mesh URIs
+    (file,) = cache_home.glob("*.json")
+    assert json.loads(file.read_text())["meshes"] == [["base", "visual", "meshes/base.stl"]]
+
+    def no_parse(path: Path) -> list[tuple[str, str, str]]:
+        raise AssertionError("the URDF was parsed on a cache hit")
+
+    monkeypatch.setattr(packages, "mesh_uris", no_parse)
+    names._CACHE.clear()
+    names.robot_names(str(urdf), False)  # a hit: the recorded URIs, resolved
+    mesh.unlink()
+    names._CACHE.clear()
+    with pytest.raises(ModelError, match="link 'base': visual mesh 'meshes/base.stl' not found"):
+        names.robot_names(str(urdf), False)
