@@ -152,13 +152,13 @@ def screen(P, A, b, c, G, h_l, h_u, x_l, x_u, ru, rl, bu, bl, eps):  # noqa: C90
         )  # fmt: skip
         x = -wc
     gx = G @ x
-    worst = -np.inf
+    # every slack ≤ eps, written so that a NaN (in x or a bound) fails it as well
     for i in range(gx.size):
-        worst = max(worst, gx[i] - h_u[i], h_l[i] - gx[i])
+        if not (gx[i] - h_u[i] <= eps and h_l[i] - gx[i] <= eps):
+            return 4, x, lam
     for i in range(n):
-        worst = max(worst, x[i] - x_u[i], x_l[i] - x[i])
-    if not worst <= eps:
-        return 4, x, lam
+        if not (x[i] - x_u[i] <= eps and x_l[i] - x[i] <= eps):
+            return 4, x, lam
     return 0, x, lam
 
 

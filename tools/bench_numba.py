@@ -22,6 +22,8 @@ put them in place of the Python code (``apply``). Subcommands:
 - ``split``: lqpscen's weighted step of bench_peer split into its parts, timed inline
   (µs), alone or ``--interleaved`` with placo and the cascade as bench_peer runs them
   (needs placo for ``--interleaved``); no numba;
+- the tests: ``tools/_numba_pytest.py`` is a pytest plugin that applies the kernels
+  (``-p _numba_pytest`` with ``tools`` on ``PYTHONPATH``), for timing a test run;
 - ``walk``: ``lqpscen run`` of a scenario in fresh processes (recording off),
   alternating the Python code and the kernels (warm cache), wall and CPU time.
 
