@@ -59,6 +59,7 @@ def controller_settings(ctrl: sm.ControllerSpec) -> ControllerSettings:
         velocity_limits=ctrl.velocity_limits.enabled,
         torque_regularisation=ctrl.regularisation.torque,
         force_regularisation=ctrl.regularisation.force,
+        acceleration_regularisation=ctrl.regularisation.acceleration,
         solver=SolverSettings.from_mapping(
             {
                 "backend": ctrl.solver.backend,

@@ -25,7 +25,14 @@ class ControllerSettings:
     barely sees the accelerations of light distal joints (‖S M v̇‖ with inertias
     of 10⁻³ kg·m²), which leaves the Hessian with eigenvalues near 10⁻¹⁰ in
     levels without a posture task and costs PIQP many iterations; a tiny αv
-    bounds them away from zero without changing what the tasks achieve.
+    bounds them away from zero without changing what the tasks achieve. It also
+    bounds how fast a level's solution moves with its data: the solution of a
+    strictly convex QP is Lipschitz in its linear term c with constant
+    1/λ_min(P) ≤ 1/(2αv), so where a level's tasks leave joints free the default
+    lets one control step's change of c move them by up to 5·10⁵ Δc, and as
+    joint-limit bounds (eq. 3) enter and leave the active set the torques step by
+    several N·m in one control step (docs/simulation.md, "balance_momentum");
+    the scenario's ``controller.regularisation.acceleration`` sets it.
     ``braking_time`` (s): the joints' braking deceleration for the viability
     bound that keeps eq. 3 from overshooting is ``v_max / braking_time``
     (default: the horizon h; see
@@ -45,7 +52,7 @@ class ControllerSettings:
     torque_limits: bool = True
     torque_regularisation: float = defaults.TORQUE_REGULARISATION
     force_regularisation: float = defaults.FORCE_REGULARISATION
-    acceleration_regularisation: float = 1e-6
+    acceleration_regularisation: float = defaults.ACCELERATION_REGULARISATION
     braking_time: float | None = None
     joint_limit_damping: str = "paper"
     solver: SolverSettings = field(default_factory=SolverSettings)

@@ -23,6 +23,8 @@ VELOCITY_LIMITS: Final = True
 #: α_τ of α_τ‖τ‖² (1/(N·m)²) and α_f of α_f‖f‖² (1/N²), in every QP (eq. 12)
 TORQUE_REGULARISATION: Final = 1e-4
 FORCE_REGULARISATION: Final = 1e-5
+#: α_v of α_v‖v̇‖² (s⁴/rad²), in every QP: the least curvature of a level's cost
+ACCELERATION_REGULARISATION: Final = 1e-6
 
 #: the QP solver (PIQP): back-end, tolerances, iteration limit, active-set warm start
 SOLVER_BACKEND: Final[Literal["dense", "sparse"]] = "dense"

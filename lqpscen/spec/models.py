@@ -241,12 +241,20 @@ class VelocityLimitSettings(SpecModel):
 
 
 class Regularisation(SpecModel):
-    """Weights of ``α_τ‖τ‖² + α_f‖f‖²`` in every QP (paper eq. 12)."""
+    """Weights of ``α_τ‖τ‖² + α_f‖f‖² + α_v‖v̇‖²`` in every QP (paper eq. 12; α_v:
+    :class:`lqpscen.qp.ControllerSettings`)."""
 
     torque: float = Field(
         default=defaults.TORQUE_REGULARISATION, ge=0, description="α_τ (1/(N·m)²)"
     )
     force: float = Field(default=defaults.FORCE_REGULARISATION, ge=0, description="α_f (1/N²)")
+    acceleration: float = Field(
+        default=defaults.ACCELERATION_REGULARISATION,
+        ge=0,
+        description="α_v (s⁴/rad²) of α_v‖v̇‖²: the least curvature of every level's cost, "
+        "which bounds how fast a level's solution moves with its data (1/(2α_v)) in the "
+        "directions its tasks leave free",
+    )
 
 
 class SolverSettings(SpecModel):

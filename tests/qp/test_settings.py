@@ -4,6 +4,7 @@ controller."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from lqpscen import api
@@ -11,8 +12,10 @@ from lqpscen.compile.program import Program
 from lqpscen.compile.setup import load_robot
 from lqpscen.errors import CompileError
 from lqpscen.qp import ControllerSettings
+from lqpscen.qp.controller import Controller
 from lqpscen.solve import SolverSettings
 from lqpscen.spec.models import ControllerSpec
+from lqpscen.tasks import Observation
 
 SCENARIO = """
 [scenario]
@@ -42,6 +45,7 @@ def test_defaults_equal_the_languages() -> None:
     assert ours.velocity_limits == language.velocity_limits.enabled
     assert ours.torque_regularisation == language.regularisation.torque
     assert ours.force_regularisation == language.regularisation.force
+    assert ours.acceleration_regularisation == language.regularisation.acceleration
     solver = SolverSettings()
     assert solver.backend == language.solver.backend
     assert solver.eps_abs == language.solver.eps_abs
@@ -54,6 +58,36 @@ def test_a_scenario_without_a_controller_table_gets_the_default_settings() -> No
     scenario = api.validate_text(SCENARIO, "defaults.toml")
     program = Program(scenario, load_robot(scenario))
     assert program.settings == ControllerSettings()
+
+
+def test_the_acceleration_regularisation_reaches_every_level() -> None:
+    """``controller.regularisation.acceleration`` is α_v of the controller's settings, and
+    every level's Hessian then has no eigenvalue below 2 α_v: the bound on how far a
+    level's solution moves per unit change of its data (qp/settings.py)."""
+    text = (
+        SCENARIO
+        + """
+[controller.regularisation]
+acceleration = 1e-3
+"""
+    )
+    scenario = api.validate_text(text, "regularised.toml")
+    program = Program(scenario, load_robot(scenario))
+    assert program.settings.acceleration_regularisation == 1e-3
+    default = Program(api.validate_text(SCENARIO, "defaults.toml"), load_robot(scenario))
+    for prog, alpha in ((program, 1e-3), (default, 1e-6)):
+        controller = Controller(
+            prog.robot, prog.contact_specs, prog.closure_specs, settings=prog.settings
+        )
+        state = prog.initial_state
+        prog.robot.update(state)
+        command = prog.step(0.0, state, Observation())
+        solution = controller.solve(state, command.levels, command.contact_states)
+        for qp in solution.qps:
+            nv = prog.robot.nv
+            least = np.linalg.eigvalsh(qp.P[:nv, :nv])[0]
+            assert 2 * alpha * (1 - 1e-6) <= least
+        assert least < 2 * alpha * 10  # the level without a posture: α_v is what is left
 
 
 def test_bad_settings_are_compile_errors() -> None:

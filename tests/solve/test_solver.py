@@ -303,3 +303,60 @@ def test_screening_factors_p_once_for_all_the_sets_it_tries(
     assert res.method == "kkt"
     np.testing.assert_allclose(res.x, simplex_projection(b), atol=1e-12)
     assert calls["screen"] >= 2 and calls["potrf"] == 1
+
+
+@pytest.mark.parametrize("screening", [True, False])
+@pytest.mark.parametrize("least", [2e-6, 2e-4])
+def test_the_solution_moves_continuously_as_a_bound_is_released(
+    screening: bool, least: float
+) -> None:
+    """Along a path of the linear term ``c(s)`` a bound ``x₀ ≤ u`` held at the start is
+    released at the end, with the screening's warm start as in the controller. Every
+    sample is the closed-form optimum — the unconstrained ``x* = −P⁻¹c`` while
+    ``x*₀ ≤ u``, else ``x* − P⁻¹e₀ (x*₀ − u) / (P⁻¹)₀₀`` — which is continuous in ``s``
+    (both branches agree where ``x*₀ = u``): no step where the bound releases is larger
+    than the path's steps on either side. The steps obey the Lipschitz bound of a strictly
+    convex QP, ``‖Δx‖ ≤ ‖Δc‖ / λ_min(P)`` (from the optimality conditions of two
+    neighbouring problems, ``λ_min ‖Δx‖² ≤ Δxᵀ P Δx ≤ ‖Δc‖ ‖Δx‖``): with a small
+    ``least`` (λ_min, 2 α_v in a level whose tasks leave joints free) a continuous
+    solution may still be a steep one (docs/simulation.md, "balance_momentum")."""
+    rng = np.random.default_rng(11)
+    n = 6
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    P = (Q * np.array([least, 0.5, 1.0, 2.0, 4.0, 8.0])) @ Q.T
+    P = 0.5 * (P + P.T)
+    Pinv = np.linalg.inv(P)
+    lam_min = float(np.linalg.eigvalsh(P)[0])
+    u = 1.0
+    x_start, x_end = rng.normal(size=n), rng.normal(size=n)
+    x_start[0], x_end[0] = u + 1.0, u - 1.0  # x*₀ from u + 1 to u − 1
+    c0, c1 = -P @ x_start, -P @ x_end
+    x_u = np.full(n, INF)
+    x_u[0] = u
+    G = rng.normal(size=(1, n))  # one general row, never binding
+    solver = Solver(SolverSettings(screening=screening, eps_abs=1e-10, eps_rel=1e-11), "path")
+    xs, exact, cs = [], [], []
+    # 200 samples step over the release itself (s = 1/2), a degenerate point (zero
+    # multiplier on a held bound) where PIQP's interior point stops up to 2e-3 away
+    for s in np.linspace(0.0, 1.0, 200):
+        c = (1 - s) * c0 + s * c1
+        qp = QP(
+            P=P, c=c, A=np.zeros((0, n)), b=np.zeros(0), G=G, h_l=np.full(1, -1e6),
+            h_u=np.full(1, 1e6), x_l=np.full(n, -INF), x_u=x_u,
+        )  # fmt: skip
+        xs.append(solver.solve(qp).x)
+        free = -Pinv @ c
+        over = max(free[0] - u, 0.0)
+        exact.append(free - Pinv[:, 0] * over / Pinv[0, 0])
+        cs.append(c)
+    x, x_ref = np.array(xs), np.array(exact)
+    # a point whose optimality residual is r is within r / λ_min of the optimum; PIQP's
+    # residuals are eps_abs relative to the data (‖c‖ ~ 10² here)
+    tol = 1e-8 / lam_min
+    assert x[0, 0] == pytest.approx(u, abs=tol) and x[-1, 0] < u - 0.5  # held, released
+    np.testing.assert_allclose(x, x_ref, atol=tol)
+    dx = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    held = x_ref[1:, 0] >= u - 1e-12
+    assert held[:50].all() and not held[-50:].any()
+    assert dx.max() <= max(dx[held].max(), dx[~held].max()) + 2 * tol
+    assert np.all(dx <= np.linalg.norm(np.diff(cs, axis=0), axis=1) / lam_min + 2 * tol)
