@@ -81,7 +81,9 @@ class JointPositionLimits:
     ``v⁺ ≤ −b dt + √(b² dt² + 2 b (q_max − q))`` — linear in v̇, and symmetric at
     ``q_min``. Its default ``b = v_max / h`` (stop the fastest allowed motion
     within the horizon) keeps the paper's meaning of h: a short horizon brakes
-    later and harder. Far from the limits eq. 3 is the tighter of the two.
+    later and harder. Far from the limits eq. 3 is the tighter of the two. An
+    infinite ``b`` (a joint without a velocity limit) takes the bound's limit
+    ``b → ∞``, ``v⁺ ≤ (q_max − q)/dt``: never past the limit within one period.
 
     Feasibility. Eq. 3 demands decelerations that grow like ``2 v / h`` and
     ``2 (q − q_max) / h²``: with a short horizon and a joint already moving fast
@@ -136,11 +138,19 @@ class JointPositionLimits:
         self._sgn = np.array([[1.0], [-1.0]])
         self._lim_s = np.stack((self.q_max, -self.q_min))  # sg · limit
         self._k = 2.0 / (self.horizon * self.horizon)
+        #: joints whose braking deceleration is infinite (an unbounded velocity limit):
+        #: their viability bound is its limit b → ∞, ``v⁺ ≤ (q_max − q)/dt``
+        self._instant: NDArray[np.intp] | None = None
         if self.braking is not None:
-            bdt = self.braking * self.dt
+            instant = np.flatnonzero(np.isposinf(self.braking))
+            b = self.braking
+            if instant.size:
+                self._instant = instant
+                b = np.where(np.isposinf(b), 1.0, b)  # placeholder, overwritten per step
+            bdt = b * self.dt
             self._bdt = np.stack((bdt, bdt))
             self._bdt2 = self._bdt * self._bdt
-            self._2b = np.stack((2.0 * self.braking, 2.0 * self.braking))
+            self._2b = np.stack((2.0 * b, 2.0 * b))
 
     def horizon_bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
         """Eq. 3 alone, as bounds on v̇ⱼ (rad/s²), with the critical damping term when
@@ -161,11 +171,13 @@ class JointPositionLimits:
         if b is None:
             return None
         dt = self.dt
-        bdt = b * dt
         up = np.maximum(self.q_max - q, 0.0)
         down = np.maximum(q - self.q_min, 0.0)
-        v_hi = -bdt + np.sqrt(bdt * bdt + 2.0 * b * up)
-        v_lo = bdt - np.sqrt(bdt * bdt + 2.0 * b * down)
+        instant = np.isposinf(b)
+        b = np.where(instant, 1.0, b)
+        bdt = b * dt
+        v_hi = np.where(instant, up / dt, -bdt + np.sqrt(bdt * bdt + 2.0 * b * up))
+        v_lo = np.where(instant, -down / dt, bdt - np.sqrt(bdt * bdt + 2.0 * b * down))
         return Bounds((v_lo - v) / dt, (v_hi - v) / dt)
 
     def bounds(
@@ -190,11 +202,13 @@ class JointPositionLimits:
         U *= self._k
         # a side crossed the other (upper form: W[0] < −W[1]) iff W[0] + W[1] < 0,
         # exactly (a rounded sum has the sign of the exact one), so one sum and one
-        # minimum tell whether any joint did; the mask is built only then
+        # minimum tell whether any joint did; the mask is built only then. The minimum
+        # is NaN when one joint's sum is (a NaN in its state): `not ≥ 0` then builds
+        # the mask too, which decides each joint alone, as the definition does
         if self.kappa:
             Ud = U - self.kappa * svp
             # crossed: a joint fast towards a near limit keeps eq. 3 as published
-            if _min(Ud[0] + Ud[1], initial=np.inf) < 0.0:
+            if not _min(Ud[0] + Ud[1], initial=np.inf) >= 0.0:
                 crossed = Ud[0] < -Ud[1]
                 Ud[:, crossed] = U[:, crossed]
             U = Ud
@@ -205,10 +219,13 @@ class JointPositionLimits:
             D += self._bdt2
             Ub = np.sqrt(D, out=D)
             Ub -= self._bdt
+            if self._instant is not None:
+                m = self._instant
+                Ub[:, m] = np.maximum(self._lim_s[:, m] - sq[:, m], 0.0) * inv_dt
             Ub -= sv
             Ub *= inv_dt
             W = np.minimum(U, Ub)
-            if _min(W[0] + W[1], initial=np.inf) < 0.0:
+            if not _min(W[0] + W[1], initial=np.inf) >= 0.0:
                 crossed = W[0] < -W[1]
                 W[:, crossed] = Ub[:, crossed]
         else:
@@ -218,7 +235,7 @@ class JointPositionLimits:
         if velocity is not None:
             V = velocity.upper_form(sv)
             Wv = np.minimum(W, V)
-            if _min(Wv[0] + Wv[1], initial=np.inf) < 0.0:
+            if not _min(Wv[0] + Wv[1], initial=np.inf) >= 0.0:
                 crossed = Wv[0] < -Wv[1]
                 Wv[:, crossed] = V[:, crossed]
             W = Wv

@@ -241,3 +241,62 @@ def test_term_bounds_the_actuated_accelerations(
 def test_term_needs_a_limit() -> None:
     with pytest.raises(CompileError, match="neither position nor velocity limits"):
         JointLimitTerm(None, None)
+
+
+def _crossing_state() -> tuple[np.ndarray, np.ndarray]:
+    """A state whose joint 0 is fast towards a near limit, so that eq. 3 and the
+    braking bound cross there (h = 0.1 s, dt = 1 ms), joint 1 inside its limits."""
+    return np.array([0.82, 0.0, 1.0]), np.array([-19.3, 0.5, 0.0])
+
+
+@pytest.mark.parametrize("damping", ["paper", "critical"])
+@pytest.mark.parametrize("velocity", [False, True])
+def test_a_nan_joint_leaves_the_other_joints_bounds_alone(damping: str, velocity: bool) -> None:
+    """The crossing rules decide each joint alone: a NaN in joint 2's state (whose
+    sums are then NaN) changes nothing on joints 0 and 1 — joint 0 crossed, whose
+    bounds are the braking bound's (the reference, built joint by joint), and the
+    same with eq. 4 intersected."""
+    h, dt = 0.1, 0.001
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, braking=V_MAX / h, damping=damping)
+    vel = JointVelocityLimits(V_MAX, dt) if velocity else None
+    q, v = _crossing_state()
+    h3, br = lim.horizon_bounds(q, v), lim.braking_bounds(q, v)
+    assert br is not None and max(h3.lo[0], br.lo[0]) > min(h3.hi[0], br.hi[0])  # crossed
+    clean = lim.bounds(q, v, vel)
+    q_nan, v_nan = q.copy(), v.copy()
+    q_nan[2], v_nan[2] = np.nan, np.nan
+    with np.errstate(invalid="ignore"):
+        dirty = lim.bounds(q_nan, v_nan, vel)
+    for a, b in ((clean.lo, dirty.lo), (clean.hi, dirty.hi)):
+        np.testing.assert_array_equal(a[:2], b[:2])
+    if not velocity:  # joint 0 keeps the braking bound where the two crossed
+        np.testing.assert_allclose([clean.lo[0], clean.hi[0]], [br.lo[0], br.hi[0]])
+
+
+def test_an_infinite_braking_deceleration_is_its_limit() -> None:
+    """A joint without a velocity limit (b = ∞) gets the viability bound's limit
+    b → ∞, ``v⁺ ≤ (q_max − q)/dt``, not NaN: the bound for a huge finite b
+    converges to it, and the fused path equals the reference."""
+    h, dt = 0.1, 0.001
+    q, v = np.array([0.9, 0.45, 1.0]), np.array([3.0, -2.0, 0.5])
+    braking = np.array([20.0, np.inf, 10.0])
+    lim = JointPositionLimits(Q_MIN, Q_MAX, horizon=h, dt=dt, braking=braking)
+    br = lim.braking_bounds(q, v)
+    assert br is not None
+    assert br.hi[1] == pytest.approx(((Q_MAX[1] - q[1]) / dt - v[1]) / dt)
+    assert br.lo[1] == pytest.approx(((Q_MIN[1] - q[1]) / dt - v[1]) / dt)
+    huge = JointPositionLimits(
+        Q_MIN, Q_MAX, horizon=h, dt=dt, braking=np.array([20.0, 1e12, 10.0])
+    ).braking_bounds(q, v)
+    assert huge is not None
+    np.testing.assert_allclose([huge.lo[1], huge.hi[1]], [br.lo[1], br.hi[1]], rtol=1e-4)
+    got = lim.bounds(q, v)
+    assert np.all(np.isfinite(got.lo)) and np.all(np.isfinite(got.hi))
+    h3 = lim.horizon_bounds(q, v)
+    lo, hi = np.maximum(h3.lo, br.lo), np.minimum(h3.hi, br.hi)
+    crossed = lo > hi
+    lo[crossed], hi[crossed] = br.lo[crossed], br.hi[crossed]
+    hi = np.maximum(hi, -np.maximum(v, 0.0) / dt)
+    lo = np.minimum(lo, np.maximum(-v, 0.0) / dt)
+    np.testing.assert_allclose(got.lo, lo, rtol=1e-12)
+    np.testing.assert_allclose(got.hi, hi, rtol=1e-12)
