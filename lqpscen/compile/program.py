@@ -55,6 +55,7 @@ def controller_settings(ctrl: sm.ControllerSpec) -> ControllerSettings:
         dt=ctrl.dt,
         horizon=ctrl.joint_limits.horizon,
         joint_limit_damping=ctrl.joint_limits.damping,
+        acceleration_error_filter=ctrl.joint_limits.acceleration_error_filter,
         joint_limits=ctrl.joint_limits.enabled,
         velocity_limits=ctrl.velocity_limits.enabled,
         torque_regularisation=ctrl.regularisation.torque,

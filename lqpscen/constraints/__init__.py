@@ -41,6 +41,7 @@ from lqpscen.constraints.contacts import (
 from lqpscen.constraints.context import ConstraintContext
 from lqpscen.constraints.dynamics import DynamicsTerm, EquationOfMotion, TorqueMap
 from lqpscen.constraints.joint_limits import (
+    AccelerationError,
     Bounds,
     JointLimitTerm,
     JointPositionLimits,
@@ -51,6 +52,7 @@ from lqpscen.constraints.torque_limits import InequalityRows, TorqueBounds, Torq
 
 __all__ = [
     "NOTHING",
+    "AccelerationError",
     "Bounds",
     "ClosureRows",
     "ClosureSpec",

@@ -295,23 +295,77 @@ def combine(position: Bounds | None, velocity: Bounds | None, na: int) -> Bounds
     return Bounds(lo, hi)
 
 
+class AccelerationError:
+    """The acceleration each joint fell short of the plan by, ``ê`` (rad/s²), for eq. 3
+    on the realised motion.
+
+    Eqs. 3 and 4 and the braking bound constrain the planned v̇ⱼ, which is what the
+    joint does only as far as the controller's model (eq. 1) is right. Under a model
+    error the realised acceleration differs from the plan by ``e = (v_k − v_{k−1})/dt −
+    v̇_plan,k−1``; a steady ``e`` makes eq. 3 useless — a joint planned to brake at
+    11.5 rad/s² that really coasts (``box_heavy``: ``e ≈ −12`` rad/s² on the wrist yaws,
+    the unmodelled kilogram of the held box) keeps its speed into its limit, and only
+    the braking bound, engaging within millimetres, stops it with a torque step
+    (docs/simulation.md, "box_heavy"). Bounding ``v̇ + ê`` instead, i.e. shifting every
+    bound on v̇ⱼ by ``−ê``, makes eq. 3 act on the realised motion. ``ê`` is ``e``
+    low-passed with ``time_constant`` T (s): ``ê ← ê + dt/(T + dt) · (e − ê)``, so a
+    one-period spike (an impact, a simulator contact dropping for a step) moves it by a
+    fraction ``dt/(T + dt)`` only. Until two steps are seen ``ê`` is 0.
+
+    Per step :meth:`estimate` is called with the joints' rates at the step's start and
+    :meth:`planned` with the accelerations the controller then planned; a step without
+    a plan (its QP not solved) leaves ``ê`` as it was."""
+
+    def __init__(self, dt: float, time_constant: float) -> None:
+        if not dt > 0:
+            raise CompileError(f"control period dt must be positive, got {dt!r} s")
+        if not (math.isfinite(time_constant) and time_constant >= 0):
+            raise CompileError(
+                f"joint-limit acceleration_error_filter must be a finite number ≥ 0 s, "
+                f"got {time_constant!r}"
+            )
+        self.dt = float(dt)
+        self.time_constant = float(time_constant)
+        self._alpha = self.dt / (self.time_constant + self.dt)
+        self._v: FloatArray | None = None
+        self._plan: FloatArray | None = None
+        #: the current estimate ê (rad/s²), None before two steps
+        self.value: FloatArray | None = None
+
+    def estimate(self, v: FloatArray) -> FloatArray | None:
+        """Update ``ê`` with the joints' rates ``v`` (rad/s) at this step's start."""
+        if self._v is not None and self._plan is not None:
+            e = (v - self._v) / self.dt - self._plan
+            self.value = e if self.value is None else self.value + self._alpha * (e - self.value)
+        self._v = np.array(v, dtype=float)
+        self._plan = None
+        return self.value
+
+    def planned(self, vdot: FloatArray) -> None:
+        """The accelerations planned for the joints at this step (rad/s²)."""
+        self._plan = np.array(vdot, dtype=float)
+
+
 class JointLimitTerm(ConstraintTerm[None]):
     """Eqs. 3 and 4 as a constraint term: bounds on the actuated v̇ⱼ (rad/s²),
     computed each step at the joints' positions and rates (see
     :meth:`JointPositionLimits.bounds` and :func:`combine`), intersected with the
-    bounds other terms set."""
+    bounds other terms set. With an ``observer`` (:class:`AccelerationError`) the
+    bounds are on the realised acceleration ``v̇ + ê``: every bound shifted by ``−ê``."""
 
     def __init__(
         self,
         position: JointPositionLimits | None,
         velocity: JointVelocityLimits | None,
         name: str = "joint limits (eqs. 3-4)",
+        observer: AccelerationError | None = None,
     ) -> None:
         if position is None and velocity is None:
             raise CompileError(f"{name}: neither position nor velocity limits given")
         super().__init__(name)
         self.position = position
         self.velocity = velocity
+        self.observer = observer
         self._declaration = Declaration(bounds=True)
 
     def declare(self, state: None = None) -> Declaration:
@@ -330,4 +384,8 @@ class JointLimitTerm(ConstraintTerm[None]):
             jb = self.position.bounds(q, v, self.velocity)
         else:
             jb = combine(None, self.velocity.bounds(v), len(v))  # type: ignore[union-attr]
+        if self.observer is not None:
+            e = self.observer.estimate(v)
+            if e is not None:
+                jb = Bounds(jb.lo - e, jb.hi - e)
         tighten(step.lower, step.upper, step.workspace.actuated, jb.lo, jb.hi)

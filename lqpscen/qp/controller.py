@@ -50,6 +50,7 @@ from lqpscen.constraints.dynamics import (
     actuated_rows,
 )
 from lqpscen.constraints.joint_limits import (
+    AccelerationError,
     JointLimitTerm,
     JointPositionLimits,
     JointVelocityLimits,
@@ -140,8 +141,18 @@ class Controller:
             else None
         )
         self.velocity_limits = JointVelocityLimits(lim.v_max, s.dt) if s.velocity_limits else None
+        #: eq. 3 on the realised acceleration (None: on the planned one, as published)
+        self.acceleration_error = (
+            AccelerationError(s.dt, s.acceleration_error_filter)
+            if s.acceleration_error_filter is not None
+            else None
+        )
         if self.position_limits is not None or self.velocity_limits is not None:
-            built.append(JointLimitTerm(self.position_limits, self.velocity_limits))
+            built.append(
+                JointLimitTerm(
+                    self.position_limits, self.velocity_limits, observer=self.acceleration_error
+                )
+            )
         self._terms: tuple[ConstraintTerm[Any], ...] = (*built, *terms)
 
         seen: set[str] = set()
@@ -259,6 +270,8 @@ class Controller:
             cons, reg, levels, names, dict(meta or {}), self._solver
         )
         solution = self._solution(x, cons, layout, inputs, reports, qps)
+        if self.acceleration_error is not None:
+            self.acceleration_error.planned(solution.vdot[self._actuated])
         solution.assemble_ms = (time.perf_counter() - t_start - solve_s) * 1e3
         return solution
 

@@ -39,6 +39,10 @@ class ControllerSettings:
     :class:`~lqpscen.constraints.joint_limits.JointPositionLimits`).
     ``joint_limit_damping``: ``"critical"`` (eq. 3 with the approach critically
     damped) or ``"paper"`` (eq. 3 as published), same class.
+    ``acceleration_error_filter`` (s): with a time constant (≥ 0), eqs. 3–4 bound the
+    realised acceleration, the plan plus the low-passed acceleration error of the last
+    steps (:class:`~lqpscen.constraints.joint_limits.AccelerationError`); None: the
+    planned one, as published.
     ``solver`` the PIQP settings, shared by every level.
 
     The defaults of mode, dt, h, the switches of eqs. 3–4 and ατ, αf are the
@@ -55,6 +59,7 @@ class ControllerSettings:
     acceleration_regularisation: float = defaults.ACCELERATION_REGULARISATION
     braking_time: float | None = None
     joint_limit_damping: str = "paper"
+    acceleration_error_filter: float | None = None
     solver: SolverSettings = field(default_factory=SolverSettings)
 
     def __post_init__(self) -> None:

@@ -230,6 +230,16 @@ class JointLimitSettings(SpecModel):
         "hierarchical walks, whose arms and torso ride their limits, it measured more "
         "torque steps (docs/figures/README.md, Fig. 4)",
     )
+    acceleration_error_filter: float | None = Field(
+        default=None,
+        ge=0,
+        description="time constant (s) of the estimate of how far each joint's realised "
+        "acceleration fell short of the plan; given, eq. 3, eq. 4 and the braking bound "
+        "act on the realised acceleration (the plan plus that estimate) instead of the "
+        "plan, so that a model error the controller does not know (box_heavy's "
+        "unmodelled kilogram) cannot carry a joint at speed into its limit; absent: "
+        "the plan, as published (docs/simulation.md, box_heavy)",
+    )
 
 
 class VelocityLimitSettings(SpecModel):

@@ -14,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lqpscen.constraints import (
+    AccelerationError,
     JointLimitTerm,
     JointPositionLimits,
     JointVelocityLimits,
@@ -300,3 +301,88 @@ def test_an_infinite_braking_deceleration_is_its_limit() -> None:
     lo = np.minimum(lo, np.maximum(-v, 0.0) / dt)
     np.testing.assert_allclose(got.lo, lo, rtol=1e-12)
     np.testing.assert_allclose(got.hi, hi, rtol=1e-12)
+
+
+def test_the_acceleration_error_is_the_low_passed_shortfall_of_the_plan() -> None:
+    """``e = (v_k − v_{k−1})/dt − v̇_plan,k−1``: its first value is taken as it is, then
+    low-passed, ``ê ← ê + dt/(T + dt) (e − ê)``; a step without a plan leaves ``ê``."""
+    dt, T = 0.002, 0.018
+    obs = AccelerationError(dt, T)
+    v = np.array([0.0, 1.0])
+    assert obs.estimate(v) is None
+    obs.planned(np.array([5.0, -2.0]))
+    v = v + dt * np.array([5.0 - 12.0, -2.0])  # the first joint falls 12 rad/s² short
+    np.testing.assert_allclose(obs.estimate(v), [-12.0, 0.0], atol=1e-9)
+    obs.planned(np.array([5.0, -2.0]))
+    v = v + dt * np.array([5.0 - 12.0 + 100.0, -2.0])  # one period's spike of +100
+    np.testing.assert_allclose(obs.estimate(v), [-12.0 + 100.0 * dt / (T + dt), 0.0], atol=1e-7)
+    before = obs.value
+    obs.estimate(v + 1.0)  # no plan for the last step: nothing to compare with
+    np.testing.assert_array_equal(obs.value, before)
+    with pytest.raises(CompileError, match="acceleration_error_filter"):
+        AccelerationError(dt, -1.0)
+
+
+def _approach(observer: bool, damping: str) -> tuple[float, float]:
+    """A joint coasting at −0.69 rad/s towards its limit −0.349 rad whose plan asks
+    +11.5 rad/s² (brake) while the plant falls 12 rad/s² short of every plan (a model
+    error): the plan is the wanted acceleration clipped to the joint-limit bounds (on
+    the realised acceleration with ``observer``); returns the plan's largest change per
+    control step (rad/s²) and the lowest position reached (rad)."""
+    dt, h, shortfall = 0.002, 0.15, -12.0
+    lim = JointPositionLimits(
+        np.array([-0.349]), np.array([0.349]), h, dt, braking=np.array([10.0 / h]), damping=damping
+    )
+    vel = JointVelocityLimits(np.array([10.0]), dt)
+    obs = AccelerationError(dt, 0.02) if observer else None
+    q, v = np.array([-0.15]), np.array([-0.69])
+    plans, lowest = [], 0.0
+    for _ in range(400):
+        b = lim.bounds(q, v, vel)
+        lo, hi = b.lo, b.hi
+        e = obs.estimate(v) if obs is not None else None
+        if e is not None:
+            lo, hi = lo - e, hi - e
+        plan = np.clip(np.array([11.5]), lo, hi)
+        if obs is not None:
+            obs.planned(plan)
+        v = v + (plan + shortfall) * dt
+        q = q + v * dt
+        plans.append(float(plan[0]))
+        lowest = min(lowest, float(q[0]))
+    return float(np.abs(np.diff(plans)).max()), lowest
+
+
+def test_eq3_on_the_realised_acceleration_brings_a_joint_to_its_limit_smoothly() -> None:
+    """Under a model error that eats 12 rad/s² of every planned deceleration (box_heavy's
+    wrist yaws), eq. 3 on the plan never binds: the joint reaches its limit at speed,
+    the braking bound stops it late with a jump of its plan of tens of rad/s² in one
+    control step, and it still passes the limit by 1 cm. On the realised acceleration
+    (with the critically damped eq. 3) the plan changes by < 1 rad/s² per step and the
+    joint stops within its limit."""
+    jolt, lowest = _approach(observer=False, damping="critical")
+    assert jolt > 20.0 and lowest < -0.349 - 0.01
+    jolt, lowest = _approach(observer=True, damping="critical")
+    assert jolt < 1.0 and lowest >= -0.349 - 1e-6
+
+
+def test_the_term_shifts_its_bounds_by_the_acceleration_error(
+    icub: Robot, make_state: Callable[..., State], term_rows: Callable[..., Any]
+) -> None:
+    """With an observer the term's bounds are on ``v̇ + ê``: those without it minus ê,
+    once ê exists (the second step), and none before."""
+    state = make_state(icub, 31)
+    icub.update(state)
+    lim, dt = icub.limits, 0.002
+    pos = JointPositionLimits(lim.q_min, lim.q_max, 0.15, dt, braking=lim.v_max / 0.15)
+    vel = JointVelocityLimits(lim.v_max, dt)
+    obs = AccelerationError(dt, 0.02)
+    term = JointLimitTerm(pos, vel, observer=obs)
+    expected = pos.bounds(icub.joint_positions(state), icub.joint_velocities(state), vel)
+    _, cons = term_rows(icub, [term], state=state)
+    np.testing.assert_array_equal(cons.x_l[6 : icub.nv], expected.lo)
+    plan = np.linspace(-1.0, 1.0, icub.na)
+    obs.planned(plan)
+    _, cons = term_rows(icub, [term], state=state)  # the same rates: e = −plan
+    np.testing.assert_allclose(cons.x_l[6 : icub.nv], expected.lo + plan, rtol=1e-12)
+    np.testing.assert_allclose(cons.x_u[6 : icub.nv], expected.hi + plan, rtol=1e-12)

@@ -90,6 +90,36 @@ acceleration = 1e-3
         assert least < 2 * alpha * 10  # the level without a posture: α_v is what is left
 
 
+def test_the_acceleration_error_filter_reaches_the_joint_limits() -> None:
+    """``controller.joint_limits.acceleration_error_filter`` gives the controller an
+    :class:`AccelerationError` that each solve hands its planned joint accelerations:
+    solved twice at the same state, ê is minus the first plan (the joints' rates did
+    not change); without the key there is none."""
+    text = (
+        SCENARIO
+        + """
+[controller.joint_limits]
+acceleration_error_filter = 0.02
+"""
+    )
+    scenario = api.validate_text(text, "observed.toml")
+    prog = Program(scenario, load_robot(scenario))
+    assert prog.settings.acceleration_error_filter == 0.02
+    controller = Controller(
+        prog.robot, prog.contact_specs, prog.closure_specs, settings=prog.settings
+    )
+    assert controller.acceleration_error is not None
+    state = prog.initial_state
+    prog.robot.update(state)
+    command = prog.step(0.0, state, Observation())
+    first = controller.solve(state, command.levels, command.contact_states)
+    controller.solve(state, command.levels, command.contact_states)
+    np.testing.assert_allclose(
+        controller.acceleration_error.value, -first.vdot[6:], rtol=1e-12, atol=1e-12
+    )
+    assert Controller(prog.robot, settings=ControllerSettings()).acceleration_error is None
+
+
 def test_bad_settings_are_compile_errors() -> None:
     with pytest.raises(CompileError, match="valid modes: weighted, hierarchical"):
         ControllerSettings(mode="strict")  # type: ignore[arg-type]
