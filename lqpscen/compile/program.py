@@ -55,10 +55,12 @@ def controller_settings(ctrl: sm.ControllerSpec) -> ControllerSettings:
         dt=ctrl.dt,
         horizon=ctrl.joint_limits.horizon,
         joint_limit_damping=ctrl.joint_limits.damping,
+        acceleration_error_filter=ctrl.joint_limits.acceleration_error_filter,
         joint_limits=ctrl.joint_limits.enabled,
         velocity_limits=ctrl.velocity_limits.enabled,
         torque_regularisation=ctrl.regularisation.torque,
         force_regularisation=ctrl.regularisation.force,
+        acceleration_regularisation=ctrl.regularisation.acceleration,
         solver=SolverSettings.from_mapping(
             {
                 "backend": ctrl.solver.backend,

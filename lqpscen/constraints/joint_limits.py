@@ -81,7 +81,9 @@ class JointPositionLimits:
     ``v⁺ ≤ −b dt + √(b² dt² + 2 b (q_max − q))`` — linear in v̇, and symmetric at
     ``q_min``. Its default ``b = v_max / h`` (stop the fastest allowed motion
     within the horizon) keeps the paper's meaning of h: a short horizon brakes
-    later and harder. Far from the limits eq. 3 is the tighter of the two.
+    later and harder. Far from the limits eq. 3 is the tighter of the two. An
+    infinite ``b`` (a joint without a velocity limit) takes the bound's limit
+    ``b → ∞``, ``v⁺ ≤ (q_max − q)/dt``: never past the limit within one period.
 
     Feasibility. Eq. 3 demands decelerations that grow like ``2 v / h`` and
     ``2 (q − q_max) / h²``: with a short horizon and a joint already moving fast
@@ -136,11 +138,19 @@ class JointPositionLimits:
         self._sgn = np.array([[1.0], [-1.0]])
         self._lim_s = np.stack((self.q_max, -self.q_min))  # sg · limit
         self._k = 2.0 / (self.horizon * self.horizon)
+        #: joints whose braking deceleration is infinite (an unbounded velocity limit):
+        #: their viability bound is its limit b → ∞, ``v⁺ ≤ (q_max − q)/dt``
+        self._instant: NDArray[np.intp] | None = None
         if self.braking is not None:
-            bdt = self.braking * self.dt
+            instant = np.flatnonzero(np.isposinf(self.braking))
+            b = self.braking
+            if instant.size:
+                self._instant = instant
+                b = np.where(np.isposinf(b), 1.0, b)  # placeholder, overwritten per step
+            bdt = b * self.dt
             self._bdt = np.stack((bdt, bdt))
             self._bdt2 = self._bdt * self._bdt
-            self._2b = np.stack((2.0 * self.braking, 2.0 * self.braking))
+            self._2b = np.stack((2.0 * b, 2.0 * b))
 
     def horizon_bounds(self, q: FloatArray, v: FloatArray) -> Bounds:
         """Eq. 3 alone, as bounds on v̇ⱼ (rad/s²), with the critical damping term when
@@ -161,11 +171,13 @@ class JointPositionLimits:
         if b is None:
             return None
         dt = self.dt
-        bdt = b * dt
         up = np.maximum(self.q_max - q, 0.0)
         down = np.maximum(q - self.q_min, 0.0)
-        v_hi = -bdt + np.sqrt(bdt * bdt + 2.0 * b * up)
-        v_lo = bdt - np.sqrt(bdt * bdt + 2.0 * b * down)
+        instant = np.isposinf(b)
+        b = np.where(instant, 1.0, b)
+        bdt = b * dt
+        v_hi = np.where(instant, up / dt, -bdt + np.sqrt(bdt * bdt + 2.0 * b * up))
+        v_lo = np.where(instant, -down / dt, bdt - np.sqrt(bdt * bdt + 2.0 * b * down))
         return Bounds((v_lo - v) / dt, (v_hi - v) / dt)
 
     def bounds(
@@ -190,11 +202,13 @@ class JointPositionLimits:
         U *= self._k
         # a side crossed the other (upper form: W[0] < −W[1]) iff W[0] + W[1] < 0,
         # exactly (a rounded sum has the sign of the exact one), so one sum and one
-        # minimum tell whether any joint did; the mask is built only then
+        # minimum tell whether any joint did; the mask is built only then. The minimum
+        # is NaN when one joint's sum is (a NaN in its state): `not ≥ 0` then builds
+        # the mask too, which decides each joint alone, as the definition does
         if self.kappa:
             Ud = U - self.kappa * svp
             # crossed: a joint fast towards a near limit keeps eq. 3 as published
-            if _min(Ud[0] + Ud[1], initial=np.inf) < 0.0:
+            if not _min(Ud[0] + Ud[1], initial=np.inf) >= 0.0:
                 crossed = Ud[0] < -Ud[1]
                 Ud[:, crossed] = U[:, crossed]
             U = Ud
@@ -205,10 +219,13 @@ class JointPositionLimits:
             D += self._bdt2
             Ub = np.sqrt(D, out=D)
             Ub -= self._bdt
+            if self._instant is not None:
+                m = self._instant
+                Ub[:, m] = np.maximum(self._lim_s[:, m] - sq[:, m], 0.0) * inv_dt
             Ub -= sv
             Ub *= inv_dt
             W = np.minimum(U, Ub)
-            if _min(W[0] + W[1], initial=np.inf) < 0.0:
+            if not _min(W[0] + W[1], initial=np.inf) >= 0.0:
                 crossed = W[0] < -W[1]
                 W[:, crossed] = Ub[:, crossed]
         else:
@@ -218,7 +235,7 @@ class JointPositionLimits:
         if velocity is not None:
             V = velocity.upper_form(sv)
             Wv = np.minimum(W, V)
-            if _min(Wv[0] + Wv[1], initial=np.inf) < 0.0:
+            if not _min(Wv[0] + Wv[1], initial=np.inf) >= 0.0:
                 crossed = Wv[0] < -Wv[1]
                 Wv[:, crossed] = V[:, crossed]
             W = Wv
@@ -278,23 +295,77 @@ def combine(position: Bounds | None, velocity: Bounds | None, na: int) -> Bounds
     return Bounds(lo, hi)
 
 
+class AccelerationError:
+    """The acceleration each joint fell short of the plan by, ``ê`` (rad/s²), for eq. 3
+    on the realised motion.
+
+    Eqs. 3 and 4 and the braking bound constrain the planned v̇ⱼ, which is what the
+    joint does only as far as the controller's model (eq. 1) is right. Under a model
+    error the realised acceleration differs from the plan by ``e = (v_k − v_{k−1})/dt −
+    v̇_plan,k−1``; a steady ``e`` makes eq. 3 useless — a joint planned to brake at
+    11.5 rad/s² that really coasts (``box_heavy``: ``e ≈ −12`` rad/s² on the wrist yaws,
+    the unmodelled kilogram of the held box) keeps its speed into its limit, and only
+    the braking bound, engaging within millimetres, stops it with a torque step
+    (docs/simulation.md, "box_heavy"). Bounding ``v̇ + ê`` instead, i.e. shifting every
+    bound on v̇ⱼ by ``−ê``, makes eq. 3 act on the realised motion. ``ê`` is ``e``
+    low-passed with ``time_constant`` T (s): ``ê ← ê + dt/(T + dt) · (e − ê)``, so a
+    one-period spike (an impact, a simulator contact dropping for a step) moves it by a
+    fraction ``dt/(T + dt)`` only. Until two steps are seen ``ê`` is 0.
+
+    Per step :meth:`estimate` is called with the joints' rates at the step's start and
+    :meth:`planned` with the accelerations the controller then planned; a step without
+    a plan (its QP not solved) leaves ``ê`` as it was."""
+
+    def __init__(self, dt: float, time_constant: float) -> None:
+        if not dt > 0:
+            raise CompileError(f"control period dt must be positive, got {dt!r} s")
+        if not (math.isfinite(time_constant) and time_constant >= 0):
+            raise CompileError(
+                f"joint-limit acceleration_error_filter must be a finite number ≥ 0 s, "
+                f"got {time_constant!r}"
+            )
+        self.dt = float(dt)
+        self.time_constant = float(time_constant)
+        self._alpha = self.dt / (self.time_constant + self.dt)
+        self._v: FloatArray | None = None
+        self._plan: FloatArray | None = None
+        #: the current estimate ê (rad/s²), None before two steps
+        self.value: FloatArray | None = None
+
+    def estimate(self, v: FloatArray) -> FloatArray | None:
+        """Update ``ê`` with the joints' rates ``v`` (rad/s) at this step's start."""
+        if self._v is not None and self._plan is not None:
+            e = (v - self._v) / self.dt - self._plan
+            self.value = e if self.value is None else self.value + self._alpha * (e - self.value)
+        self._v = np.array(v, dtype=float)
+        self._plan = None
+        return self.value
+
+    def planned(self, vdot: FloatArray) -> None:
+        """The accelerations planned for the joints at this step (rad/s²)."""
+        self._plan = np.array(vdot, dtype=float)
+
+
 class JointLimitTerm(ConstraintTerm[None]):
     """Eqs. 3 and 4 as a constraint term: bounds on the actuated v̇ⱼ (rad/s²),
     computed each step at the joints' positions and rates (see
     :meth:`JointPositionLimits.bounds` and :func:`combine`), intersected with the
-    bounds other terms set."""
+    bounds other terms set. With an ``observer`` (:class:`AccelerationError`) the
+    bounds are on the realised acceleration ``v̇ + ê``: every bound shifted by ``−ê``."""
 
     def __init__(
         self,
         position: JointPositionLimits | None,
         velocity: JointVelocityLimits | None,
         name: str = "joint limits (eqs. 3-4)",
+        observer: AccelerationError | None = None,
     ) -> None:
         if position is None and velocity is None:
             raise CompileError(f"{name}: neither position nor velocity limits given")
         super().__init__(name)
         self.position = position
         self.velocity = velocity
+        self.observer = observer
         self._declaration = Declaration(bounds=True)
 
     def declare(self, state: None = None) -> Declaration:
@@ -313,4 +384,8 @@ class JointLimitTerm(ConstraintTerm[None]):
             jb = self.position.bounds(q, v, self.velocity)
         else:
             jb = combine(None, self.velocity.bounds(v), len(v))  # type: ignore[union-attr]
+        if self.observer is not None:
+            e = self.observer.estimate(v)
+            if e is not None:
+                jb = Bounds(jb.lo - e, jb.hi - e)
         tighten(step.lower, step.upper, step.workspace.actuated, jb.lo, jb.hi)

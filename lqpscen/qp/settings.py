@@ -25,13 +25,24 @@ class ControllerSettings:
     barely sees the accelerations of light distal joints (‖S M v̇‖ with inertias
     of 10⁻³ kg·m²), which leaves the Hessian with eigenvalues near 10⁻¹⁰ in
     levels without a posture task and costs PIQP many iterations; a tiny αv
-    bounds them away from zero without changing what the tasks achieve.
+    bounds them away from zero without changing what the tasks achieve. It also
+    bounds how fast a level's solution moves with its data: the solution of a
+    strictly convex QP is Lipschitz in its linear term c with constant
+    1/λ_min(P) ≤ 1/(2αv), so where a level's tasks leave joints free the default
+    lets one control step's change of c move them by up to 5·10⁵ Δc, and as
+    joint-limit bounds (eq. 3) enter and leave the active set the torques step by
+    several N·m in one control step (docs/simulation.md, "balance_momentum");
+    the scenario's ``controller.regularisation.acceleration`` sets it.
     ``braking_time`` (s): the joints' braking deceleration for the viability
     bound that keeps eq. 3 from overshooting is ``v_max / braking_time``
     (default: the horizon h; see
     :class:`~lqpscen.constraints.joint_limits.JointPositionLimits`).
     ``joint_limit_damping``: ``"critical"`` (eq. 3 with the approach critically
     damped) or ``"paper"`` (eq. 3 as published), same class.
+    ``acceleration_error_filter`` (s): with a time constant (≥ 0), eqs. 3–4 bound the
+    realised acceleration, the plan plus the low-passed acceleration error of the last
+    steps (:class:`~lqpscen.constraints.joint_limits.AccelerationError`); None: the
+    planned one, as published.
     ``solver`` the PIQP settings, shared by every level.
 
     The defaults of mode, dt, h, the switches of eqs. 3–4 and ατ, αf are the
@@ -45,9 +56,10 @@ class ControllerSettings:
     torque_limits: bool = True
     torque_regularisation: float = defaults.TORQUE_REGULARISATION
     force_regularisation: float = defaults.FORCE_REGULARISATION
-    acceleration_regularisation: float = 1e-6
+    acceleration_regularisation: float = defaults.ACCELERATION_REGULARISATION
     braking_time: float | None = None
     joint_limit_damping: str = "paper"
+    acceleration_error_filter: float | None = None
     solver: SolverSettings = field(default_factory=SolverSettings)
 
     def __post_init__(self) -> None:

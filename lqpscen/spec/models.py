@@ -234,6 +234,16 @@ class JointLimitSettings(SpecModel):
         "hierarchical walks, whose arms and torso ride their limits, it measured more "
         "torque steps (docs/figures/README.md, Fig. 4)",
     )
+    acceleration_error_filter: float | None = Field(
+        default=None,
+        ge=0,
+        description="time constant (s) of the estimate of how far each joint's realised "
+        "acceleration fell short of the plan; given, eq. 3, eq. 4 and the braking bound "
+        "act on the realised acceleration (the plan plus that estimate) instead of the "
+        "plan, so that a model error the controller does not know (box_heavy's "
+        "unmodelled kilogram) cannot carry a joint at speed into its limit; absent: "
+        "the plan, as published (docs/simulation.md, box_heavy)",
+    )
 
 
 class VelocityLimitSettings(SpecModel):
@@ -245,12 +255,20 @@ class VelocityLimitSettings(SpecModel):
 
 
 class Regularisation(SpecModel):
-    """Weights of ``α_τ‖τ‖² + α_f‖f‖²`` in every QP (paper eq. 12)."""
+    """Weights of ``α_τ‖τ‖² + α_f‖f‖² + α_v‖v̇‖²`` in every QP (paper eq. 12; α_v:
+    :class:`lqpscen.qp.ControllerSettings`)."""
 
     torque: float = Field(
         default=defaults.TORQUE_REGULARISATION, ge=0, description="α_τ (1/(N·m)²)"
     )
     force: float = Field(default=defaults.FORCE_REGULARISATION, ge=0, description="α_f (1/N²)")
+    acceleration: float = Field(
+        default=defaults.ACCELERATION_REGULARISATION,
+        ge=0,
+        description="α_v (s⁴/rad²) of α_v‖v̇‖²: the least curvature of every level's cost, "
+        "which bounds how fast a level's solution moves with its data (1/(2α_v)) in the "
+        "directions its tasks leave free",
+    )
 
 
 class SolverSettings(SpecModel):
