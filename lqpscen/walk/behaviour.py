@@ -84,14 +84,6 @@ every control step:
     stiff joint servos would press a reference below the ground into it).
     ``swing.touch_down = "planned"`` keeps the geometric test alone (below), no approach
     below the ground, a late foot descending as with ``approach_speed = 0``.
-    ``swing.approach_profile = "smootherstep"`` ramps the speed with
-    ``σ(x) = 10x³ − 15x⁴ + 6x⁵`` instead (offset ``−v_a T_a (5x⁴/2 − 3x⁵ + x⁶)``, the same
-    ``v_a T_a / 2`` at ``t_td``): the smoothstep's acceleration ``−6 v_a x(1 − x)/T_a``
-    starts with a jerk step of ``6 v_a / T_a²`` (37.5 m/s³ at 0.01 m/s and 0.04 s), which
-    the swing task passes to the stance leg as a step of its torque rate (on the Unitree
-    G1, 1 N·m per control step at the stance ankle; docs/simulation.md, "g1_walk's
-    margin"); the smootherstep's ``−30 v_a x²(1 − x)²/T_a`` starts and ends with zero
-    jerk.
   - *landed*: with its sole frame within :data:`TOUCH_DOWN_TOLERANCE` of the landing
     height, the foot's measured normal force ``f_z`` (``Observation.contact_fz`` of its
     contact, N) is at least ``ρ m g`` (``ρ`` = :data:`TOUCH_DOWN_LOAD`, ``m`` the
@@ -118,7 +110,7 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING, Any, Final, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -281,12 +273,6 @@ class SwingSettings(SpecModel):
         "(measured); 0: it ends at rest on the ground, and a foot not touching by then "
         "descends at 0.02 m/s",
     )
-    approach_profile: Literal["smoothstep", "smootherstep"] = Field(
-        default="smoothstep",
-        description="how the approach's downward speed ramps up over its 0.04 s: "
-        "'smoothstep' (3x² − 2x³; its acceleration starts with a jerk step) or "
-        "'smootherstep' (10x³ − 15x⁴ + 6x⁵; zero jerk at both ends)",
-    )
 
 
 class WalkSpec(TaskSpec):
@@ -410,36 +396,17 @@ def log_ramp(u: float, w_max: float = RELEASE_FORCE_WEIGHT) -> float:
     return float(w_max ** min(1.0, max(0.0, u)))
 
 
-#: the approach's speed ramps (``swing.approach_profile``, module docstring)
-APPROACH_PROFILES: Final = ("smoothstep", "smootherstep")
-
-
 def approach_offset(
-    u: float,
-    speed: float = DESCENT_SPEED,
-    duration: float = APPROACH_TIME,
-    profile: str = "smoothstep",
+    u: float, speed: float = DESCENT_SPEED, duration: float = APPROACH_TIME
 ) -> tuple[float, float, float]:
     """Height offset (m), its rate (m/s) and acceleration (m/s²) of a landing foot's
     reference ``u`` seconds into its approach (module docstring): ``−v ∫₀^u σ(s/T) ds``,
-    ``σ(x) = 3x² − 2x³`` (``profile = "smoothstep"``) or ``10x³ − 15x⁴ + 6x⁵``
-    (``"smootherstep"``) on [0, 1], 1 beyond; ``v = speed``, ``T = duration``. Both end
-    ``v T / 2`` behind the constant descent."""
-    if profile not in APPROACH_PROFILES:
-        raise CompileError(
-            f"approach profile {profile!r} is not one of {', '.join(map(repr, APPROACH_PROFILES))}"
-        )
+    ``σ(x) = 3x² − 2x³`` on [0, 1], 1 beyond; ``v = speed``, ``T = duration``."""
     if u <= 0.0:
         return 0.0, 0.0, 0.0
     if duration <= 0.0 or u >= duration:
         return -speed * (u - 0.5 * duration), -speed, 0.0
     x = u / duration
-    if profile == "smootherstep":
-        return (
-            -speed * duration * x**4 * (2.5 - 3.0 * x + x * x),
-            -speed * x**3 * (10.0 - 15.0 * x + 6.0 * x * x),
-            -speed * 30.0 * x * x * (1.0 - x) ** 2 / duration,
-        )
     return (
         -speed * duration * (x**3 - 0.5 * x**4),
         -speed * x * x * (3.0 - 2.0 * x),
@@ -543,9 +510,7 @@ class _FootReference:
         vz, az = v[2], a[2]
         since = runtime.approach_since(self.foot, t)
         if since is not None:
-            dz, dvz, daz = approach_offset(
-                t - since, runtime.approach_speed, APPROACH_TIME, runtime.approach_profile
-            )
+            dz, dvz, daz = approach_offset(t - since, runtime.approach_speed, APPROACH_TIME)
             z, vz, az = z + dz, vz + dvz, az + daz
         T = np.array(((c, -s, 0.0, x), (s, c, 0.0, y), (0.0, 0.0, 1.0, z), (0.0, 0.0, 0.0, 1.0)))
         return RefSample(
@@ -602,7 +567,6 @@ class WalkBehaviour(Behaviour):
         #: planned touch-down it begins (s)
         self.measured = spec.swing.touch_down == "measured"
         self.approach_speed = spec.swing.approach_speed or DESCENT_SPEED
-        self.approach_profile = spec.swing.approach_profile
         self.approach_lead = (
             APPROACH_TIME if self.measured and spec.swing.approach_speed > 0 else 0.0
         )
@@ -954,7 +918,6 @@ KIND = register_task_kind(
 )
 
 __all__ = [
-    "APPROACH_PROFILES",
     "APPROACH_TIME",
     "DESCENT_SPEED",
     "EARLY_TOUCH_WINDOW",

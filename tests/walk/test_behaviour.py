@@ -12,7 +12,6 @@ import pytest
 from lqpscen import spec
 from lqpscen.compile.program import Program
 from lqpscen.compile.setup import load_robot
-from lqpscen.errors import CompileError
 from lqpscen.model import State
 from lqpscen.tasks import Observation
 from lqpscen.tasks.behaviour import RELEASE_FORCE_WEIGHT
@@ -300,64 +299,6 @@ def test_the_approach_offset_is_smooth_and_ends_moving_down() -> None:
     inside, beyond = approach_offset(T - 1e-9, v, T), approach_offset(T + 1e-9, v, T)
     assert inside == pytest.approx(beyond, abs=1e-6)
     assert beyond == pytest.approx((-v * T / 2, -v, 0.0), abs=1e-6)
-
-
-def test_the_smootherstep_approach_starts_and_ends_without_a_jerk_step() -> None:
-    """``approach_profile = "smootherstep"``: rate and acceleration are the offset's
-    derivatives, the jerk (the acceleration's difference quotient) vanishes at both ends
-    where the smoothstep's is ±6 v/T², and both end v T / 2 behind the constant descent."""
-    v, T, h = 0.01, APPROACH_TIME, 1e-7
-    for u in np.linspace(0.0, 1.5 * T, 31)[1:]:
-        o, ov, oa = approach_offset(u, v, T, "smootherstep")
-        hi, lo = (
-            approach_offset(u + h, v, T, "smootherstep"),
-            approach_offset(u - h, v, T, "smootherstep"),
-        )
-        assert (hi[0] - lo[0]) / (2 * h) == pytest.approx(ov, abs=1e-8)
-        assert (hi[1] - lo[1]) / (2 * h) == pytest.approx(oa, abs=1e-5)
-    du = 1e-4 * T
-    for profile, start_jerk in (("smoothstep", -6 * v / T**2), ("smootherstep", 0.0)):
-        jerk0 = approach_offset(du, v, T, profile)[2] / du
-        jerk1 = -approach_offset(T - du, v, T, profile)[2] / du
-        assert jerk0 == pytest.approx(start_jerk, abs=1e-3 * 6 * v / T**2)
-        assert jerk1 == pytest.approx(-start_jerk, abs=1e-3 * 6 * v / T**2)
-        inside, beyond = (
-            approach_offset(T - 1e-9, v, T, profile),
-            approach_offset(T + 1e-9, v, T, profile),
-        )
-        assert inside == pytest.approx(beyond, abs=1e-6)
-        assert beyond == pytest.approx((-v * T / 2, -v, 0.0), abs=1e-6)
-    with pytest.raises(CompileError, match="'smoothstep', 'smootherstep'"):
-        approach_offset(0.01, v, T, "linear")
-
-
-def test_a_walk_with_the_smootherstep_approach_uses_it_in_its_swing_reference() -> None:
-    """The scenario key reaches the landing foot's reference: half-way through the approach
-    (the robot raised, so the foot has not landed) the reference is the plan's swing plus
-    the smootherstep offset, not the smoothstep's."""
-    text = WALK_FLAT.read_text().replace(
-        "contact_ramp = 0.1 }", 'contact_ramp = 0.1, approach_profile = "smootherstep" }'
-    )
-    assert 'approach_profile = "smootherstep"' in text
-    program = _program(text)
-    walk = _walk(program)
-    plan = walk.plan
-    assert plan is not None
-    first = next(sw for sw in plan.contact_switches() if sw.kind == "touch_down")
-    raised = program.initial_state.q.copy()
-    raised[2] += 0.01
-    program.robot.update(State(raised, np.zeros(program.robot.nv)))
-    u = APPROACH_TIME / 2
-    t = first.time - APPROACH_TIME + u
-    walk.step(t, Observation())
-    T_ref = walk.tasks()[FEET.index(first.foot)].task.reference.sample(t)
-    swing = plan.phase_at(t).swing
-    assert swing is not None
-    z = swing.values(t)[0][2]
-    speed = walk.spec.swing.approach_speed
-    dz, dvz, daz = approach_offset(u, speed, APPROACH_TIME, "smootherstep")
-    assert T_ref.value[2, 3] == pytest.approx(z + dz, abs=1e-12)
-    assert dz != pytest.approx(approach_offset(u, speed, APPROACH_TIME)[0], abs=1e-9)
 
 
 def _landing(lift: float) -> tuple[Program, WalkBehaviour, float, str, str]:
