@@ -32,7 +32,12 @@ from lqpscen import spec  # noqa: E402
 from lqpscen.trace.reader import Trace  # noqa: E402
 from lqpscen.viz._figures import save_png  # noqa: E402
 from lqpscen.walk import FootPose, convex_hull  # noqa: E402
-from lqpscen.walk.behaviour import WalkSpec, build_plan, profile_foot_frame  # noqa: E402
+from lqpscen.walk.behaviour import (  # noqa: E402
+    SOLE_BOX_CENTRE,
+    WalkSpec,
+    build_plan,
+    profile_foot_frame,
+)
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -43,6 +48,32 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 #: Rows within this time of a contact switch (s) are left out of the ZMP error: DART's
 #: contact forces, hence its ZMP, jump there by construction.
 SWITCH_MARGIN = 0.02
+
+
+def sole_centre(
+    trace: Trace, walk: Any, sole: dict[str, np.ndarray], yaw: float, k0: int
+) -> tuple[float, float]:
+    """Centre of the feet's contact points in their sole frames (m, x forward, y outward;
+    both feet averaged) at row ``k0``, from the trace's ``contact/<foot>/p<i>`` columns:
+    the walk runtime's ``sole_centre``, where it puts each foot's ZMP point (the sole
+    frames taken level, at heading ``yaw``). Without point columns, the iCub sole box's
+    centre the plan defaults to."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    xs, ys = [], []
+    for foot in ("left", "right"):
+        name = getattr(walk.feet, foot).contact
+        n = sum(
+            1 for col in trace.columns if col.startswith(f"contact/{name}/p") and col.endswith("/x")
+        )
+        if n == 0:
+            return SOLE_BOX_CENTRE
+        points = np.array(
+            [[trace.array(f"contact/{name}/p{i}/{a}")[k0] for a in "xy"] for i in range(n)]
+        )
+        d = points.mean(axis=0) - sole[foot][:2]
+        xs.append(c * d[0] + s * d[1])
+        ys.append((-s * d[0] + c * d[1]) * (1.0 if foot == "left" else -1.0))
+    return (sum(xs) / 2.0, sum(ys) / 2.0)
 
 
 def _walk_plan(trace: Trace) -> tuple[Any, str, Any, int, np.ndarray, np.ndarray]:
@@ -79,6 +110,7 @@ def _walk_plan(trace: Trace) -> tuple[Any, str, Any, int, np.ndarray, np.ndarray
         FootPose(sole["right"], yaw),
         float(t[k0]),
         float(scenario.controller.dt),
+        sole_centre(trace, walk, sole, yaw, k0),
     )
     ref = plan.zmp_reference(t)
     ref[: k0 + 1] = np.nan  # no plan before the walk
