@@ -88,8 +88,9 @@ every control step:
     height, the foot's measured normal force ``f_z`` (``Observation.contact_fz`` of its
     contact, N) is at least ``ρ m g`` (``ρ`` = :data:`TOUCH_DOWN_LOAD`, ``m`` the
     robot's mass), or at least ``ρ_flat m g`` (:data:`FLAT_TOUCH_LOAD`) with every
-    contact point of the sole within :data:`FLAT_TOLERANCE` of the ground (the points'
-    heights at the start, relative to the sole frame, moved to the landing pose), at any
+    contact point of the sole within ``swing.flat_tolerance`` (default
+    :data:`FLAT_TOLERANCE`) of the ground (the points' heights at the start, relative to
+    the sole frame, moved to the landing pose), at any
     time from :data:`EARLY_TOUCH_WINDOW` before ``t_td`` on: a foot that arrives early
     lands early, one that arrives late keeps its contact off (its swing task on,
     descending) until it touches.
@@ -140,6 +141,7 @@ from lqpscen.walk.preview import (
     PreviewStep,
     PreviewTracker,
 )
+from lqpscen.walk.profiles import EVEN_BLEND
 
 if TYPE_CHECKING:
     from lqpscen.model import Robot
@@ -265,6 +267,13 @@ class SwingSettings(SpecModel):
         "'planned', at its planned touch-down once its sole is within 2 mm of the ground "
         "(no approach below it)",
     )
+    flat_tolerance: float = Field(
+        default=0.0001,  # FLAT_TOLERANCE
+        gt=0,
+        description="a landing foot measured touching with at least 0.2 % of the robot's "
+        "weight has landed once every contact point of its sole is within this height of "
+        "where it rested at the start (m)",
+    )
     approach_speed: float = Field(
         default=0.02,
         ge=0,
@@ -272,6 +281,25 @@ class SwingSettings(SpecModel):
         "it reaches the ground moving down and keeps descending until the foot touches "
         "(measured); 0: it ends at rest on the ground, and a foot not touching by then "
         "descends at 0.02 m/s",
+    )
+
+
+class TransferSettings(SpecModel):
+    """How the load moves between the feet in each double support: the profile of the
+    plan's ZMP reference and of the feet's load shares (lqpscen/walk/profiles.py)."""
+
+    profile: Literal["min_jerk", "even"] = Field(
+        default="min_jerk",
+        description="'min_jerk': 10u³ − 15u⁴ + 6u⁵, peak rate 15/8 of the mean; 'even': a "
+        "constant rate 1/(1 − blend) of the mean over the middle, smoothstep-blended "
+        "ends (zero rate and acceleration at the switches as with min_jerk)",
+    )
+    blend: float = Field(
+        default=EVEN_BLEND,
+        gt=0,
+        le=0.5,
+        description="fraction of the double support over which 'even' reaches and leaves "
+        "its rate, at each end (-)",
     )
 
 
@@ -311,6 +339,10 @@ class WalkSpec(TaskSpec):
         default_factory=PreviewSettings, description="ZMP preview controller"
     )
     swing: SwingSettings = Field(default_factory=SwingSettings, description="swing-foot tasks")
+    transfer: TransferSettings = Field(
+        default_factory=TransferSettings,
+        description="the load transfer between the feet in double support",
+    )
     feet: Feet = Field(default_factory=Feet, description="sole frames and contacts")
 
     @model_validator(mode="after")
@@ -435,6 +467,8 @@ def build_plan(
         "final_double_support": FINAL_DOUBLE_SUPPORT,
         "settle_time": SETTLE_TIME,
         "swing_height": spec.swing.height,
+        "zmp_transition": spec.transfer.profile,
+        "zmp_blend": spec.transfer.blend,
         "zmp_offset": (sole_centre[0], -sole_centre[1]),
     }
     if spec.generator is not None:
@@ -573,8 +607,10 @@ class WalkBehaviour(Behaviour):
         #: the measured normal force (N) from which a landing foot counts as landed
         weight = self.robot.total_mass * GRAVITY
         self.touch_down_force = TOUCH_DOWN_LOAD * weight
-        #: ... or this one (N) while the sole is flat on the ground
+        #: ... or this one (N) while the sole is flat on the ground, every contact point
+        #: within this height (m) of its resting height
         self.flat_touch_force = FLAT_TOUCH_LOAD * weight
+        self.flat_tolerance = spec.swing.flat_tolerance
         #: each foot's contact points' heights below its sole frame at the start (m)
         self._point_drop = {f: self._points_height(f) for f in FEET}
         self._com_task: Task = ComTask(
@@ -723,14 +759,15 @@ class WalkBehaviour(Behaviour):
         return fz >= self.touch_down_force or self._flat(foot, td)
 
     def _flat(self, foot: Foot, td: float) -> bool:
-        """Every contact point of ``foot`` within :data:`FLAT_TOLERANCE` of the ground."""
+        """Every contact point of ``foot`` within ``swing.flat_tolerance`` (default
+        :data:`FLAT_TOLERANCE`) of the ground."""
         plan = self.plan
         if plan is None:
             return True
         landing = plan.phase_at(td).poses[foot].position[2]
         points = self._contact_points[self.contact[foot]]
         z = self.robot.points_kinematics(points.frame, points.points).positions[:, 2]
-        return bool(np.all(z <= landing + self._point_drop[foot] + FLAT_TOLERANCE))
+        return bool(np.all(z <= landing + self._point_drop[foot] + self.flat_tolerance))
 
     def _planned_touch_down(self, foot: Foot, t: float) -> float | None:
         """The plan's last touch-down of ``foot`` at or before ``t`` (s), if any."""

@@ -14,7 +14,7 @@ each a half-open interval ``[t_begin, t_end)``:
 
 Load shares. Each foot on the ground carries a share ``w_f`` of the vertical
 load, ``sum_f w_f = 1``, interpolated within a phase with the plan's profile
-(linear or minimum-jerk) from its value at the phase start to its value at the
+(linear, minimum-jerk, or even with smooth ends: :mod:`lqpscen.walk.profiles`) from its value at the phase start to its value at the
 phase end. The ZMP reference is the share-weighted mean of the feet's ZMP points,
 ``p_ref(t) = sum_f w_f(t) p_f``, so it sits at the stance foot in single support
 and moves smoothly between feet in double support; the shares are also what the
@@ -48,7 +48,14 @@ from lqpscen.walk.pose import (
     check_foot,
     other_foot,
 )
-from lqpscen.walk.profiles import Profile, check_profile, progress, progress_scalar
+from lqpscen.walk.profiles import (
+    EVEN_BLEND,
+    Profile,
+    check_blend,
+    check_profile,
+    progress,
+    progress_scalar,
+)
 from lqpscen.walk.support import Footprint, convex_hull
 from lqpscen.walk.swing import SwingSample, SwingTrajectory
 
@@ -171,9 +178,10 @@ class FootstepPlan:
     centre of the feet and ``settle_time`` holds it there so the CoM can stop.
     ``swing_height`` (m) and ``lift_fraction`` shape the swing trajectories
     (:class:`~lqpscen.walk.swing.SwingTrajectory`); ``zmp_transition`` is the
-    profile of the load shift in double support (``"linear"`` or
-    ``"min_jerk"``); ``zmp_offset`` (m) moves each foot's ZMP point from the
-    sole frame origin, x forward and y towards the inside of the gait.
+    profile of the load shift in double support (``"linear"``, ``"min_jerk"`` or
+    ``"even"``, whose blend fraction is ``zmp_blend``); ``zmp_offset`` (m) moves each
+    foot's ZMP point from the sole frame origin, x forward and y towards the inside of
+    the gait.
     """
 
     def __init__(
@@ -191,6 +199,7 @@ class FootstepPlan:
         swing_height: float = 0.03,
         lift_fraction: float = 0.1,
         zmp_transition: str = "min_jerk",
+        zmp_blend: float = EVEN_BLEND,
         zmp_offset: ArrayLike = (0.0, 0.0),
     ) -> None:
         if not steps:
@@ -211,6 +220,7 @@ class FootstepPlan:
         self.swing_height = float(swing_height)
         self.lift_fraction = float(lift_fraction)
         self.zmp_transition: Profile = check_profile(zmp_transition, "zmp_transition")
+        self.zmp_blend = check_blend(zmp_blend, "zmp_blend")
         self.zmp_offset = as_vector(zmp_offset, (2,), "zmp_offset")
         self.steps: tuple[Footstep, ...] = tuple(steps)
         for i, step in enumerate(self.steps):
@@ -427,7 +437,9 @@ class FootstepPlan:
         a, b = phase.share_begin[foot], phase.share_end[foot]
         if a == b:
             return a
-        s = progress_scalar(self.zmp_transition, (t - phase.t_begin) / phase.duration)
+        s = progress_scalar(
+            self.zmp_transition, (t - phase.t_begin) / phase.duration, self.zmp_blend
+        )
         return a + (b - a) * s
 
     def contact_switches(self) -> tuple[ContactSwitch, ...]:
@@ -463,7 +475,8 @@ class FootstepPlan:
             if all(phase.share_begin[f] == phase.share_end[f] for f in FEET):
                 s = np.zeros(int(mask.sum()))
             else:
-                s = progress(self.zmp_transition, (ts[mask] - phase.t_begin) / phase.duration)[0]
+                tau = (ts[mask] - phase.t_begin) / phase.duration
+                s = progress(self.zmp_transition, tau, self.zmp_blend)[0]
             acc = np.zeros((int(mask.sum()), 2))
             for f in FEET:
                 a, b = phase.share_begin[f], phase.share_end[f]

@@ -301,10 +301,13 @@ def test_the_approach_offset_is_smooth_and_ends_moving_down() -> None:
     assert beyond == pytest.approx((-v * T / 2, -v, 0.0), abs=1e-6)
 
 
-def _landing(lift: float) -> tuple[Program, WalkBehaviour, float, str, str]:
-    """walk_flat's program with the robot ``lift`` metres above its initial state, at its
-    first planned touch-down; the landing foot's and the other foot's contact names."""
-    program = _program()
+def _landing(
+    lift: float, text: str | None = None
+) -> tuple[Program, WalkBehaviour, float, str, str]:
+    """walk_flat's program (or ``text``'s) with the robot ``lift`` metres above its
+    initial state, at its first planned touch-down; the landing foot's and the other
+    foot's contact names."""
+    program = _program(text)
     walk = _walk(program)
     plan = walk.plan
     assert plan is not None
@@ -377,6 +380,44 @@ def test_a_flat_foot_touching_lightly_has_landed() -> None:
         weight = program.robot.total_mass * GRAVITY
         obs = Observation(contact_fz={name: share * weight, other: weight})
         assert walk.step(td, obs).contacts[name].active is expected
+
+
+def test_the_flat_tolerance_decides_how_flat_a_lightly_touching_foot_must_be() -> None:
+    """``swing.flat_tolerance`` 0.4 mm: a foot 0.3 mm up, touching lightly, has landed;
+    0.5 mm up it has not (and with the default 0.1 mm, 0.3 mm up is not: above)."""
+    text = WALK_FLAT.read_text().replace(
+        "contact_ramp = 0.1 }", "contact_ramp = 0.1, flat_tolerance = 4e-4 }"
+    )
+    assert text != WALK_FLAT.read_text()
+    for lift, expected in ((0.0003, True), (0.0005, False)):
+        program, walk, td, name, other = _landing(lift, text)
+        assert walk.flat_tolerance == 4e-4
+        weight = program.robot.total_mass * GRAVITY
+        obs = Observation(contact_fz={name: 0.5 * TOUCH_DOWN_LOAD * weight, other: weight})
+        assert walk.step(td, obs).contacts[name].active is expected
+
+
+def test_an_even_transfer_moves_the_load_share_at_its_bounded_rate() -> None:
+    """``transfer = { profile = "even", blend = b }``: the plan's load shares (and so the
+    force weights with ``force_split = "share"``) move across each double support at
+    most at ``1/((1 − b) T)``, reached over its middle, continuous at both switches."""
+    text = WALK_FLAT.read_text().replace(
+        "[tasks.walk]\n", '[tasks.walk]\ntransfer = { profile = "even", blend = 0.2 }\n'
+    )
+    assert text != WALK_FLAT.read_text()
+    walk = _walk(_program(text))
+    plan = walk.plan
+    assert plan is not None and plan.zmp_transition == "even" and plan.zmp_blend == 0.2
+    double = next(p for p in plan.phases if p.label == "double")
+    T, h = double.duration, 1e-4
+    ts = np.arange(double.t_begin - 0.05, double.t_end + 0.05, h)
+    for foot in FEET:
+        share = np.array([plan.load_share(foot, t) for t in ts])
+        rate = np.abs(np.diff(share)) / h
+        assert rate.max() == pytest.approx(1.0 / ((1.0 - 0.2) * T), rel=1e-3)
+        # no jump at the switches: the share's rate starts and ends at zero
+        assert rate[0] == 0.0 and rate[-1] == 0.0
+        assert np.abs(np.diff(share)).max() <= h / ((1.0 - 0.2) * T) * (1 + 1e-9)
 
 
 def test_a_foot_the_ground_pushes_just_before_its_touch_down_has_landed_early() -> None:

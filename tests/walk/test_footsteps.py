@@ -143,15 +143,15 @@ def test_support_swing_and_shares_at_every_instant() -> None:
             assert 0.0 <= swing.phase <= 1.0
 
 
-@pytest.mark.parametrize("transition", ["linear", "min_jerk"])
+@pytest.mark.parametrize("transition", ["linear", "min_jerk", "even"])
 def test_zmp_reference_follows_the_feet_smoothly(transition: str) -> None:
-    plan = _plan(zmp_transition=transition)
+    plan = _plan(zmp_transition=transition, zmp_blend=0.2)
     dt = 0.001
     ts = np.arange(-1.0, plan.end_time + 2.0, dt)
     ref = plan.zmp_reference(ts)
     # Continuous, and no faster than the profile allows: the peak speed of a shift
-    # by d over T is d/T (linear) or 15/8 d/T (minimum jerk).
-    peak = 15.0 / 8.0 if transition == "min_jerk" else 1.0
+    # by d over T is d/T (linear), 15/8 d/T (minimum jerk) or d/((1 − b) T) (even).
+    peak = {"min_jerk": 15.0 / 8.0, "linear": 1.0, "even": 1.0 / (1.0 - 0.2)}[transition]
     bound = 0.0
     for phase in plan.phases:
         if phase.kind == "double" and math.isfinite(phase.duration):
@@ -256,5 +256,7 @@ def test_invalid_plans_name_the_problem() -> None:
         FootstepPlan.generate(LEFT, RIGHT, n_steps=0, step_length=0.1)
     with pytest.raises(CompileError, match="footstep position"):
         Footstep("left", [0.1])
-    with pytest.raises(CompileError, match="zmp_transition.*linear, min_jerk"):
+    with pytest.raises(CompileError, match="zmp_transition.*linear, min_jerk, even"):
         _plan(zmp_transition="cubic")
+    with pytest.raises(CompileError, match="zmp_blend"):
+        _plan(zmp_transition="even", zmp_blend=0.6)

@@ -9,7 +9,17 @@ import pytest
 
 from lqpscen.errors import CompileError
 from lqpscen.walk import FootPose, SwingTrajectory
-from lqpscen.walk.profiles import bump, bump_scalar, linear, min_jerk, min_jerk_scalar
+from lqpscen.walk.profiles import (
+    bump,
+    bump_scalar,
+    check_blend,
+    even,
+    even_scalar,
+    linear,
+    min_jerk,
+    min_jerk_scalar,
+    progress_scalar,
+)
 
 START = FootPose([0.0, 0.05, 0.01], 0.0)
 END = FootPose([0.2, 0.06, 0.01], 0.3)
@@ -24,6 +34,41 @@ def test_profile_derivatives_are_finite_differences(profile) -> None:  # type: i
     np.testing.assert_allclose(
         d2s, (profile(tau + h)[1] - profile(tau - h)[1]) / (2 * h), atol=1e-5
     )
+
+
+@pytest.mark.parametrize("blend", [0.1, 0.25, 0.5])
+def test_even_profile_derivatives_and_rate_bound(blend: float) -> None:
+    h = 1e-6
+    # away from the kinks of d2s at the blend ends (d3s jumps there, d2s does not)
+    tau = np.linspace(0.003, 0.997, 199)
+    tau = tau[np.min(np.abs(tau[:, None] - [blend, 1.0 - blend]), axis=1) > 1e-4]
+    s, ds, d2s = even(tau, blend)
+    plus, minus = even(tau + h, blend), even(tau - h, blend)
+    np.testing.assert_allclose(ds, (plus[0] - minus[0]) / (2 * h), atol=1e-6)
+    np.testing.assert_allclose(d2s, (plus[1] - minus[1]) / (2 * h), atol=1e-4)
+    # the rate: 1/(1 − b) over the middle and nowhere above; s, ds, d2s continuous at
+    # the blend ends; zero rate and acceleration at both ends; odd symmetry about 1/2
+    fine = np.linspace(0.0, 1.0, 100_001)
+    fs, fds, fd2s = even(fine, blend)
+    assert fds.max() == pytest.approx(1.0 / (1.0 - blend), rel=1e-12)
+    assert np.all(np.diff(fs) >= 0.0)
+    for x in (blend, 1.0 - blend):
+        below, above = even_scalar(x - 1e-9, blend), even_scalar(x + 1e-9, blend)
+        np.testing.assert_allclose(below, above, atol=1e-6)
+    np.testing.assert_allclose(even([0.0, 0.5, 1.0], blend)[0], [0.0, 0.5, 1.0], atol=1e-15)
+    np.testing.assert_allclose(even([0.0, 1.0, -0.3, 1.2], blend)[1:], 0.0, atol=1e-15)
+    np.testing.assert_allclose(fs + fs[::-1], 1.0, atol=1e-12)
+    # one float, the same numbers
+    for x in (0.0, 0.3 * blend, blend, 0.4, 0.5, 0.77, 1.0 - 0.5 * blend, 1.0):
+        np.testing.assert_allclose(even_scalar(x, blend), [a[()] for a in even(x, blend)])
+        assert progress_scalar("even", x, blend) == even_scalar(x, blend)[0]
+
+
+def test_even_profile_blend_must_be_a_fraction_up_to_one_half() -> None:
+    assert check_blend(0.5, "b") == 0.5
+    for bad in (0.0, -0.1, 0.51, math.nan):
+        with pytest.raises(CompileError, match="blend fraction must be in"):
+            check_blend(bad, "b")
 
 
 def test_profile_end_values() -> None:
