@@ -14,13 +14,13 @@ each a half-open interval ``[t_begin, t_end)``:
 
 Load shares. Each foot on the ground carries a share ``w_f`` of the vertical
 load, ``sum_f w_f = 1``, interpolated within a phase with the plan's profile
-(linear, minimum-jerk, or even with smooth ends: :mod:`lqpscen.walk.profiles`) from its value at the phase start to its value at the
-phase end. The ZMP reference is the share-weighted mean of the feet's ZMP points,
-``p_ref(t) = sum_f w_f(t) p_f``, so it sits at the stance foot in single support
-and moves smoothly between feet in double support; the shares are also what the
-controller should use to ramp the contact force weights, so forces shift with
-the ZMP. A foot's ZMP point is its sole frame origin plus ``zmp_offset``
-(x forward, y towards the inside of the gait, m).
+(linear, minimum-jerk, or even with smooth ends: :mod:`lqpscen.walk.profiles`) from
+its value at the phase start to its value at the phase end. The ZMP reference is
+the share-weighted mean of the feet's ZMP points, ``p_ref(t) = sum_f w_f(t) p_f``,
+so it sits at the stance foot in single support and moves smoothly between feet in
+double support; the shares are also what the controller should use to ramp the
+contact force weights, so forces shift with the ZMP. A foot's ZMP point is its sole
+frame origin plus ``zmp_offset`` (x forward, y towards the inside of the gait, m).
 
 Units: m, rad, s. Every instant in the timeline is exact (no sampling); sample
 with :meth:`FootstepPlan.zmp_reference`.
