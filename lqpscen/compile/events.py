@@ -17,6 +17,7 @@ body from this step on (:mod:`lqpscen.sim.push`); the controller is not told.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -225,7 +226,10 @@ def _switch(target: EventTarget, name: str, on: bool, t: float, over: float, eas
 
 def retarget(target: EventTarget, slot: TaskSlot, change: Mapping[str, Any], t: float) -> None:
     """Apply a ``set_target`` to a task: each field is validated against the reference
-    union of its value kind, then handed to the kind's ``retarget``."""
+    union of its value kind, then handed to the kind's ``retarget``. An active task's
+    new trajectory continues its reference (``BuildContext.continue_reference``): the
+    task error does not step at the event (paper §4.3); an inactive one's starts from
+    where the task is."""
     kind = task_kind(slot.kind)
     if kind.retarget is None or not kind.targets:
         raise CompileError(f"task '{slot.name}': a {slot.kind} task has no retargetable reference")
@@ -238,7 +242,10 @@ def retarget(target: EventTarget, slot: TaskSlot, change: Mapping[str, Any], t: 
                 f"valid: {', '.join(kind.targets)}"
             )
         refs[field_name] = _parse_ref(raw, sm.REFERENCE_UNIONS[value_kind], slot.name)
-    kind.retarget(slot.task, refs, target.build_context, t)
+    ctx = target.build_context
+    if slot.is_active(t):
+        ctx = dataclasses.replace(ctx, continue_reference=True)
+    kind.retarget(slot.task, refs, ctx, t)
 
 
 def _switch_item(item: Any) -> tuple[str, float, str]:

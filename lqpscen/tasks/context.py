@@ -35,7 +35,11 @@ class BuildContext:
     ``initial_state``: the scenario's state at t = 0; ``dt``: the control period (s);
     ``point`` / ``rotation``: resolvers of named points and orientations (world axes);
     ``contacts``: the scenario's contacts by name, as the controller's point sets (the
-    frame their points are fixed in, and the points in it, m)."""
+    frame their points are fixed in, and the points in it, m);
+    ``continue_reference``: when an event retargets an active task, True — the new
+    trajectory starts from the state of the reference it replaces
+    (:func:`lqpscen.tasks.targets.vector_reference`'s ``previous``), not from the
+    measured value."""
 
     robot: Robot
     initial_state: State
@@ -43,3 +47,4 @@ class BuildContext:
     point: PointResolver
     rotation: RotationResolver
     contacts: Mapping[str, ContactPointSet]
+    continue_reference: bool = False

@@ -83,15 +83,28 @@ def _build(name: str, spec: FrameSpec, ctx: BuildContext) -> Task:
 
 
 def _retarget(task: Task, refs: Mapping[str, Any], ctx: BuildContext, t: float) -> None:
-    """New position and/or orientation references from the frame's pose now."""
+    """New position and/or orientation references from the frame's pose now; with
+    ``ctx.continue_reference`` a position trajectory starts from the state of the
+    position reference it replaces (continuous to second order: no step of the task
+    error at the retarget, paper §4.3). Orientations start from the measured pose."""
     frame = getattr(task, "frame", None)
     if not isinstance(frame, str):  # pragma: no cover - _build makes only frame tasks
         raise CompileError(f"task '{task.name}' is not a frame task")
     pose = ctx.robot.frame_pose(frame)
     pos = ori = None
     if refs.get("position") is not None:
+        previous = None
+        if ctx.continue_reference:
+            old_ref = task.reference
+            old_pos = old_ref.position if isinstance(old_ref, PoseReference) else old_ref
+            if isinstance(task, (FramePoseTask, FramePositionTask)):
+                previous = old_pos.sample(t)
         pos = vector_reference(
-            refs["position"], current=pose.translation.copy(), t0=t, resolve=ctx.point
+            refs["position"],
+            current=pose.translation.copy(),
+            t0=t,
+            resolve=ctx.point,
+            previous=previous,
         )
     if refs.get("orientation") is not None:
         ori = rotation_reference(

@@ -14,6 +14,20 @@ Time scalings (``profile``) map τ = (t − t0)/T ∈ [0, 1] to s ∈ [0, 1]:
 ``linear`` s = τ; ``min_jerk`` s = 10τ³ − 15τ⁴ + 6τ⁵ (Flash & Hogan 1985:
 zero velocity and acceleration at both ends). Before t0 a trajectory holds its
 start, after t0 + T its target.
+
+A ``min_jerk`` trajectory may also start *moving*: from the state (x0, v0, a0) of the
+reference it replaces (an event's retarget, docs/architecture.md), so that the
+reference — and with it the task error and eq. 11's desired acceleration — stays
+continuous to second order at the restart. It is then the quintic that minimises the
+jerk ∫ x⃛² dt between those start conditions and rest at the target (the Euler-Lagrange
+equation x⁽⁶⁾ = 0, Flash & Hogan 1985), in normalised time τ = (t − t0)/T:
+
+    x(τ) = x0 + s(τ) (x1 − x0) + T v0 H1(τ) + T² a0 H2(τ),
+    H1(τ) = τ − 6τ³ + 8τ⁴ − 3τ⁵,          (H1, H1', H1'') = (0, 1, 0) at 0, 0 at 1;
+    H2(τ) = (τ² − 3τ³ + 3τ⁴ − τ⁵)/2,      (H2, H2', H2'') = (0, 0, 1) at 0, 0 at 1;
+
+with ẋ = dx/dτ / T and ẍ = d²x/dτ² / T². With v0 = a0 = 0 it is the plain min-jerk
+move. A ``linear`` move keeps x0 only (its velocity steps at both ends anyway).
 """
 
 from __future__ import annotations
@@ -69,6 +83,25 @@ def time_scaling(profile: str, tau: float, duration: float) -> tuple[float, floa
     if profile == "linear":
         return tau, 1.0 / duration, 0.0
     raise CompileError(f"unknown trajectory profile '{profile}' (choices: {', '.join(PROFILES)})")
+
+
+def start_terms(tau: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """The quintic Hermite functions that carry a start velocity and acceleration
+    (module docstring): ``((H1, H1', H1''), (H2, H2', H2''))`` at τ ∈ [0, 1] (derivatives
+    in τ; τ is clipped to that interval)."""
+    tau = min(max(tau, 0.0), 1.0)
+    t2, t3, t4 = tau * tau, tau**3, tau**4
+    h1 = (
+        tau - 6.0 * t3 + 8.0 * t4 - 3.0 * tau**5,
+        1.0 - 18.0 * t2 + 32.0 * t3 - 15.0 * t4,
+        -36.0 * tau + 96.0 * t2 - 60.0 * t3,
+    )
+    h2 = (
+        0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - tau**5),
+        0.5 * (2.0 * tau - 9.0 * t2 + 12.0 * t3 - 5.0 * t4),
+        0.5 * (2.0 - 18.0 * tau + 36.0 * t2 - 20.0 * t3),
+    )
+    return h1, h2
 
 
 def _check_profile(profile: str, choices: Sequence[str]) -> None:
@@ -145,7 +178,10 @@ class Trajectory(_Move):
     """From ``start`` to ``target`` (vectors) between t0 and t0 + duration (s).
 
     ``x(t) = x0 + s(t) (x1 − x0)``, ``ẋ = ṡ (x1 − x0)``, ``ẍ = s̈ (x1 − x0)``
-    with the profile's time scaling s (module docstring).
+    with the profile's time scaling s (module docstring). A ``min_jerk`` move of a
+    positive duration may start moving, with ``start_velocity`` v0 (unit/s) and
+    ``start_acceleration`` a0 (unit/s²): the quintic of the module docstring, equal to
+    (x0, v0, a0) at t0 and at rest at the target at t0 + duration.
     """
 
     def __init__(
@@ -155,6 +191,9 @@ class Trajectory(_Move):
         t0: float,
         duration: float,
         profile: str = "min_jerk",
+        *,
+        start_velocity: ArrayLike | None = None,
+        start_acceleration: ArrayLike | None = None,
     ) -> None:
         _check_profile(profile, PROFILES)
         self.start = _vector(start, "trajectory start")
@@ -165,8 +204,23 @@ class Trajectory(_Move):
             )
         self._set_timing(t0, duration, profile)
         self._delta = self.target - self.start
+        #: T v0 and T² a0 (units of the value), or None: a move that starts at rest
+        self._moving: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        if profile == "min_jerk" and self.duration > 0.0:
+            v0 = self._start_rate(start_velocity, "start velocity")
+            a0 = self._start_rate(start_acceleration, "start acceleration")
+            if np.any(v0 != 0.0) or np.any(a0 != 0.0):
+                self._moving = (self.duration * v0, self.duration**2 * a0)
         #: the samples held before t0 (s = 0) and after the end (s = 1), computed once
         self._held: dict[tuple[float, float, float], RefSample] = {}
+
+    def _start_rate(self, rate: ArrayLike | None, what: str) -> NDArray[np.float64]:
+        if rate is None:
+            return np.zeros_like(self.start)
+        r = _vector(rate, f"trajectory {what}")
+        if r.shape != self.start.shape:
+            raise CompileError(f"trajectory {what} has size {r.size}, the start {self.start.size}")
+        return r
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -177,6 +231,16 @@ class Trajectory(_Move):
 
     def sample(self, t: float) -> RefSample:
         scaling = self._scaling(t)
+        if self._moving is not None and 0.0 <= t - self.t0 < self.duration:
+            tv, ta = self._moving
+            T = self.duration
+            (h1, d1, dd1), (h2, d2, dd2) = start_terms((t - self.t0) / T)
+            x, v, a = self._at(*scaling)
+            return RefSample(
+                x + h1 * tv + h2 * ta,
+                v + (d1 * tv + d2 * ta) / T,
+                a + (dd1 * tv + dd2 * ta) / T**2,
+            )
         if scaling[1] == 0.0 and scaling[2] == 0.0:
             # at rest at one end (before t0 or after t0 + duration): the same sample at
             # every step, computed the first time (read-only: it is shared)

@@ -6,6 +6,9 @@ become objects that give value, velocity and acceleration at any time:
 - fixed ``target``            → :class:`Fixed` / :class:`FixedRotation`;
 - ``target`` + ``duration``   → a trajectory from the task's value *at
   activation* (t0) to the target (a frame or object point is read once, at t0);
+  an event's retarget of an active task starts it instead from the state of the
+  reference it replaces (value, velocity, acceleration: ``previous``), so that the
+  task error and eq. 11's desired acceleration do not step (paper §4.3);
 - ``waypoints``               → through the value at activation, then the
   waypoints, whose times count from activation;
 - ``target = "initial"``       → the task's value at activation, held (plus
@@ -64,13 +67,17 @@ def vector_reference(
     t0: float,
     resolve: PointResolver | None = None,
     convert: Callable[[Any], FloatArray] | None = None,
+    previous: RefSample | None = None,
 ) -> Reference:
     """A vector reference (positions, joint angles) starting at time ``t0``.
 
     ``current`` is the task's value at ``t0`` (the start of trajectories and
-    waypoints); ``convert`` turns a language value into a vector (e.g. a
-    posture dict into joint angles); ``resolve`` gives a named point's
-    position and velocity now.
+    waypoints, and of ``target = "initial"``); ``convert`` turns a language value into
+    a vector (e.g. a posture dict into joint angles); ``resolve`` gives a named point's
+    position and velocity now. ``previous``, the sample at ``t0`` of the reference
+    this one replaces, makes a trajectory start from it: a ``min_jerk`` one from its
+    value, velocity and acceleration (continuous to second order), a ``linear`` one
+    and waypoints from its value.
     """
     conv = convert if convert is not None else (lambda v: np.atleast_1d(np.asarray(v, dtype=float)))
     kind = _kind(ref)
@@ -86,10 +93,21 @@ def vector_reference(
             goal = resolve(target)[0] + np.asarray(ref.offset, dtype=float)
         else:
             goal = conv(target)
-        return Trajectory(current, goal, t0, ref.duration, ref.profile)
+        if previous is None:
+            return Trajectory(current, goal, t0, ref.duration, ref.profile)
+        return Trajectory(
+            previous.value,
+            goal,
+            t0,
+            ref.duration,
+            ref.profile,
+            start_velocity=previous.velocity,
+            start_acceleration=previous.acceleration,
+        )
     if kind == "waypoints":
         times = [t0] + [t0 + w.time for w in ref.waypoints]
-        values = [current] + [conv(w.value) for w in ref.waypoints]
+        start = current if previous is None else np.asarray(previous.value, dtype=float)
+        values = [start] + [conv(w.value) for w in ref.waypoints]
         if ref.waypoints[0].time == 0.0:  # the first waypoint replaces the start value
             times, values = times[1:], values[1:]
         if len(times) == 1:

@@ -137,3 +137,36 @@ def test_events_fire_once_and_weights_stay_continuous() -> None:
     again = [program.tasks["hand"].weight.value(k * dt) for k in range(int(2.5 / dt))]
     assert np.array_equal(w, np.array(again))
     assert [len(level) for level in program.command(2.0).levels] == [1, 2]
+
+
+def test_a_retarget_continues_an_active_tasks_reference_and_starts_an_inactive_one_here() -> None:
+    """At 0.3 s the hand's first move (1 s) is under way: its retarget continues it (value,
+    velocity, acceleration); the inactive task's retarget starts from the hand's pose."""
+    events = """
+[tasks.other]
+kind = "frame"
+frame = "l_hand"
+position = { target = "initial" }
+level = 1
+weight = 0.2
+active = false
+
+[[events]]
+name = "move"
+at = 0.3
+set_target.hand.position = { target = [0.25, 0.15, 0.65], duration = 1.0 }
+set_target.other.position = { target = [0.25, 0.15, 0.65], duration = 1.0 }
+"""
+    program = _program(events)
+    hand, other = program.tasks["hand"].task, program.tasks["other"].task
+    before = hand.reference.sample(0.3)
+    assert np.abs(before.velocity).max() > 0.05 and np.abs(before.acceleration).max() > 0.05
+    assert [e.name for e in program.fire_events(0.3)] == ["move"]
+    after = hand.reference.sample(0.3)
+    for x, y in zip(before, after, strict=True):
+        np.testing.assert_allclose(y, x, atol=1e-15)
+    here = program.robot.frame_pose("l_hand").translation
+    start = other.reference.sample(0.3)
+    np.testing.assert_allclose(start.value, here, atol=1e-15)
+    np.testing.assert_allclose(start.velocity, 0.0, atol=0.0)
+    np.testing.assert_allclose(hand.reference.sample(1.3).value, [0.25, 0.15, 0.65], atol=1e-15)

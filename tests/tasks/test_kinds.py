@@ -131,3 +131,47 @@ def test_retarget_starts_from_the_current_value_and_reaches_the_target(
     keep = np.isnan(want)
     np.testing.assert_allclose(end[~keep], want[~keep], atol=1e-12)
     np.testing.assert_allclose(end[keep], before[keep], atol=1e-12)
+
+
+@pytest.mark.parametrize("orientation", [None, {"target": [0.0, 0.0, 0.0]}])
+def test_a_retarget_that_continues_the_reference_leaves_eq_11_unchanged(
+    icub: Robot, random_state: RS, orientation: dict | None
+) -> None:
+    """An event's retarget of an active task (``continue_reference``) mid-move: the new
+    reference equals the old one at the restart, with its velocity and acceleration, so
+    the error, its rate and v̇des (eq. 11) are the same before and after; the move
+    then ends at rest on the new target."""
+    import dataclasses
+
+    from pydantic import TypeAdapter
+
+    kind = task_kind("frame")
+    state = random_state(icub, 3)
+    icub.update(state)
+    ctx = dataclasses.replace(_context(icub, state), continue_reference=True)
+    data = {"frame": "l_hand", "position": {"target": [0.2, 0.1, 0.6], "duration": 1.0}}
+    if orientation is not None:
+        data["orientation"] = orientation
+    spec = kind.spec.model_validate({"kind": "frame", "stiffness": 40.0, **data})
+    task = kind.build("t", spec, ctx)
+    assert isinstance(task, Task) and kind.retarget is not None
+    t = 0.4  # mid-move: the old reference moves and accelerates
+    before = task.evaluate(icub, t)
+    old = task.reference.sample(t)
+    assert np.abs(old.velocity[:3]).max() > 0.05 and np.abs(old.acceleration[:3]).max() > 0.05
+    change = {"target": [0.25, -0.05, 0.7], "duration": 1.2}
+    ref = TypeAdapter(sm.REFERENCE_UNIONS["position"]).validate_python(change)
+    kind.retarget(task, {"position": ref}, ctx, t)
+    after = task.evaluate(icub, t)
+    for x, y in zip(
+        (before.error, before.error_dot, before.vdot_des),
+        (after.error, after.error_dot, after.vdot_des),
+        strict=True,
+    ):
+        np.testing.assert_allclose(y, x, atol=1e-12)
+    assert np.abs(before.error[:3]).max() > 1e-2  # the error kept is not a zero one
+    end = task.reference.sample(t + 1.2)
+    value = np.asarray(end.value)
+    p_end = value[:3, 3] if value.shape == (4, 4) else value
+    np.testing.assert_allclose(p_end, [0.25, -0.05, 0.7], atol=1e-12)
+    np.testing.assert_allclose(end.velocity, 0.0, atol=1e-12)

@@ -195,3 +195,85 @@ def test_a_stack_of_unchanged_parts_is_reused_and_of_moving_parts_recomputed() -
         np.testing.assert_array_equal(got.value, np.concatenate(([1.0, 2.0, 3.0], part.value)))
         np.testing.assert_array_equal(got.velocity[3:], part.velocity)
         np.testing.assert_array_equal(got.acceleration[3:], part.acceleration)
+
+
+# ------------------------------------------------------------- a move that starts moving
+def _restart(t0: float = 1.3) -> tuple[Trajectory, Trajectory]:
+    """A min-jerk move retargeted half-way (``t0``) by a move that continues it."""
+    old = Trajectory([0.0, 0.2, -0.1], [0.3, -0.1, 0.2], t0=0.5, duration=1.5)
+    s = old.sample(t0)
+    new = Trajectory(
+        s.value,
+        [0.1, 0.4, 0.0],
+        t0=t0,
+        duration=1.2,
+        start_velocity=s.velocity,
+        start_acceleration=s.acceleration,
+    )
+    return old, new
+
+
+def test_a_move_that_starts_moving_continues_the_old_one_to_second_order() -> None:
+    t0 = 1.3
+    old, new = _restart(t0)
+    a, b = old.sample(t0), new.sample(t0)
+    assert np.abs(a.velocity).max() > 0.1 and np.abs(a.acceleration).max() > 0.1  # mid-move
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_allclose(y, x, atol=1e-15)
+    # one-sided finite differences of the new move at its start equal the old move's rates
+    h = 1e-6
+    p1, p2 = new.sample(t0 + h), new.sample(t0 + 2 * h)
+    np.testing.assert_allclose((p1.value - b.value) / h, a.velocity, atol=1e-5)
+    np.testing.assert_allclose((p2.velocity - b.velocity) / (2 * h), a.acceleration, atol=1e-4)
+    # across the restart: the spliced reference has no jump in value, velocity or acceleration
+    before, after = old.sample(t0 - 1e-7), new.sample(t0 + 1e-7)
+    for x, y, tol in zip(before, after, (1e-7, 1e-6, 1e-4), strict=True):
+        np.testing.assert_allclose(y, x, atol=tol)
+
+
+def test_a_move_that_starts_moving_has_its_derivatives_and_ends_at_rest_on_target() -> None:
+    _, new = _restart()
+    for t in np.linspace(1.35, 2.45, 6):
+        dv, da = _fd_vector(new, t)
+        s = new.sample(t)
+        np.testing.assert_allclose(s.velocity, dv, atol=1e-7)
+        np.testing.assert_allclose(s.acceleration, da, atol=1e-5)
+    end = new.sample(1.3 + 1.2 - 1e-9)
+    np.testing.assert_allclose(end.value, [0.1, 0.4, 0.0], atol=1e-9)
+    np.testing.assert_allclose(end.velocity, 0.0, atol=1e-7)
+    np.testing.assert_allclose(end.acceleration, 0.0, atol=1e-6)
+    after = new.sample(3.0)
+    np.testing.assert_allclose(after.value, [0.1, 0.4, 0.0], atol=0.0)
+
+
+def test_a_move_that_starts_moving_is_the_least_jerk_one() -> None:
+    """Against the quintic solved from its six boundary conditions (the minimum-jerk
+    solution, x⁽⁶⁾ = 0) on one axis: the same polynomial."""
+    T, x0, v0, a0, x1 = 0.8, 0.1, -0.7, 3.0, 0.5
+    ref = Trajectory([x0], [x1], t0=0.0, duration=T, start_velocity=[v0], start_acceleration=[a0])
+    rows = []
+    for t, d in ((0.0, 0), (0.0, 1), (0.0, 2), (T, 0), (T, 1), (T, 2)):
+        rows.append([_dpow(k, d, t) for k in range(6)])
+    c = np.linalg.solve(np.array(rows), [x0, v0, a0, x1, 0.0, 0.0])
+    for t in np.linspace(0.05, 0.75, 8):
+        assert abs(ref.sample(t).value[0] - np.polyval(c[::-1], t)) < 1e-12
+    # with a start at rest it is the plain min-jerk move, bit for bit
+    rest = Trajectory([x0], [x1], 0.0, T, start_velocity=[0.0], start_acceleration=[0.0])
+    plain = Trajectory([x0], [x1], 0.0, T)
+    for t in (0.1, 0.4, 0.7):
+        assert all(
+            np.array_equal(p, q) for p, q in zip(rest.sample(t), plain.sample(t), strict=True)
+        )
+
+
+def _dpow(k: int, d: int, t: float) -> float:
+    """d-th derivative of t**k."""
+    if d > k:
+        return 0.0
+    coef = float(np.prod(np.arange(k - d + 1, k + 1)))
+    return coef * t ** (k - d)
+
+
+def test_a_start_rate_of_the_wrong_size_raises() -> None:
+    with pytest.raises(CompileError, match="start velocity has size 2, the start 1"):
+        Trajectory([0.0], [1.0], 0.0, 1.0, start_velocity=[0.0, 1.0])
