@@ -132,6 +132,9 @@ def _apply(
     pushes: tuple[tuple[str, sm.Push], ...] = (),
 ) -> list[str]:
     done: list[str] = []
+    # the tasks tracking their references before this event (a retarget may continue
+    # those); read without completing a deactivation, which the step does later
+    tracking = {n for n in ev.set_target or {} if _tracking(target.tasks[n], t)}
     for obj in ev.release or []:
         done.append(_release(target, obj, pending))
     for g in ev.grasp or []:
@@ -154,7 +157,7 @@ def _apply(
         target.tasks[name].stiffness.ramp_to(t, ramp.to, ramp.over, ramp.ease)
         done.append(f"stiffness {name} → {ramp.to:g} over {ramp.over:g} s ({ramp.ease})")
     for name, change in (ev.set_target or {}).items():
-        retarget(target, target.tasks[name], change, t)
+        retarget(target, target.tasks[name], change, t, was_active=name in tracking)
         done.append(f"target {name}")
     for name, push in pushes:
         pending.append(SimAction("push", name, push.body, push=push, time=t))
@@ -163,6 +166,12 @@ def _apply(
             f"({push.frame} axes), {push.duration:g} s {push.profile}"
         )
     return done
+
+
+def _tracking(slot: TaskSlot, t: float) -> bool:
+    """The task is active at ``t`` (:meth:`TaskSlot.is_active`, without its side effect)."""
+    end = slot.deactivate_at
+    return slot.active and (end is None or t < end)
 
 
 def _grasp(target: EventTarget, slot: ClosureSlot, pending: list[SimAction]) -> str:
@@ -224,12 +233,19 @@ def _switch(target: EventTarget, name: str, on: bool, t: float, over: float, eas
     return f"{'activate' if on else 'deactivate'} contact {name} over {over:g} s"
 
 
-def retarget(target: EventTarget, slot: TaskSlot, change: Mapping[str, Any], t: float) -> None:
+def retarget(
+    target: EventTarget,
+    slot: TaskSlot,
+    change: Mapping[str, Any],
+    t: float,
+    was_active: bool = False,
+) -> None:
     """Apply a ``set_target`` to a task: each field is validated against the reference
-    union of its value kind, then handed to the kind's ``retarget``. An active task's
-    new trajectory continues its reference (``BuildContext.continue_reference``): the
-    task error does not step at the event (paper §4.3); an inactive one's starts from
-    where the task is."""
+    union of its value kind, then handed to the kind's ``retarget``. ``was_active``: the
+    task was active before the event's actions — only then may a trajectory with
+    ``start = "reference"`` continue its reference (``BuildContext.continue_reference``;
+    the task error then does not step at the event, paper §4.3); a task activated by
+    the event, or inactive, starts from where it is."""
     kind = task_kind(slot.kind)
     if kind.retarget is None or not kind.targets:
         raise CompileError(f"task '{slot.name}': a {slot.kind} task has no retargetable reference")
@@ -243,7 +259,7 @@ def retarget(target: EventTarget, slot: TaskSlot, change: Mapping[str, Any], t: 
             )
         refs[field_name] = _parse_ref(raw, sm.REFERENCE_UNIONS[value_kind], slot.name)
     ctx = target.build_context
-    if slot.is_active(t):
+    if was_active:
         ctx = dataclasses.replace(ctx, continue_reference=True)
     kind.retarget(slot.task, refs, ctx, t)
 

@@ -91,6 +91,9 @@ class TaskKind:
       its value kind (one of :data:`VALUE_KINDS`);
     - ``retarget(task, refs, ctx, t)``: apply new references (validated specs by field)
       to a task built by ``build``, starting at time ``t``;
+    - ``continues``: the target fields whose retarget honours a trajectory's
+      ``start = "reference"`` (it continues the reference it replaces,
+      ``BuildContext.continue_reference``);
     - ``levels(spec)``: the priority levels the kind uses besides ``level``, as
       (key path below the task, level) — a behaviour's own tasks (the walk's swing feet);
     - ``unit(spec)``: the unit of the task's error (err_p) for reports such as
@@ -104,6 +107,7 @@ class TaskKind:
     check: Callable[[Any, Key, Checks], None] | None = None
     targets: Mapping[str, str] = field(default_factory=dict)
     retarget: Callable[[Any, Mapping[str, Any], Any, float], None] | None = None
+    continues: frozenset[str] = frozenset()
     levels: Callable[[Any], Iterable[tuple[Key, int]]] | None = None
     unit: Callable[[Any], str] | None = None
 
@@ -123,6 +127,12 @@ class TaskKind:
             if value_kind not in VALUE_KINDS:
                 raise LqpscenError(
                     unknown_name(f"value kind of target '{fname}'", value_kind, VALUE_KINDS)
+                )
+        for fname in self.continues:
+            if fname not in self.targets:
+                raise LqpscenError(
+                    f"task kind '{self.name}': continued target '{fname}' is not one of its "
+                    f"targets ({', '.join(self.targets) or 'none'})"
                 )
         if self.targets and self.retarget is None:
             raise LqpscenError(f"task kind '{self.name}': targets given without a retarget")

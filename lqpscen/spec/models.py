@@ -572,12 +572,30 @@ def _zero3() -> list[float]:
     return [0.0, 0.0, 0.0]
 
 
+#: Where an event's retarget starts a trajectory (the ``start`` of a position trajectory).
+Start = Literal["measured", "reference"]
+
+
 def _make_refs(
-    value_type: Any, unit: str, suffix: str, attached: bool
+    value_type: Any, unit: str, suffix: str, attached: bool, continuable: bool = False
 ) -> tuple[Any, tuple[Any, ...]]:
     """Build the reference union for one value type (position, orientation, scalar, posture):
     ``Fixed<suffix>``, ``Trajectory<suffix>``, ``Waypoints<suffix>`` and, for points and
-    frames, ``Attached<suffix>``; the union dispatches on the keys present."""
+    frames, ``Attached<suffix>``; the union dispatches on the keys present. A
+    ``continuable`` value type's trajectory has ``start``: where a retarget's move starts."""
+    start: dict[str, Any] = {}
+    if continuable:
+        start["start"] = (
+            Start,
+            Field(
+                default="measured",
+                description="where an event's set_target starts the move: the task's "
+                "measured value ('measured'), or the value, velocity and acceleration of the "
+                "reference it replaces ('reference': the task error does not step, paper "
+                "§4.3; min_jerk moves only). A task not active before the event, or at t = 0, "
+                "starts from its measured value",
+            ),
+        )
     target_desc = f"target value ({unit})"
     fixed = create_model(
         f"Fixed{suffix}",
@@ -608,6 +626,7 @@ def _make_refs(
             Vec3,
             Field(default_factory=_zero3, description="offset added to an attached target (m)"),
         ),
+        **start,
     )
     waypoints = create_model(
         f"Waypoints{suffix}",
@@ -643,7 +662,7 @@ def _make_refs(
     return union, classes
 
 
-PositionRef, _POS = _make_refs(Vec3, "m", "Position", attached=True)
+PositionRef, _POS = _make_refs(Vec3, "m", "Position", attached=True, continuable=True)
 OrientationRef, _ORI = _make_refs(Vec3, "roll-pitch-yaw, rad", "Orientation", attached=True)
 JointRef, _JOINT = _make_refs(float, "rad", "Joint", attached=False)
 PostureRef, _POSTURE = _make_refs(dict[str, float], "rad by joint name", "Posture", attached=False)

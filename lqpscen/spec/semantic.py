@@ -25,7 +25,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from lqpscen.errors import Diagnostic, SpecError, did_you_mean, unknown_listed, unknown_name
 from lqpscen.spec import models as m
-from lqpscen.spec.kinds import constraint_kind, task_kind
+from lqpscen.spec.kinds import constraint_kind, task_kind, task_kinds
 from lqpscen.spec.limits import MAX_STEPS_ENV, MIN_SIMULATION_DT_ENV, Limits
 from lqpscen.spec.loader import _message, _raw_path, dotted
 from lqpscen.spec.pushes import NamedPush, scenario_pushes
@@ -541,6 +541,24 @@ class _Checker:
                         self.emit((*fkey, *path), msg, at_key=at)
                 continue
             self.check_ref(fkey, ref, value_kind, getattr(t, "joints", None))
+            if getattr(ref, "start", "measured") == "reference":
+                kind = task_kind(t.kind)
+                if field not in kind.continues:
+                    can = sorted(
+                        f"{k.name}.{f}" for k in task_kinds().values() for f in k.continues
+                    )
+                    self.err(
+                        (*fkey, "start"),
+                        f"a {t.kind} task's '{field}' cannot continue its reference "
+                        f"(start = 'reference'); valid for: {', '.join(can)}; or "
+                        "start = 'measured'",
+                    )
+                elif getattr(ref, "profile", "min_jerk") != "min_jerk":
+                    self.err(
+                        (*fkey, "start"),
+                        "start = 'reference' needs profile = 'min_jerk' (a linear move "
+                        "cannot start moving); valid: min_jerk",
+                    )
 
     def check_condition(self, key: Key, cond: Any) -> None:
         if isinstance(cond, m.DistanceCondition):

@@ -36,10 +36,10 @@ class BuildContext:
     ``point`` / ``rotation``: resolvers of named points and orientations (world axes);
     ``contacts``: the scenario's contacts by name, as the controller's point sets (the
     frame their points are fixed in, and the points in it, m);
-    ``continue_reference``: when an event retargets an active task, True — the new
-    trajectory starts from the state of the reference it replaces
-    (:func:`lqpscen.tasks.targets.vector_reference`'s ``previous``), not from the
-    measured value."""
+    ``continue_reference``: True when an event retargets a task that was active before
+    it — a trajectory with ``start = "reference"`` then starts from the state of the
+    reference it replaces (:func:`lqpscen.tasks.targets.vector_reference`'s
+    ``previous``), not from the measured value."""
 
     robot: Robot
     initial_state: State

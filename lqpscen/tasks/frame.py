@@ -84,9 +84,10 @@ def _build(name: str, spec: FrameSpec, ctx: BuildContext) -> Task:
 
 def _retarget(task: Task, refs: Mapping[str, Any], ctx: BuildContext, t: float) -> None:
     """New position and/or orientation references from the frame's pose now; with
-    ``ctx.continue_reference`` a position trajectory starts from the state of the
-    position reference it replaces (continuous to second order: no step of the task
-    error at the retarget, paper §4.3). Orientations start from the measured pose."""
+    ``ctx.continue_reference`` (the task was active) a position trajectory with
+    ``start = "reference"`` starts from the state of the position reference it
+    replaces (continuous to second order: no step of the task error at the retarget,
+    paper §4.3). Orientations start from the measured pose."""
     frame = getattr(task, "frame", None)
     if not isinstance(frame, str):  # pragma: no cover - _build makes only frame tasks
         raise CompileError(f"task '{task.name}' is not a frame task")
@@ -134,6 +135,7 @@ KIND = register_task_kind(
         check=_check,
         targets={"position": "position", "orientation": "orientation"},
         retarget=_retarget,
+        continues=frozenset({"position"}),
         # one unit when the task has one part (a pose's rows mix m and rad)
         unit=lambda spec: (
             "m" if spec.orientation is None else "rad" if spec.position is None else ""

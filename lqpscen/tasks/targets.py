@@ -6,9 +6,10 @@ become objects that give value, velocity and acceleration at any time:
 - fixed ``target``            → :class:`Fixed` / :class:`FixedRotation`;
 - ``target`` + ``duration``   → a trajectory from the task's value *at
   activation* (t0) to the target (a frame or object point is read once, at t0);
-  an event's retarget of an active task starts it instead from the state of the
-  reference it replaces (value, velocity, acceleration: ``previous``), so that the
-  task error and eq. 11's desired acceleration do not step (paper §4.3);
+  with ``start = "reference"``, an event's retarget of an active task starts it
+  instead from the state of the reference it replaces (value, velocity,
+  acceleration: ``previous``), so that the task error and eq. 11's desired
+  acceleration do not step (paper §4.3);
 - ``waypoints``               → through the value at activation, then the
   waypoints, whose times count from activation;
 - ``target = "initial"``       → the task's value at activation, held (plus
@@ -75,9 +76,9 @@ def vector_reference(
     waypoints, and of ``target = "initial"``); ``convert`` turns a language value into
     a vector (e.g. a posture dict into joint angles); ``resolve`` gives a named point's
     position and velocity now. ``previous``, the sample at ``t0`` of the reference
-    this one replaces, makes a trajectory start from it: a ``min_jerk`` one from its
-    value, velocity and acceleration (continuous to second order), a ``linear`` one
-    and waypoints from its value.
+    this one replaces (given by a retarget of an active task), makes a trajectory with
+    ``start = "reference"`` start from it: from its value, velocity and acceleration
+    (a ``min_jerk`` move, continuous to second order).
     """
     conv = convert if convert is not None else (lambda v: np.atleast_1d(np.asarray(v, dtype=float)))
     kind = _kind(ref)
@@ -93,7 +94,7 @@ def vector_reference(
             goal = resolve(target)[0] + np.asarray(ref.offset, dtype=float)
         else:
             goal = conv(target)
-        if previous is None:
+        if previous is None or getattr(ref, "start", "measured") != "reference":
             return Trajectory(current, goal, t0, ref.duration, ref.profile)
         return Trajectory(
             previous.value,
@@ -106,8 +107,7 @@ def vector_reference(
         )
     if kind == "waypoints":
         times = [t0] + [t0 + w.time for w in ref.waypoints]
-        start = current if previous is None else np.asarray(previous.value, dtype=float)
-        values = [start] + [conv(w.value) for w in ref.waypoints]
+        values = [current] + [conv(w.value) for w in ref.waypoints]
         if ref.waypoints[0].time == 0.0:  # the first waypoint replaces the start value
             times, values = times[1:], values[1:]
         if len(times) == 1:

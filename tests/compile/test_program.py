@@ -154,8 +154,9 @@ active = false
 [[events]]
 name = "move"
 at = 0.3
-set_target.hand.position = { target = [0.25, 0.15, 0.65], duration = 1.0 }
-set_target.other.position = { target = [0.25, 0.15, 0.65], duration = 1.0 }
+activate = ["other"]
+set_target.hand.position = { target = [0.25, 0.15, 0.65], duration = 1.0, start = "reference" }
+set_target.other.position = { target = [0.25, 0.15, 0.65], duration = 1.0, start = "reference" }
 """
     program = _program(events)
     hand, other = program.tasks["hand"].task, program.tasks["other"].task
@@ -170,3 +171,9 @@ set_target.other.position = { target = [0.25, 0.15, 0.65], duration = 1.0 }
     np.testing.assert_allclose(start.value, here, atol=1e-15)
     np.testing.assert_allclose(start.velocity, 0.0, atol=0.0)
     np.testing.assert_allclose(hand.reference.sample(1.3).value, [0.25, 0.15, 0.65], atol=1e-15)
+    # without start = 'reference' the same retarget starts from the measured pose
+    plain = _program(events.replace(', start = "reference"', ""))
+    plain.fire_events(0.3)
+    first = plain.tasks["hand"].task.reference.sample(0.3)
+    np.testing.assert_allclose(first.value, plain.robot.frame_pose("l_hand").translation)
+    assert np.abs(first.value - before.value).max() > 1e-2

@@ -137,7 +137,8 @@ def test_retarget_starts_from_the_current_value_and_reaches_the_target(
 def test_a_retarget_that_continues_the_reference_leaves_eq_11_unchanged(
     icub: Robot, random_state: RS, orientation: dict | None
 ) -> None:
-    """An event's retarget of an active task (``continue_reference``) mid-move: the new
+    """An event's retarget with ``start = "reference"`` of an active task
+    (``continue_reference``) mid-move: the new
     reference equals the old one at the restart, with its velocity and acceleration, so
     the error, its rate and v̇des (eq. 11) are the same before and after; the move
     then ends at rest on the new target."""
@@ -159,7 +160,7 @@ def test_a_retarget_that_continues_the_reference_leaves_eq_11_unchanged(
     before = task.evaluate(icub, t)
     old = task.reference.sample(t)
     assert np.abs(old.velocity[:3]).max() > 0.05 and np.abs(old.acceleration[:3]).max() > 0.05
-    change = {"target": [0.25, -0.05, 0.7], "duration": 1.2}
+    change = {"target": [0.25, -0.05, 0.7], "duration": 1.2, "start": "reference"}
     ref = TypeAdapter(sm.REFERENCE_UNIONS["position"]).validate_python(change)
     kind.retarget(task, {"position": ref}, ctx, t)
     after = task.evaluate(icub, t)
