@@ -119,6 +119,13 @@ def kinds_markdown() -> str:
         if kind.targets:
             targets = ", ".join(f"`{f}` ({vk})" for f, vk in kind.targets.items())
             out += ["", f"Events may retarget (`set_target`): {targets}."]
+            if kind.continues:
+                fields = ", ".join(f"`{f}`" for f in sorted(kind.continues))
+                out[-1] += (
+                    f" A retarget of {fields} may continue the reference it replaces "
+                    '(`start = "reference"`: value, velocity and acceleration; '
+                    "[language.md](language.md#events))."
+                )
         else:
             out += ["", "Events may not retarget it (no `set_target`)."]
         out += ["", f"Defined in `{kind.spec.__module__.replace('.', '/')}.py`.", ""]
