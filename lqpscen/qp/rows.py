@@ -20,7 +20,8 @@ own ``lo``/``hi`` since several limits share one bound); ``kind`` is one of
   with its ``limit`` τ_max and ``limit_lo`` τ_min;
 * ``cone`` — a contact's friction pyramids (eq. 6, which imply ``f_n ≥ 0``; N);
 * ``position`` / ``velocity`` — one joint's position-limit (eq. 3, with the braking
-  bound and its cap) and velocity-limit (eq. 4) bounds on v̇ⱼ (rad/s²), whose
+  bound and its cap) and velocity-limit (eq. 4) bounds on v̇ⱼ (rad/s²; shifted by
+  −ê when the term has an :class:`~lqpscen.constraints.AccelerationError`), whose
   ``to_unit`` turns an acceleration into the language's unit: ``h²/2`` (rad at the
   horizon) and ``dt`` (rad/s after one period);
 * ``term`` — the rows of any other constraint term, by its name.
@@ -41,7 +42,7 @@ import numpy as np
 from lqpscen.constraints.closure import ClosureTerm
 from lqpscen.constraints.contacts import ContactTerm
 from lqpscen.constraints.dynamics import DynamicsTerm
-from lqpscen.constraints.joint_limits import JointLimitTerm
+from lqpscen.constraints.joint_limits import Bounds, JointLimitTerm
 from lqpscen.errors import CompileError
 from lqpscen.solve import QP
 
@@ -153,6 +154,13 @@ def _limit_groups(
     cols = np.arange(robot.nv)[actuated]
     groups: list[dict[str, Any]] = []
     kinds: list[tuple[str, Any, float, str, Any]] = []
+    # with an observer the term bounds v̇ + ê: the QP's bounds are those on v̇ shifted by
+    # −ê (the estimate its fill used), and so are the names the diagnosis re-imposes
+    e = term.observer.value if term.observer is not None else None
+
+    def shifted(b: Bounds) -> Bounds:
+        return b if e is None else Bounds(b.lo - e, b.hi - e)
+
     # where eq. 3 and eq. 4 leave no v̇ the QP keeps eq. 4 alone (joint_limits.combine):
     # so does the naming, or it would diagnose a conflict the QP does not have
     keep = np.ones(len(joints), dtype=bool)
@@ -162,10 +170,11 @@ def _limit_groups(
         if term.velocity is not None:
             vb = term.velocity.bounds(v)
             keep = np.maximum(pb.lo, vb.lo) <= np.minimum(pb.hi, vb.hi)
-        kinds.append(("position", pb, 0.5 * h * h, "rad", 0.1))
+        kinds.append(("position", shifted(pb), 0.5 * h * h, "rad", 0.1))
     if term.velocity is not None:
         vel = term.velocity
-        kinds.append(("velocity", vel.bounds(v), vel.dt, "rad/s", np.maximum(vel.v_max, 0.1)))
+        vb = shifted(vel.bounds(v))
+        kinds.append(("velocity", vb, vel.dt, "rad/s", np.maximum(vel.v_max, 0.1)))
     for kind, b, to_unit, unit, scale in kinds:
         eq_no = 3 if kind == "position" else 4
         for i, name in enumerate(joints):

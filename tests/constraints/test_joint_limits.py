@@ -386,3 +386,48 @@ def test_the_term_shifts_its_bounds_by_the_acceleration_error(
     _, cons = term_rows(icub, [term], state=state)  # the same rates: e = −plan
     np.testing.assert_allclose(cons.x_l[6 : icub.nv], expected.lo + plan, rtol=1e-12)
     np.testing.assert_allclose(cons.x_u[6 : icub.nv], expected.hi + plan, rtol=1e-12)
+
+
+def test_the_named_limit_rows_are_the_shifted_bounds_the_qp_has(
+    icub: Robot, make_state: Callable[..., State], term_rows: Callable[..., Any]
+) -> None:
+    """The row names of a kept or explained step (:func:`lqpscen.qp.rows.row_groups`)
+    carry each joint's eq. 3 and eq. 4 bounds for the diagnosis, which re-imposes them:
+    with an observer they are the bounds the term wrote, on ``v̇ + ê``, not those on
+    the plan."""
+    from types import SimpleNamespace
+
+    from lqpscen.constraints.dynamics import DynamicsTerm, EquationOfMotion, actuated_rows
+    from lqpscen.qp.rows import row_groups
+
+    state = make_state(icub, 31)
+    icub.update(state)
+    lim, dt = icub.limits, 0.002
+    pos = JointPositionLimits(lim.q_min, lim.q_max, 0.15, dt, braking=lim.v_max / 0.15)
+    vel = JointVelocityLimits(lim.v_max, dt)
+    obs = AccelerationError(dt, 0.02)
+    term = JointLimitTerm(pos, vel, observer=obs)
+    term_rows(icub, [term], state=state)
+    obs.planned(np.linspace(-1.0, 1.0, icub.na))
+    layout, cons = term_rows(icub, [term], state=state)  # ê = −plan
+    assert obs.value is not None
+    dynamics = DynamicsTerm(
+        EquationOfMotion(icub.nv, actuated=actuated_rows(icub.S, icub.na, icub.nv))
+    )
+    controller = SimpleNamespace(layout=layout, robot=icub, terms=(dynamics, term))
+    level = row_groups(controller, state, [SimpleNamespace()])[0]
+    groups = [g for g in level if g["section"] == "bound"]
+    joints = list(icub.joint_names)
+    q, v = icub.joint_positions(state), icub.joint_velocities(state)
+    for kind, b in (("position", pos.bounds(q, v)), ("velocity", vel.bounds(v))):
+        named = {g["joint"]: g for g in groups if g["kind"] == kind}
+        assert named
+        for name, g in named.items():
+            i = joints.index(name)
+            assert g["lo"] == pytest.approx(b.lo[i] - obs.value[i], rel=1e-12, abs=1e-12)
+            assert g["hi"] == pytest.approx(b.hi[i] - obs.value[i], rel=1e-12, abs=1e-12)
+    # the QP's own bound of each joint lies within what the names say
+    x_l, x_u = cons.x_l[6 : icub.nv], cons.x_u[6 : icub.nv]
+    for g in groups:
+        i = joints.index(g["joint"])
+        assert x_l[i] >= g["lo"] - 1e-9 and x_u[i] <= g["hi"] + 1e-9
