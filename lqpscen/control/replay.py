@@ -75,8 +75,12 @@ def replay_run(
             f"{run_dir}: the run's state has {inputs.q.shape[1]} coordinates, the "
             f"scenario's robot {program.initial_state.q.shape[0]}: not a run of this scenario"
         )
-    controller = Controller(
-        program.robot, program.contact_specs, program.closure_specs, settings=program.settings
+    controller = Controller(  # as the loop builds it (lqpscen.control.loop)
+        program.robot,
+        program.contact_specs,
+        program.closure_specs,
+        settings=program.settings,
+        terms=program.constraint_terms,
     )
     events: list[FiredEvent] = []
     solution: Solution | None = None

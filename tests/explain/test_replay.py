@@ -146,3 +146,24 @@ def test_the_named_rows_tile_each_level_and_mean_what_they_say(short_runs: _Runs
         assert "equation of motion (unactuated rows)" in names
         assert "contact left_foot: friction cone" in names
         assert ("level 0 tasks (balance)" in names) == (k == 1)
+
+
+def test_the_replay_holds_the_scenarios_constraint_terms(tmp_path: Path) -> None:
+    """A scenario's ``[constraints]`` are rows of every QP of its run (the loop's
+    controller holds them), so the replay's controller holds them too: without them a
+    replayed step of ``lean_on_table`` is another QP (17 N·m off the recorded torques
+    at the end of a 2.5 s run, where the CoM support constraint binds)."""
+    scenario = api.validate(ROOT / "scenarios" / "lean_on_table.toml")
+    out = run_scenario(
+        scenario,
+        tmp_path / "run",
+        options=RunOptions(duration=0.01),
+        recording=False,
+        plots=False,
+    )
+    rp = replay_run(scenario, out.directory, 0.0)
+    names = [t.name for t in rp.controller.terms]
+    assert rp.program.constraint_terms
+    assert all(t.name in names for t in rp.program.constraint_terms)
+    assert rp.solution is not None and rp.recorded_tau is not None
+    assert np.max(np.abs(rp.solution.tau - rp.recorded_tau)) <= 1e-9
