@@ -101,6 +101,10 @@ every control step:
     ``W_max`` until its planned touch-down, so the swing task does not lift it off the
     ground again and the load moves onto it as planned), and the plan's load share takes
     over where it asks for more force.
+  - *open-loop position servos* (``actuation.feedback = "open_loop"``): the controller's
+    own state lands the foot still descending, and nothing in it stops the foot; eq. 5
+    alone keeps that velocity, so the contacts must be damped (``J v̇ + J̇ v = −K J v``,
+    lqpscen/constraints/contacts.py), which the walk's check asks for.
 
 
 Units: m, s, rad, N; weights are dimensionless.
@@ -920,7 +924,8 @@ def _check(spec: WalkSpec, key: Key, checks: Checks) -> None:
             checks.err((*key, "feet", side, "frame"), _no_foot_frame(side, model))
         else:
             checks.frame((*key, "feet", side, "frame"), frame)
-        checks.contact((*key, "feet", side, "contact"), foot.contact)
+        if checks.contact((*key, "feet", side, "contact"), foot.contact):
+            _check_open_loop_landing(spec, key, foot.contact, checks)
     if spec.footsteps is not None:
         last = 0.0
         for i, st in enumerate(spec.footsteps):
@@ -940,6 +945,31 @@ def _check(spec: WalkSpec, key: Key, checks: Checks) -> None:
     start = checks.activation_time(str(key[-1]))
     if start is not None:
         checks.time(key, start + spec.start + n_end, "the last step ends")
+
+
+def _check_open_loop_landing(spec: WalkSpec, key: Key, contact: str, checks: Checks) -> None:
+    """A measured touch-down on open-loop position servos needs the foot's contact damped.
+
+    The controller then reads its own integrated state, in which nothing stops a foot
+    that lands while its reference still descends (the approach, module docstring): eq. 5
+    alone (``J v̇ + J̇ v = 0``) keeps that velocity, so the model's stance foot sinks
+    through its ground at the approach speed and the servos lift the real robot with it
+    (docs/simulation.md, "walk_position: servos on the walk"). The contact's damping ``K``
+    (``J v̇ + J̇ v = −K J v``) brings it to rest."""
+    scenario = checks.scenario
+    actuation = scenario.actuation
+    if spec.swing.touch_down != "measured" or actuation.mode != "position":
+        return
+    if actuation.feedback != "open_loop" or scenario.contacts[contact].damping > 0.0:
+        return
+    checks.err(
+        ("contacts", contact),
+        f"walk '{key[-1]}' lands this foot at its measured touch-down on open-loop "
+        "position servos (actuation.feedback = 'open_loop'), where an undamped contact "
+        "keeps the landing foot's descent in the controller's own state: set damping "
+        "(1/s, e.g. 50) or the walk's swing.touch_down = 'planned'",
+        at_key=True,
+    )
 
 
 def _levels(spec: WalkSpec) -> Iterable[tuple[Key, int]]:
