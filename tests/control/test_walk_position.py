@@ -75,7 +75,7 @@ def test_the_controllers_landed_foot_comes_to_rest_on_its_ground(run: Path) -> N
     # it landed moving down at about the approach speed (0.02 m/s) ...
     assert speeds[0] > 0.01
     # ... and comes to rest within ~0.05 s (K = 50 1/s), v/K below where it landed;
-    # undamped it kept that speed (sinking 3 mm by 1.75 s)
+    # undamped it keeps that speed (23 mm/s, sinking 4.1 mm by 1.75 s)
     assert speeds[-1] < 1e-3
     assert np.all(z[-1] > z[0] - 0.001)
     assert np.ptp(z[-1]) < 1e-4  # flat
