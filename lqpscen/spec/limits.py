@@ -69,14 +69,14 @@ class Limits:
     - ``max_file_size``: bytes of a scenario file, checked before it is read
       (default 1 MiB, a hundred times the largest bundled scenario);
     - ``max_steps``: simulation steps of a run, ``scenario.duration / simulation.dt``
-      (default 10⁶: 1000 s at 1 ms, about 25 min of computing here and up to
-      1.4 GB of trace in memory when the controller runs at every step);
+      (default 2·10⁶: 2000 s at 1 ms, about 50 min of computing here and up to
+      2.8 GB of trace in memory when the controller runs at every step);
     - ``min_simulation_dt``: the smallest simulation step (s) (default 10⁻⁵ s: a
       finer step makes one 2 ms control period cost hundreds of simulator steps).
     """
 
     max_file_size: int = 1 << 20
-    max_steps: int = 1_000_000
+    max_steps: int = 2_000_000
     min_simulation_dt: float = 1e-5
 
     @classmethod

@@ -342,7 +342,7 @@ class SimulationSpec(SpecModel):
         gt=0,
         le=MAX_SIMULATION_DT,
         description="simulation step (s); controller.dt is a multiple. At least 1e-5 s "
-        "unless LQPSCEN_MIN_SIM_DT lowers it, and scenario.duration / dt at most 10⁶ steps "
+        "unless LQPSCEN_MIN_SIM_DT lowers it, and scenario.duration / dt at most 2·10⁶ steps "
         "unless LQPSCEN_MAX_STEPS raises it (README)",
     )
     gravity: Vec3 = Field(
