@@ -8,7 +8,8 @@ then replays its torques through :func:`lqpscen.control.run.make_simulator` — 
 own simulator — once per variant, timing per control step the Python around DART
 (``state()``, the ideal actuation's ``command`` → ``set_torques``) and per substep ``World.step``; with ``--collision`` a
 separate pass also times ``World.checkCollision`` alone after every substep, and counts
-the contacts. Each variant's states are compared with the baseline replay's: bit-identical,
+the contacts; ``world_step_by_contacts`` bins ``World.step``'s times by the number of
+contacts its substep reported. Each variant's states are compared with the baseline replay's: bit-identical,
 or the largest difference of the joint positions (rad) and base position (m).
 
 Variants (``--variants``, comma-separated; each changes one thing from the run's
@@ -112,6 +113,26 @@ def _stats(us: list[float]) -> dict[str, float]:
     }
 
 
+def _by_contacts(us: list[float], contacts: list[int], width: int = 10) -> list[dict[str, Any]]:
+    """``World.step``'s times binned by the number of contacts its substep reported
+    (bins ``width`` wide): the step's cost against the contact count."""
+    t = np.asarray(us)
+    n = np.asarray(contacts[: len(t)])
+    rows: list[dict[str, Any]] = []
+    for lo in range(0, int(n.max(initial=0)) + 1, width):
+        sel = (n >= lo) & (n < lo + width)
+        if sel.any():
+            rows.append(
+                {
+                    "contacts": f"{lo}-{lo + width - 1}",
+                    "substeps": int(sel.sum()),
+                    "median_us": round(float(np.median(t[sel])), 2),
+                    "p10_us": round(float(np.percentile(t[sel], 10)), 2),
+                }
+            )
+    return rows
+
+
 def torques_of(trace: Trace, joints: list[str]) -> FloatArray:
     return np.column_stack([trace.array(f"tau/{j}") for j in joints])
 
@@ -186,6 +207,7 @@ def replay(
                 "max": int(np.max(contacts)),
                 "mean": round(float(np.mean(contacts)), 2),
             },
+            "world_step_by_contacts": _by_contacts(world_us, contacts),
         }
         if collision:
             out["check_collision"] = _stats(collide_us)
