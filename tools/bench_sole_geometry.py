@@ -20,7 +20,7 @@ The ``sole_box`` variant changes the simulated robot, hence the motion: it measu
 what the geometry costs, it is not the scenario's behaviour.
 
     uv run python tools/bench_sole_geometry.py [scenarios/talos_walk.toml] [--duration 3]
-        [--rounds 2]
+        [--rounds 2] [--keep DIR]
 
 Not a test: figures depend on the machine and its load (printed with each run).
 """
@@ -128,6 +128,9 @@ def main() -> None:
     parser.add_argument("scenario", nargs="?", default="scenarios/talos_walk.toml")
     parser.add_argument("--duration", type=float, default=3.0, help="s simulated per run")
     parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument(
+        "--keep", type=Path, default=None, help="keep the run directories under this directory"
+    )
     args = parser.parse_args()
     scenario = api.validate(args.scenario)
     runs: list[dict[str, Any]] = []
@@ -135,7 +138,7 @@ def main() -> None:
         for r in range(args.rounds):
             order = ("mesh", "sole_box") if r % 2 == 0 else ("sole_box", "mesh")
             for variant in order:
-                out = Path(tmp) / f"{variant}-{r}"
+                out = (args.keep or Path(tmp)) / f"{variant}-{r}"
                 runs.append(one_run(scenario, variant, args.duration, out))
     by = {v: [x for x in runs if x["variant"] == v] for v in ("mesh", "sole_box")}
     ratio = float(np.median([x["step_ms_median"] for x in by["sole_box"]])) / float(
