@@ -131,6 +131,7 @@ class ControlLoop:
             schema.frames,
             self._ground,
             len(schema.tasks),
+            schema.objects,
         )
         placed = self.robot.fixed_base_placement  # a fixed base's pose, in the trace's base/*
         self._fixed_base = (
@@ -438,6 +439,7 @@ class ControlLoop:
             task_level=tasks[:, 2],
             frames=row.frames,
             objects=[observation.objects[o][:2] for o in schema.objects],
+            env_force=row.env_force,
             contact_active=row.active(command.contacts),
             contact_fz=row.sim_force[:, 2],
             contact_points=row.points,

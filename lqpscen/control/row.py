@@ -12,6 +12,12 @@ the number of contact points, columns or frames:
   ``f_sim = Σ_i f_i`` (N, world) over that body's contact points, summed in the
   simulator's order from zero; its z component is the contact's measured normal
   force (``contact/<name>/fz``, the observation's ``contact_fz``);
+- per free world object (trace order), the simulator's force on it from every body
+  but the robot, ``f_env = Σ_i ±f_i`` (N, world) over its contact points with the
+  ground, fixed objects and other free objects (``env_force/<object>``): a point's
+  force is on the side reported as its ``body`` (:class:`~lqpscen.sim.world.ContactSet`),
+  which is the object itself (+) unless the other side is a free object too (−); its
+  points with the robot, the hands that hold it included, are left out;
 - the ZMP of the points touching the ground (the formula of
   :func:`lqpscen.walk.support.zmp_from_point_forces` on the plane ``z = ground
   height``), ``None`` without ground contact;
@@ -46,7 +52,8 @@ FloatArray = NDArray[np.float64]
 class RowSources:
     """The per-step arrays for the contacts ``contacts`` — name → ``(body, frame,
     offsets (k, 3) m)``, in trace order — and the trace's ``frames``, for a robot whose
-    ground is the plane ``z = ground_height`` (m), and ``n_tasks`` tasks."""
+    ground is the plane ``z = ground_height`` (m), ``n_tasks`` tasks and the free world
+    ``objects`` (trace order)."""
 
     def __init__(
         self,
@@ -55,8 +62,10 @@ class RowSources:
         frames: Sequence[str],
         ground_height: float,
         n_tasks: int,
+        objects: Sequence[str] = (),
     ) -> None:
         self.names = tuple(contacts)
+        self.objects = tuple(objects)
         bodies = [body for body, _, _ in contacts.values()]
         #: the distinct bodies, and the one each contact is on
         self._bodies = tuple(dict.fromkeys(bodies))
@@ -87,15 +96,26 @@ class RowSources:
         #: per task: error norm, weight, level
         self.tasks: FloatArray = np.zeros((n_tasks, 3))
         self._task_values = self.tasks.reshape(-1)
+        #: per free object: the simulator's force on it from the non-robot bodies (N, world);
+        #: row -1 collects the points of no object
+        self._env_sums = np.zeros((len(self.objects) + 1, 3))
+        self.env_force: FloatArray = self._env_sums[:-1]
         self._seen: tuple[str, ...] | None = None  # the ContactSet.names mapped last
         self._slot: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
         self._ground = -1
+        # per simulator name: its object's row of _env_sums (-1 for none), and the row a
+        # point whose ``other`` it is goes to (-1 unless ``body`` is a free object too)
+        self._object_slot: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+        self._free: NDArray[np.bool_] = np.zeros(0, dtype=bool)
 
     def _map(self, names: tuple[str, ...]) -> None:
         """Map the simulator's body names to the bodies' rows (the others' row: -1)."""
         slot = {body: i for i, body in enumerate(self._bodies)}
         self._slot = np.array([slot.get(n, len(self._bodies)) for n in names], dtype=np.intp)
         self._ground = names.index(GROUND_NAME) if GROUND_NAME in names else -1
+        objects = {name: i for i, name in enumerate(self.objects)}
+        self._object_slot = np.array([objects.get(n, -1) for n in names], dtype=np.intp)
+        self._free = self._object_slot >= 0
         self._seen = names
 
     def read(self, contacts: ContactSet) -> dict[str, float]:
@@ -109,7 +129,24 @@ class RowSources:
             # unbuffered, in the samples' order: the sums of a loop over the samples
             np.add.at(sums, self._slot[contacts.body], contacts.forces)
         np.take(sums, self._body_of, axis=0, out=self.sim_force)
+        if self.objects:
+            self._read_env(contacts)
         return dict(zip(self.names, self.sim_force[:, 2].tolist(), strict=True))
+
+    def _read_env(self, contacts: ContactSet) -> None:
+        """Each free object's force from the non-robot bodies (module docstring) into
+        :attr:`env_force`."""
+        env = self._env_sums
+        env.fill(0.0)
+        if not len(contacts):
+            return
+        slot = self._object_slot
+        # the force is on ``body``: + for the object reported as body (never with the
+        # robot: the robot is always the body of its points) ...
+        np.add.at(env, slot[contacts.body], contacts.forces)
+        # ... − for the object on the other side, when the body is a free object too
+        other = np.where(self._free[contacts.body], slot[contacts.other], -1)
+        np.subtract.at(env, other, contacts.forces)
 
     def zmp(self, contacts: ContactSet) -> FloatArray | None:
         """The ZMP (x, y; m) of the contact set's points on the ground, None without."""

@@ -27,6 +27,10 @@ Columns
 ``task/<name>/level``                     the task's priority level (0 = highest)
 ``frame/<frame>/x|y|z``                   position of a frame a task controls (m)
 ``object/<name>/x|y|z|qx|qy|qz|qw``       pose of a free world object
+``env_force/<object>/x|y|z``              the simulator's total contact force on a free
+                                          object from every body but the robot (the
+                                          ground, fixed objects, other free objects;
+                                          N, world); 0 when it touches none of them
 ``contact/<name>/active``                 1.0 when the contact is active, else 0.0
 ``contact/<name>/fz``                     the simulator's total normal force on it (N)
 ``contact/<name>/p<i>/x|y|z``             position of its i-th point, i = 0, 1, ... (m)
@@ -129,7 +133,7 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "base": ("base/*",),
     "com": ("com/*",),
     "zmp": ("zmp/*",),
-    "forces": ("qp_force/*", "sim_force/*", "contact/*/fz", "closure/*"),
+    "forces": ("qp_force/*", "sim_force/*", "contact/*/fz", "closure/*", "env_force/*"),
     "push": ("push/*",),
     "task": ("task/*",),
     "frame": ("frame/*",),
@@ -169,6 +173,11 @@ def frame_columns(frame: str) -> list[str]:
 
 def object_columns(name: str) -> list[str]:
     return [f"object/{name}/{a}" for a in (*_AXES, *_QUAT)]
+
+
+def env_force_columns(name: str) -> list[str]:
+    """The simulator's contact force on free object ``name`` from the non-robot bodies."""
+    return [f"env_force/{name}/{a}" for a in _AXES]
 
 
 def contact_columns(name: str, n_points: int) -> list[str]:

@@ -23,7 +23,8 @@ by ``s`` has size ``≈ s``.
 ``contact/<name>/active`` column changes value), or the row of a fired event (the
 trace's ``lqpscen.events``) with a grasp or a release action (a ``release … (not
 held)``, which lets go of nothing, is not one), or a row where a push starts or stops
-(its ``push/<name>/force_*`` or ``torque_*`` columns become non-zero or zero). Every
+(its ``push/<name>/force_*`` or ``torque_*`` columns become non-zero or zero), or a row
+where a *held* object's contact with the environment starts or ends (below). Every
 row while a push acts is at an event too: the window is the push's duration ± 2
 control steps. A push is an external impulse spread over its duration (0.1 s in the
 bundled scenarios), physically an impact as a grasp is; the controller does not model
@@ -31,6 +32,23 @@ the force, so the contact changes and tracking errors it causes while it acts ar
 own consequences, not a discontinuity of the controller. The recovery after the push
 ends is not exempt: a torque step there (a foot landing after the push) counts
 elsewhere. Every other row is **elsewhere**.
+
+**Held objects' contacts.** A grasped object is part of the controller's model (a loop
+closure, eq. 8): while it is held, the object meeting the table or the ground is a
+contact of the robot's closed chain with the environment — an instant as a foot
+landing is, one the controller does not plan (the box's corner touching the table at
+the set-down, ``docs/simulation.md``). The trace records the simulator's contact force
+on each free object from every body but the robot (``env_force/<object>/x|y|z``,
+:mod:`lqpscen.trace.columns`); the contact is *on* at a row where that force's norm
+exceeds :data:`HELD_CONTACT_FORCE` and *off* elsewhere (NaN, a trace without the
+columns: off), and an instant is a row ``k`` where it switches (rows ``k − 1`` and
+``k`` differ) while the object is held at either row. An object is held from the row
+of its first grasp to the row of its release (the ``lqpscen.events``' grasp actions
+``grasp <object>.<point> with <hand> …`` and release actions, or mappings ``{"grasp":
+{"object": …}}``, ``{"release": …}``). An object that is *not* held gives no instant:
+the look's ball landing on the ground, the box resting on the table before the grasp
+or after the release touch nothing of the robot's chain, and what they do to the
+robot's torques passes through a robot contact of their own, if any.
 
 **Noisy sensing.** When the controller reads a noisy measured state (the trace's
 ``sensed/v/<joint>`` columns, :mod:`lqpscen.control.sensing`), eq. 11's feedback
@@ -78,6 +96,15 @@ VELOCITY_REVERSAL_GOAL = 0.05
 
 #: Half-width of the window around an instant, in control steps (rows).
 EVENT_WINDOW_STEPS = 2
+
+#: A held object's contact with the environment is on above this force (N, the norm of
+#: ``env_force/<object>``): DART reports a contact point for a resting penetration
+#: within its error allowance (1e-4 m) with whatever small force holds it there, and a
+#: grazing corner may come and go for a step with a few newtons' hundredths; 0.5 N is
+#: well above those and well below the weight of the lightest bundled object held
+#: (the box of 3 kg: 29 N), so the instant is the row where the table starts or stops
+#: taking a real share of the load.
+HELD_CONTACT_FORCE = 0.5
 
 #: Above this estimated joint-velocity noise (rad/s) the sensing is noisy and the goals
 #: do not apply (module docstring); a noise-free run estimates 0 (no delay) or the
@@ -225,6 +252,65 @@ def _physical_action(action: Any) -> str | None:
     return text.split(" (", 1)[0]
 
 
+def _held_change(action: Any) -> tuple[str, bool] | None:
+    """``(object, held after)`` of a grasp (True) or release (False) action, else None:
+    ``grasp box.left_handle with l_hand (…)`` grasps ``box`` (the point's object),
+    ``release box (l_hand)`` releases it; mappings ``{"grasp": {"object": "box"}}`` or
+    ``{"grasp": "box.left_handle"}`` and ``{"release": "box"}`` too. A ``release …
+    (not held)`` changes nothing."""
+    if isinstance(action, Mapping):
+        for key in ("grasp", "release"):
+            value = action.get(key)
+            if isinstance(value, Mapping):
+                value = value.get("object")
+            if isinstance(value, str) and value:
+                return value.split(".", 1)[0], key == "grasp"
+        return None
+    parts = str(action).split(" ")
+    if len(parts) < 2 or parts[0] not in ("grasp", "release") or "(not held)" in str(action):
+        return None
+    return parts[1].split(".", 1)[0], parts[0] == "grasp"
+
+
+def held_rows(trace: Trace) -> dict[str, NDArray[np.bool_]]:
+    """Per object grasped in the trace's events, the ``(n,)`` mask of the rows where it
+    is held: from the row of a grasp up to the row before its release (module
+    docstring)."""
+    time = trace.time
+    n = len(time)
+    changes: dict[str, list[tuple[int, bool]]] = {}
+    for ev in trace.events:
+        try:
+            t = float(ev["time"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        if not math.isfinite(t) or n == 0:
+            continue
+        for action in ev.get("actions", ()) or ():
+            change = _held_change(action)
+            if change is not None:
+                changes.setdefault(change[0], []).append((_row_of(time, t), change[1]))
+    out: dict[str, NDArray[np.bool_]] = {}
+    for obj, rows in changes.items():
+        # held from a grasp's row on, not from a release's; the later action of a row wins
+        state = np.full(n, -1, dtype=np.int8)
+        for row, grasped in sorted(rows, key=lambda r: r[0]):
+            state[row] = 1 if grasped else 0
+        filled = np.maximum.accumulate(np.where(state >= 0, np.arange(n), -1))
+        out[obj] = np.where(filled >= 0, state[np.maximum(filled, 0)] == 1, False)
+    return out
+
+
+def held_contact_rows(trace: Trace, obj: str) -> NDArray[np.bool_]:
+    """``(n,)`` mask of the rows where ``obj``'s contact with the environment is on:
+    ``‖env_force/<obj>‖ >`` :data:`HELD_CONTACT_FORCE` (NaN, or no such columns: off)."""
+    if f"env_force/{obj}/x" not in trace.columns:
+        return np.zeros(len(trace.time), dtype=bool)
+    f = np.column_stack([trace.array(f"env_force/{obj}/{a}") for a in "xyz"])
+    with np.errstate(invalid="ignore"):
+        return np.sqrt(np.sum(f * f, axis=1)) > HELD_CONTACT_FORCE
+
+
 def _row_of(time: FloatArray, t: float) -> int:
     """The row nearest to ``t``."""
     i = int(np.searchsorted(time, t))
@@ -270,6 +356,13 @@ def instants(trace: Trace) -> tuple[Instant, ...]:
         on = np.any(wrench != 0.0, axis=1)
         for k in np.flatnonzero(on[:-1] != on[1:]) + 1:
             what = f"push {name} {'on' if on[k] else 'off'}"
+            found.setdefault((int(k), what), Instant(float(time[k]), int(k), what))
+    for obj, held in held_rows(trace).items():
+        # a held object meets or leaves the environment: a contact of the robot's chain
+        on = held_contact_rows(trace, obj)
+        switched = (on[:-1] != on[1:]) & (held[:-1] | held[1:])
+        for k in np.flatnonzero(switched) + 1:
+            what = f"held {obj} contact {'on' if on[k] else 'off'}"
             found.setdefault((int(k), what), Instant(float(time[k]), int(k), what))
     return tuple(sorted(found.values(), key=lambda i: (i.row, i.what)))
 

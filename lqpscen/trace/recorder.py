@@ -4,8 +4,8 @@ that turns a control step's values into a row (:class:`TraceRecorder`).
 The schema names the joints, tasks, frames, free objects, contacts (with their
 number of points) and loop closures of a run; its :attr:`TraceSchema.columns` are
 the trace's columns in the order :mod:`lqpscen.trace.columns` documents: time,
-joints (q, v, τ), base, CoM, ZMP, tasks, frames, objects, contacts, closures,
-solver and step timing.
+joints (q, v, τ), base, CoM, ZMP, tasks, frames, objects (poses, then their forces
+from the environment), contacts, closures, solver and step timing.
 
 The recorder owns one preallocated row. :meth:`TraceRecorder.record` writes every
 column of it from plain values (numbers and arrays, nothing of the model, the
@@ -54,7 +54,8 @@ class TraceSchema:
     ``joints`` the actuated joints (``q/``, ``v/``, ``tau/`` columns, in this order);
     ``tasks`` the tasks (error norm, weight, level each); ``frames`` the frames whose
     world positions are recorded; ``objects`` the free world objects (position and
-    quaternion); ``contacts`` contact name → its number of points; ``closures`` the
+    quaternion, and the simulator's contact force on each from the bodies other than
+    the robot); ``contacts`` contact name → its number of points; ``closures`` the
     loop closures (force); ``pushes`` the external pushes (force, torque, point);
     ``extra`` further columns after all of those, filled by
     :meth:`TraceRecorder.record_extra` (the sensed state and the applied torques of
@@ -99,6 +100,8 @@ class TraceSchema:
             cols += C.frame_columns(f)
         for o in self.objects:
             cols += C.object_columns(o)
+        for o in self.objects:
+            cols += C.env_force_columns(o)
         for n, k in contacts.items():
             cols += C.contact_columns(n, k)
         for n in self.closures:
@@ -149,6 +152,7 @@ class TraceRecorder:
         self._tasks = block(schema.tasks, C.task_columns)  # error, weight, level
         self._frames = block(schema.frames, C.frame_columns)
         self._objects = block(schema.objects, C.object_columns)  # x y z qx qy qz qw
+        self._env_force = block(schema.objects, C.env_force_columns)  # x y z
         self._closures = block(schema.closures, C.closure_columns)
         self._pushes = block(schema.pushes, C.push_columns)  # force, torque, point
         self._solver = block(("",), lambda _: C.solver_columns())[0]  # status, iter, ms, step
@@ -194,6 +198,7 @@ class TraceRecorder:
         task_level: ArrayLike | None = None,
         frames: ArrayLike | None = None,
         objects: Sequence[tuple[ArrayLike, ArrayLike]] | None = None,
+        env_force: ArrayLike | None = None,
         contact_active: ArrayLike | None = None,
         contact_fz: ArrayLike | None = None,
         contact_points: Sequence[ArrayLike] | FloatArray | None = None,
@@ -214,7 +219,9 @@ class TraceRecorder:
         None (NaN). Per schema task (nt,): ``task_error`` the error's norm, NaN for a
         task not evaluated this step, ``task_weight``, ``task_level``. ``frames``
         (nf, 3) positions. ``objects``: per schema object ``(position (3,), rotation)``,
-        the rotation a 3×3 matrix or a quaternion ``(x, y, z, w)``. Per contact, in
+        the rotation a 3×3 matrix or a quaternion ``(x, y, z, w)``; ``env_force``
+        (no, 3) the simulator's contact force on each from the non-robot bodies (N,
+        world). Per contact, in
         schema order: ``contact_active`` (nc,) 1/0, ``contact_fz`` (nc,) the measured
         normal force, ``contact_points`` one (k, 3) array of world positions each
         (or all of them stacked in one (Σk, 3) array),
@@ -259,6 +266,10 @@ class TraceRecorder:
                 r = np.asarray(rot, dtype=np.float64)
                 quat = matrix_to_quat(r) if r.shape == (3, 3) else r
                 out[3:] = self._continuous_object(i, quat)
+        if env_force is None or not len(self._env_force):
+            self._env_force[:] = np.nan
+        else:
+            self._env_force[:] = env_force
         row[self._active_at] = np.nan if contact_active is None else contact_active
         row[self._fz_at] = np.nan if contact_fz is None else contact_fz
         if contact_points is None or not self._n_points:

@@ -130,6 +130,7 @@ def synthetic_writer(
             task_level=task_level[n],
             frames=frame_p[n],
             objects=[(object_p[n], upright)] * len(objects),
+            env_force=np.zeros((len(objects), 3)),  # touching nothing
             contact_active=active,
             contact_fz=fz[n],
             contact_points=points,

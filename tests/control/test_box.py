@@ -139,3 +139,24 @@ def test_the_robot_bends_to_reach_the_box(box_run: Path) -> None:
     assert at_grasp[1] >= 0.35  # forward, about the world y axis (the robot faces +x)
     assert abs(at_grasp[0]) < 0.05 and abs(at_grasp[2]) < 0.05  # neither sideways nor turned
     assert np.linalg.norm(lean(trace.time[-1])) < 0.5 * at_grasp[1]  # straightening up
+
+
+def test_the_table_carries_the_box_until_the_lift_and_that_is_an_instant(box_run: Path) -> None:
+    """The trace's ``env_force/box``: the table's force on the box is its weight while it
+    rests there (the robot not touching it), zero once lifted; the held box leaving the
+    table is an instant of the torque-continuity classification."""
+    from lqpscen.trace.continuity import held_rows, instants
+
+    trace = Trace.load(box_run)
+    t = trace.time
+    t_grasp = _grasp_time(trace)
+    env = np.stack([trace.array(f"env_force/box/{a}") for a in "xyz"], axis=1)
+    resting = (t > 0.1) & (t < t_grasp - 0.1)  # settled, hands not on it yet
+    weight = np.broadcast_to([0.0, 0.0, MASS * G], env[resting].shape)
+    np.testing.assert_allclose(env[resting], weight, atol=0.01 * MASS * G)
+    lifted = t > t_grasp + 0.2
+    np.testing.assert_array_equal(env[lifted], 0.0)
+    held = held_rows(trace)["box"]
+    assert not held[t < t_grasp - 1e-9].any() and held[t >= t_grasp].all()
+    off = [i for i in instants(trace) if i.what == "held box contact off"]
+    assert len(off) == 1 and t_grasp <= off[0].time < t_grasp + 0.2

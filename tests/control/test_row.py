@@ -1,5 +1,7 @@
 """The trace row's contact, ZMP, frame and task columns (lqpscen.control.row) against
-the per-sample, per-frame formulas they replace, bit for bit, on real closed-loop steps.
+the per-sample, per-frame formulas they replace, bit for bit, on real closed-loop steps;
+the free objects' forces from the environment against the per-sample sum on a contact
+set with every kind of pair.
 
 Two short runs: the walk's start (seated: two one-point seat contacts off the ground
 and both soles on it) and a walk from standing whose first step lifts a foot early
@@ -19,7 +21,9 @@ import pytest
 from lqpscen import spec
 from lqpscen.control.loop import ControlLoop
 from lqpscen.control.result import RunOptions
+from lqpscen.control.row import RowSources
 from lqpscen.control.run import run_scenario
+from lqpscen.model import Robot
 from lqpscen.sim.world import GROUND_NAME, ContactSample, ContactSet
 from lqpscen.walk.support import zmp_from_point_forces
 
@@ -161,3 +165,45 @@ def test_a_step_records_the_per_sample_values(
     assert seen["rows"] == steps == 100
     assert seen["a_contact_without_samples"] and seen["inactive"]
     assert not differing
+
+
+def test_the_objects_forces_from_the_environment_are_the_per_sample_sums(
+    icub_fixed: Robot,
+) -> None:
+    """Per free object, Σ of its points' forces with the ground, fixed objects and other
+    free objects (minus when it is the ``other`` side), none of its points with the
+    robot; bit for bit the loop over the samples, over two steps (names extended)."""
+    objects = ("box", "ball", "idle")
+    rows = RowSources(
+        icub_fixed, {"left": ("l_foot", "l_sole", np.zeros((1, 3)))}, (), 0.0, 0, objects
+    )
+    rng = np.random.default_rng(3)
+    pairs = [
+        ("l_hand", "box"),  # the hand holding it: not the environment
+        ("box", "table"),
+        ("box", GROUND_NAME),
+        ("box", "ball"),  # force on box, minus it on ball
+        ("ball", "box"),
+        ("ball", GROUND_NAME),
+        ("l_foot", GROUND_NAME),
+        ("r_hand", "ball"),
+        ("table", GROUND_NAME),  # two non-robot bodies, neither a free object
+    ]
+    for step in range(2):
+        samples = [
+            ContactSample(b, o, rng.normal(size=3), rng.normal(size=3) * 10)
+            for b, o in pairs[: len(pairs) - (1 - step) * 3]
+        ]
+        rows.read(ContactSet.from_samples(samples))
+        for i, obj in enumerate(objects):
+            expected = np.zeros(3)
+            for s in samples:
+                if s.body == obj:
+                    expected += s.force
+            for s in samples:
+                if s.other == obj and s.body in objects:
+                    expected -= s.force
+            np.testing.assert_array_equal(rows.env_force[i], expected, err_msg=f"{step} {obj}")
+    assert not rows.env_force[2].any()  # 'idle' touches nothing
+    rows.read(ContactSet.empty())
+    assert not rows.env_force.any()

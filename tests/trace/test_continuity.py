@@ -22,10 +22,12 @@ from lqpscen.cli import main
 from lqpscen.trace import Trace, continuity_of
 from lqpscen.trace.continuity import (
     EVENT_WINDOW_STEPS,
+    HELD_CONTACT_FORCE,
     NOISE_FLOOR,
     TORQUE_STEP_GOAL,
     VELOCITY_REVERSAL_GOAL,
     Continuity,
+    held_rows,
     instants,
     near_instants,
     side_by_side,
@@ -294,6 +296,84 @@ def test_the_dict_is_strict_json_and_round_trips(smooth: Trace) -> None:
 def test_instants_of_mapping_actions(smooth: Trace) -> None:
     events = [_event(100, {"grasp": {"hand": "l_hand"}}), _event(200, {"set_weight": {}})]  # type: ignore[arg-type]
     assert [(i.row, i.what) for i in instants(_edited(smooth, events=events))] == [(100, "grasp")]
+
+
+# --- a held object's contacts with the environment ------------------------------------
+
+
+def _env(rows: slice, fz: float) -> dict[str, np.ndarray]:
+    """The box's force from the environment: ``fz`` (N, up) on ``rows``, 0 elsewhere."""
+    z = np.zeros(STEPS)
+    z[rows] = fz
+    return {"env_force/box/x": np.zeros(STEPS), "env_force/box/y": 0.5 * z, "env_force/box/z": z}
+
+
+def test_a_held_object_touching_the_table_is_an_instant(smooth: Trace) -> None:
+    """Grasped at row 300, the box meets the table at row 600 (a share of its weight,
+    29 N): an instant there, and the torque step it causes is at events."""
+    assert "env_force/box/z" in smooth.columns  # the recorder writes the columns
+    events = [_event(300, GRASP)]
+    edits = {"torso_pitch": (600 + EVENT_WINDOW_STEPS, 2.2), "l_knee": (800, 1.5)}
+    c = continuity_of(_planted(smooth, edits, events=events, extra=_env(slice(600, None), 29.0)))
+    assert [(i.row, i.what) for i in c.instants] == [
+        (300, "grasp box.left_handle with l_hand"),
+        (600, "held box contact on"),
+    ]
+    ts = c.torque_step
+    assert (ts.at_events.value, ts.at_events.joint) == (pytest.approx(2.2), "torso_pitch")
+    assert (ts.elsewhere.value, ts.elsewhere.joint) == (pytest.approx(1.5), "l_knee")
+
+
+def test_an_object_not_held_gives_no_instant(smooth: Trace) -> None:
+    """The same touch with no grasp (a ball landing), or after the release: no instant,
+    the torque step stays elsewhere."""
+    edits = {"torso_pitch": (600, 2.2)}
+    touch = _env(slice(600, None), 29.0)
+    released = [_event(300, GRASP), _event(500, "release box (l_hand)")]
+    for events in ([], released):
+        c = continuity_of(_planted(smooth, edits, events=events, extra=touch))
+        assert "held box contact on" not in [i.what for i in c.instants], events
+        assert c.torque_step.elsewhere.value == pytest.approx(2.2)
+        assert c.torque_step.elsewhere.time == pytest.approx(0.6)
+
+
+def test_a_held_object_leaving_the_table_and_the_threshold(smooth: Trace) -> None:
+    """Resting on the table (29 N) when grasped at row 300, lifted off at row 400: an
+    instant ``off`` there; a force within :data:`HELD_CONTACT_FORCE` is no contact."""
+    events = [_event(300, GRASP)]
+    lift = _env(slice(None, 400), 29.0)
+    assert [(i.row, i.what) for i in instants(_planted(smooth, events=events, extra=lift))] == [
+        (300, "grasp box.left_handle with l_hand"),
+        (400, "held box contact off"),
+    ]
+    on_off = [(700, "held box contact on"), (720, "held box contact off")]
+    for scale, expected in ((0.9, []), (1.1, on_off)):
+        # |f| = scale × the threshold over rows 700..719 (y = z / 2: the norm counts)
+        graze = _env(slice(700, 720), scale * HELD_CONTACT_FORCE / math.sqrt(1.25))
+        found = instants(_planted(smooth, events=events, extra=graze))
+        assert [(i.row, i.what) for i in found if i.what.startswith("held")] == expected
+
+
+def test_held_rows_follow_grasps_and_releases(smooth: Trace) -> None:
+    events = [
+        _event(100, {"grasp": {"hand": "l_hand", "object": "box"}}),  # type: ignore[arg-type]
+        _event(200, GRASP.replace("left", "right").replace("l_hand", "r_hand")),
+        _event(400, "release box (l_hand, r_hand)"),
+        _event(500, "release box (not held)"),
+        _event(600, {"grasp": "ball.top"}),  # type: ignore[arg-type]
+    ]
+    held = held_rows(_edited(smooth, events=events))
+    assert sorted(held) == ["ball", "box"]
+    np.testing.assert_array_equal(np.flatnonzero(held["box"]), np.arange(100, 400))
+    np.testing.assert_array_equal(np.flatnonzero(held["ball"]), np.arange(600, STEPS))
+
+
+def test_a_trace_without_environment_forces_has_no_held_contact(smooth: Trace) -> None:
+    """A trace recorded before the ``env_force`` columns: the grasp only."""
+    touched = _planted(smooth, events=[_event(300, GRASP)], extra=_env(slice(600, None), 29.0))
+    assert len(instants(touched)) == 2
+    old = touched.subset([c for c in touched.columns if not c.startswith("env_force/")])
+    assert [(i.row, i.what) for i in instants(old)] == [(300, "grasp box.left_handle with l_hand")]
 
 
 # --- the command line and the run directory ------------------------------------------

@@ -53,6 +53,7 @@ def _values(rng: np.random.Generator) -> dict[str, Any]:
         "task_level": [0, 1],
         "frames": rng.normal(size=(1, 3)),
         "objects": [(rng.normal(size=3), pin.rpy.rpyToMatrix(*rng.normal(size=3)))],
+        "env_force": rng.normal(size=(1, 3)),
         "contact_active": [1.0, 0.0],
         "contact_fz": [150.0, 0.0],
         "contact_points": [rng.normal(size=(4, 3)), rng.normal(size=(1, 3))],
@@ -81,6 +82,7 @@ def _expected_columns(
     cols += [c for t in tasks for c in C.task_columns(t)]
     cols += [c for f in frames for c in C.frame_columns(f)]
     cols += [c for o in objects for c in C.object_columns(o)]
+    cols += [c for o in objects for c in C.env_force_columns(o)]
     cols += [c for n, k in contacts.items() for c in C.contact_columns(n, k)]
     cols += [c for n in closures for c in C.closure_columns(n)]
     return cols + C.solver_columns()
@@ -216,6 +218,7 @@ def test_rows_round_trip_through_the_trace_file(tmp_path: Path) -> None:
         q = pin.Quaternion(R)
         got = [col(f"object/box/{a}")[k] for a in ("qx", "qy", "qz", "qw")]
         assert got in ([q.x, q.y, q.z, q.w], [-q.x, -q.y, -q.z, -q.w])
+        assert [col(f"env_force/box/{a}")[k] for a in "xyz"] == list(s["env_force"][0])
         assert col("contact/left/active")[k] == 1.0 and col("contact/point/active")[k] == 0.0
         assert col("contact/left/fz")[k] == 150.0
         assert [col(f"contact/left/p3/{a}")[k] for a in "xyz"] == list(s["contact_points"][0][3])
