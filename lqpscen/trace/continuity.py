@@ -43,12 +43,15 @@ on each free object from every body but the robot (``env_force/<object>/x|y|z``,
 exceeds :data:`HELD_CONTACT_FORCE` and *off* elsewhere (NaN, a trace without the
 columns: off), and an instant is a row ``k`` where it switches (rows ``k − 1`` and
 ``k`` differ) while the object is held at either row. An object is held from the row
-of its first grasp to the row of its release (the ``lqpscen.events``' grasp actions
-``grasp <object>.<point> with <hand> …`` and release actions, or mappings ``{"grasp":
-{"object": …}}``, ``{"release": …}``). An object that is *not* held gives no instant:
-the look's ball landing on the ground, the box resting on the table before the grasp
-or after the release touch nothing of the robot's chain, and what they do to the
-robot's torques passes through a robot contact of their own, if any.
+of a grasp up to the row before its release (the ``lqpscen.events``' grasp actions
+``grasp <object>.<point> with <hand> …`` and release actions ``release <object> (…)``,
+which let go of every hand; or mappings ``{"grasp": {"object": …}}``, ``{"release":
+…}``). An object that is *not* held gives no instant, however hard it lands: the
+robot's chain is not in that contact (the look's ball hitting the ground, the box
+settling on the table before the grasp or dropped after the release), and a torque
+step it is followed by is the controller's answer to what it observes — the gaze
+following the ball that stops dead (``docs/simulation.md``, look) — which counts
+elsewhere.
 
 **Noisy sensing.** When the controller reads a noisy measured state (the trace's
 ``sensed/v/<joint>`` columns, :mod:`lqpscen.control.sensing`), eq. 11's feedback
@@ -98,12 +101,14 @@ VELOCITY_REVERSAL_GOAL = 0.05
 EVENT_WINDOW_STEPS = 2
 
 #: A held object's contact with the environment is on above this force (N, the norm of
-#: ``env_force/<object>``): DART reports a contact point for a resting penetration
-#: within its error allowance (1e-4 m) with whatever small force holds it there, and a
-#: grazing corner may come and go for a step with a few newtons' hundredths; 0.5 N is
-#: well above those and well below the weight of the lightest bundled object held
-#: (the box of 3 kg: 29 N), so the instant is the row where the table starts or stops
-#: taking a real share of the load.
+#: ``env_force/<object>``). A contact that starts by an impact needs no threshold (the
+#: box_heavy set-down: 0 to 355 N in one control step); one that ends by unloading
+#: does (a lift: the table's share of the box's weight decays smoothly to zero over
+#: ≈ 0.14 s as the hands take it, its last rows a few hundredths of a newton), and a
+#: contact point DART keeps within its error allowance may hold any tiny force. 0.5 N,
+#: under 2 % of the lightest object held in the bundled scenarios (the 3 kg box,
+#: 29.4 N), dates such an end where the environment stops carrying a real share of the
+#: load (docs/simulation.md, box_heavy).
 HELD_CONTACT_FORCE = 0.5
 
 #: Above this estimated joint-velocity noise (rad/s) the sensing is noisy and the goals
