@@ -557,7 +557,8 @@ def _ref_tag(v: Any) -> str | None:
         return None
     if "waypoints" in v:
         return "ref=waypoints"
-    if "duration" in v or "profile" in v:
+    # ``start`` belongs to a trajectory only: one written without its duration is told so
+    if "duration" in v or "profile" in v or "start" in v:
         return "ref=trajectory"
     if isinstance(v.get("target"), str):
         return "ref=attached"
