@@ -45,8 +45,9 @@ columns: off), and an instant is a row ``k`` where it switches (rows ``k − 1``
 ``k`` differ) while the object is held at either row. An object is held from the row
 of a grasp up to the row before its release (the ``lqpscen.events``' grasp actions
 ``grasp <object>.<point> with <hand> …`` and release actions ``release <object> (…)``,
-which let go of every hand; or mappings ``{"grasp": {"object": …}}``, ``{"release":
-…}``). An object that is *not* held gives no instant, however hard it lands: the
+which let go of every hand; or mappings in the scenario's forms, ``{"grasp": {"point":
+"box.left_handle", …}}`` or naming the ``object``, ``{"release": "box"}``, lists of
+them). An object that is *not* held gives no instant, however hard it lands: the
 robot's chain is not in that contact (the look's ball hitting the ground, the box
 settling on the table before the grasp or dropped after the release), and a torque
 step it is followed by is the controller's answer to what it observes — the gaze
@@ -257,24 +258,27 @@ def _physical_action(action: Any) -> str | None:
     return text.split(" (", 1)[0]
 
 
-def _held_change(action: Any) -> tuple[str, bool] | None:
-    """``(object, held after)`` of a grasp (True) or release (False) action, else None:
-    ``grasp box.left_handle with l_hand (…)`` grasps ``box`` (the point's object),
-    ``release box (l_hand)`` releases it; mappings ``{"grasp": {"object": "box"}}`` or
-    ``{"grasp": "box.left_handle"}`` and ``{"release": "box"}`` too. A ``release …
-    (not held)`` changes nothing."""
+def _held_change(action: Any) -> list[tuple[str, bool]]:
+    """``(object, held after)`` of each object a grasp (True) or release (False) action
+    changes: ``grasp box.left_handle with l_hand (…)`` grasps ``box`` (the point's
+    object), ``release box (l_hand)`` releases it; mappings too, in the scenario's forms
+    (``{"grasp": {"hand": …, "point": "box.left_handle"}}``, ``{"release": "box"}``, a
+    list of either) or naming the ``object``. A ``release … (not held)`` changes nothing."""
     if isinstance(action, Mapping):
+        out: list[tuple[str, bool]] = []
         for key in ("grasp", "release"):
             value = action.get(key)
-            if isinstance(value, Mapping):
-                value = value.get("object")
-            if isinstance(value, str) and value:
-                return value.split(".", 1)[0], key == "grasp"
-        return None
+            items = value if isinstance(value, list | tuple) else [value]
+            for item in items:
+                if isinstance(item, Mapping):
+                    item = item.get("object", item.get("point"))
+                if isinstance(item, str) and item:
+                    out.append((item.split(".", 1)[0], key == "grasp"))
+        return out
     parts = str(action).split(" ")
     if len(parts) < 2 or parts[0] not in ("grasp", "release") or "(not held)" in str(action):
-        return None
-    return parts[1].split(".", 1)[0], parts[0] == "grasp"
+        return []
+    return [(parts[1].split(".", 1)[0], parts[0] == "grasp")]
 
 
 def held_rows(trace: Trace) -> dict[str, NDArray[np.bool_]]:
@@ -292,9 +296,8 @@ def held_rows(trace: Trace) -> dict[str, NDArray[np.bool_]]:
         if not math.isfinite(t) or n == 0:
             continue
         for action in ev.get("actions", ()) or ():
-            change = _held_change(action)
-            if change is not None:
-                changes.setdefault(change[0], []).append((_row_of(time, t), change[1]))
+            for obj, grasped in _held_change(action):
+                changes.setdefault(obj, []).append((_row_of(time, t), grasped))
     out: dict[str, NDArray[np.bool_]] = {}
     for obj, rows in changes.items():
         # held from a grasp's row on, not from a release's; the later action of a row wins

@@ -368,6 +368,20 @@ def test_held_rows_follow_grasps_and_releases(smooth: Trace) -> None:
     np.testing.assert_array_equal(np.flatnonzero(held["ball"]), np.arange(600, STEPS))
 
 
+def test_held_rows_of_the_scenarios_mapping_forms(smooth: Trace) -> None:
+    """Mappings as the scenario writes its events: ``grasp = [{ hand, point }]`` (the
+    point names the object) and ``release = ["box"]``."""
+    events = [
+        _event(100, {"grasp": [{"hand": "l_hand", "point": "box.left_handle"}]}),  # type: ignore[arg-type]
+        _event(150, {"grasp": {"hand": "r_hand", "point": "ball.top"}}),  # type: ignore[arg-type]
+        _event(400, {"release": ["box", "ball"]}),  # type: ignore[arg-type]
+    ]
+    held = held_rows(_edited(smooth, events=events))
+    assert sorted(held) == ["ball", "box"]
+    np.testing.assert_array_equal(np.flatnonzero(held["box"]), np.arange(100, 400))
+    np.testing.assert_array_equal(np.flatnonzero(held["ball"]), np.arange(150, 400))
+
+
 def test_a_trace_without_environment_forces_has_no_held_contact(smooth: Trace) -> None:
     """A trace recorded before the ``env_force`` columns: the grasp only."""
     touched = _planted(smooth, events=[_event(300, GRASP)], extra=_env(slice(600, None), 29.0))
