@@ -926,6 +926,15 @@ def _check(spec: WalkSpec, key: Key, checks: Checks) -> None:
             checks.frame((*key, "feet", side, "frame"), frame)
         if checks.contact((*key, "feet", side, "contact"), foot.contact):
             _check_open_loop_landing(spec, key, foot.contact, checks)
+    transfer = spec.transfer
+    if "blend" in transfer.model_fields_set and transfer.profile != "even":
+        # only the even profile has a blend: one given with another would do nothing
+        checks.err(
+            (*key, "transfer", "blend"),
+            f"the '{transfer.profile}' profile has no blend fraction; valid with "
+            "profile = 'even', or leave blend out",
+            at_key=True,
+        )
     if spec.footsteps is not None:
         last = 0.0
         for i, st in enumerate(spec.footsteps):
