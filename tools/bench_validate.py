@@ -42,20 +42,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+# the child processes' environment, as the whole-run benchmark sets it (this directory)
+from bench_run import child_env
+
 HERE = Path(__file__).resolve().parent.parent
 #: The modules whose presence after a validation the report lists.
 HEAVY = ("numpy", "pinocchio", "scipy", "dartpy")
-
-
-def child_env(checkout: Path | None) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        env.setdefault(var, "1")
-    if checkout is not None:
-        env["PYTHONPATH"] = os.pathsep.join(
-            [str(checkout)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])
-        )
-    return env
 
 
 def command() -> list[str]:
