@@ -9,15 +9,19 @@ The names cache (``lqpscen.model.names_cache``) lives in a temporary directory o
 test process (``XDG_CACHE_HOME``), never in the user's home.
 
 Fixtures shared by the test directories: the iCub (free-floating and fixed), loaded
-once per session, and seeded random states."""
+once per session, seeded random states, and a loader of the scripts in ``tools/``."""
 
 from __future__ import annotations
 
 import atexit
+import importlib.util
 import os
 import shutil
+import sys
 import tempfile
 from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING
 
 import pytest
@@ -34,6 +38,26 @@ os.environ.pop("LQPSCEN_NO_CACHE", None)
 
 if TYPE_CHECKING:
     from lqpscen.model import Robot, State
+
+TOOLS = Path(__file__).resolve().parents[1] / "tools"
+
+
+def load_tool(name: str) -> ModuleType:
+    """The script ``tools/<name>.py`` (``tools/`` is not a package) loaded afresh as the
+    module ``name``; registered in ``sys.modules`` as an import would (dataclasses look
+    their module up there)."""
+    spec = importlib.util.spec_from_file_location(name, TOOLS / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="session")
+def tool_script() -> Callable[[str], ModuleType]:
+    """:func:`load_tool`, for the tests of the scripts in ``tools/``."""
+    return load_tool
 
 
 @pytest.fixture(scope="session")

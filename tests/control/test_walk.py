@@ -4,8 +4,8 @@ measured on the simulator's state."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -26,15 +26,6 @@ WALK_FLAT = ROOT / "scenarios" / "walk_flat.toml"
 DURATION = 2.6
 
 
-def _acceptance_module() -> ModuleType:
-    path = ROOT / "tools" / "walk_acceptance.py"
-    spec_ = importlib.util.spec_from_file_location("walk_acceptance", path)
-    assert spec_ is not None and spec_.loader is not None
-    module = importlib.util.module_from_spec(spec_)
-    spec_.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("walk")
@@ -47,8 +38,8 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def figures(run: Path) -> dict[str, Any]:
-    result: dict[str, Any] = _acceptance_module().acceptance(run)
+def figures(run: Path, tool_script: Callable[[str], ModuleType]) -> dict[str, Any]:
+    result: dict[str, Any] = tool_script("walk_acceptance").acceptance(run)
     return result
 
 
@@ -127,8 +118,10 @@ def test_the_com_moves_forward_with_the_steps(run: Path) -> None:
     assert right[-1] - right[0] == pytest.approx(2 * stride, abs=0.01)
 
 
-def test_the_acceptance_distance_comes_from_the_walk_plan() -> None:
-    planned = _acceptance_module().planned_distance
+def test_the_acceptance_distance_comes_from_the_walk_plan(
+    tool_script: Callable[[str], ModuleType],
+) -> None:
+    planned = tool_script("walk_acceptance").planned_distance
     start = {"left": np.array([0.0, 0.07]), "right": np.array([0.0, -0.07])}
     heading = np.array([1.0, 0.0])
     walks = {

@@ -6,8 +6,8 @@ the sole's rectangle in the body's frame)."""
 
 from __future__ import annotations
 
-import importlib.util
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -17,16 +17,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _tool(name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_by_contacts_bins_times_by_contact_count() -> None:
-    bench = _tool("bench_dart_step")
+def test_by_contacts_bins_times_by_contact_count(
+    tool_script: Callable[[str], ModuleType],
+) -> None:
+    bench = tool_script("bench_dart_step")
     us = [1.0, 3.0, 2.0, 10.0, 30.0, 20.0, 100.0]
     contacts = [0, 9, 5, 10, 19, 12, 41]
     rows = bench._by_contacts(us, contacts)
@@ -46,8 +40,10 @@ def _contacts_per_body(sim, robot, program):  # type: ignore[no-untyped-def]
     return per_body, found
 
 
-def test_sole_boxes_touch_at_the_profile_soles_corners() -> None:
-    geometry = _tool("bench_sole_geometry")
+def test_sole_boxes_touch_at_the_profile_soles_corners(
+    tool_script: Callable[[str], ModuleType],
+) -> None:
+    geometry = tool_script("bench_sole_geometry")
     from lqpscen import api
     from lqpscen.control.run import compile_scenario, make_simulator
 

@@ -9,24 +9,19 @@ touched at the first step depended on the last bit.
 
 from __future__ import annotations
 
-import importlib.util
+from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _tool():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location(
-        "golden_stability", ROOT / "tools/golden_stability.py"
+def test_stand_golden_is_stable_under_a_1e12_perturbation(
+    tool_script: Callable[[str], ModuleType],
+) -> None:
+    result = tool_script("golden_stability").perturbed_check(
+        ROOT / "scenarios/stand.toml", ROOT / "tests/golden", 1e-12
     )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_stand_golden_is_stable_under_a_1e12_perturbation() -> None:
-    result = _tool().perturbed_check(ROOT / "scenarios/stand.toml", ROOT / "tests/golden", 1e-12)
     assert result.passed, result.explain()
     worst = result.report.channels[0]
     assert worst.score < 1e-3  # far inside the tolerance, not at its edge

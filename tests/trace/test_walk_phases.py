@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
+from collections.abc import Callable
+from types import ModuleType
 
 import numpy as np
 
-_spec = importlib.util.spec_from_file_location(
-    "walk_phases", Path(__file__).parents[2] / "tools" / "walk_phases.py"
-)
-assert _spec is not None and _spec.loader is not None
-walk_phases = importlib.util.module_from_spec(_spec)
-sys.modules["walk_phases"] = walk_phases  # its dataclasses look their module up
-_spec.loader.exec_module(walk_phases)
 
-
-def test_rows_fall_in_the_gait_phase_their_contacts_and_the_ramp_say() -> None:
+def test_rows_fall_in_the_gait_phase_their_contacts_and_the_ramp_say(
+    tool_script: Callable[[str], ModuleType],
+) -> None:
+    walk_phases = tool_script("walk_phases")
     dt, n, ramp = 0.002, 600, 0.02  # ramp: 10 rows
     time = np.arange(n) * dt
     left = np.ones(n, dtype=bool)

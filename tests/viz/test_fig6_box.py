@@ -5,9 +5,10 @@ about its number of control steps."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
+from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -17,14 +18,6 @@ DT = 0.002  # s
 LIFT = 1.5  # s
 RAMP = 0.8  # s
 CHANGE = 5.0  # N·m: what the importance change does to the torque in all
-
-
-def _tool():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("fig6_box", ROOT / "tools/fig6_box.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _smoothstep(s: np.ndarray) -> np.ndarray:
@@ -45,8 +38,8 @@ def signals() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t, smooth, step
 
 
-def test_the_lift_is_left_out_and_the_step_found(signals) -> None:  # type: ignore[no-untyped-def]
-    tool = _tool()
+def test_the_lift_is_left_out_and_the_step_found(signals, tool_script) -> None:  # type: ignore[no-untyped-def]
+    tool = tool_script("fig6_box")
     t, smooth, step = signals
     start, end = tool.transition_window([(LIFT, LIFT + RAMP)], LIFT, 2 * DT, DT)
     assert (start, end) == pytest.approx((LIFT + 2 * DT, LIFT + RAMP))
@@ -60,8 +53,8 @@ def test_the_lift_is_left_out_and_the_step_found(signals) -> None:  # type: igno
     )
 
 
-def test_a_smooth_ramp_spreads_the_same_change(signals) -> None:  # type: ignore[no-untyped-def]
-    tool = _tool()
+def test_a_smooth_ramp_spreads_the_same_change(signals, tool_script) -> None:  # type: ignore[no-untyped-def]
+    tool = tool_script("fig6_box")
     t, smooth, step = signals
     start, end = tool.transition_window([(0.2, 0.4), (LIFT + DT, LIFT + RAMP)], LIFT, 2 * DT, DT)
     ramp, _, joint = tool.largest_step(t, smooth, start, end)
@@ -73,8 +66,10 @@ def test_a_smooth_ramp_spreads_the_same_change(signals) -> None:  # type: ignore
     assert jump / ramp >= tool.RATIO_GOAL
 
 
-def test_no_ramp_at_the_lift_and_an_empty_window_are_reported() -> None:
-    tool = _tool()
+def test_no_ramp_at_the_lift_and_an_empty_window_are_reported(
+    tool_script: Callable[[str], ModuleType],
+) -> None:
+    tool = tool_script("fig6_box")
     with pytest.raises(ValueError, match="no weight ramp starts at the lift"):
         tool.transition_window([(0.2, 0.4), (LIFT + 0.1, LIFT + RAMP)], LIFT, 2 * DT, DT)
     t = np.arange(0.0, 1.0, DT)

@@ -5,8 +5,9 @@ behind its sole frames, the iCub's box 26.5 mm ahead of its own)."""
 
 from __future__ import annotations
 
-import importlib.util
+from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -15,14 +16,6 @@ from lqpscen.cli import main
 from lqpscen.trace.reader import Trace
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _tool():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("fig8_walk", ROOT / "tools/fig8_walk.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="module")
@@ -37,10 +30,11 @@ def talos_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_the_reference_before_the_first_step_is_the_centre_of_the_contact_points(
-    talos_run: Path,
+    talos_run: Path, tool_script: Callable[[str], ModuleType]
 ) -> None:
+    fig8 = tool_script("fig8_walk")
     trace = Trace.load(talos_run)
-    _, _, _, k0, _, ref = _tool()._walk_plan(trace)
+    _, _, _, k0, _, ref = fig8._walk_plan(trace)
     # before the first step the plan holds the ZMP between the feet's ZMP points: the
     # mean of the centres of both feet's contact points
     centres = [
@@ -56,4 +50,4 @@ def test_the_reference_before_the_first_step_is_the_centre_of_the_contact_points
     np.testing.assert_allclose(rows, np.broadcast_to(expected, rows.shape), atol=1e-6)
     # the iCub box centre the plan defaults to would be 32 mm off on TALOS
     sole = trace.array("frame/left_sole_link/x")[k0]
-    assert abs(expected[0] - sole - _tool().SOLE_BOX_CENTRE[0]) > 0.02
+    assert abs(expected[0] - sole - fig8.SOLE_BOX_CENTRE[0]) > 0.02

@@ -5,24 +5,11 @@ not reported, and a slide of known length."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _tool():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location(
-        "landing_contact", ROOT / "tools/landing_contact.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _trace(path: Path) -> None:
@@ -54,9 +41,9 @@ def _trace(path: Path) -> None:
     pq.write_table(pa.table(cols), path / "trace.parquet")
 
 
-def test_landing_contact_report(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_landing_contact_report(tmp_path: Path, capsys, tool_script) -> None:  # type: ignore[no-untyped-def]
     _trace(tmp_path)
-    _tool().report(tmp_path, 8.0)
+    tool_script("landing_contact").report(tmp_path, 8.0)
     out = capsys.readouterr().out
     landing = next(line for line in out.splitlines() if "right on" in line)
     assert "on 0.020 s" in landing
