@@ -366,6 +366,18 @@ def test_eq3_on_the_realised_acceleration_brings_a_joint_to_its_limit_smoothly()
     assert jolt < 1.0 and lowest >= -0.349 - 1e-6
 
 
+def _observed_term(
+    icub: Robot,
+) -> tuple[JointPositionLimits, JointVelocityLimits, AccelerationError, JointLimitTerm]:
+    """The iCub's eq. 3 and eq. 4 limits (0.15 s horizon, braking) with an acceleration
+    error observer (20 ms), and their term: 2 ms control step."""
+    lim, dt = icub.limits, 0.002
+    pos = JointPositionLimits(lim.q_min, lim.q_max, 0.15, dt, braking=lim.v_max / 0.15)
+    vel = JointVelocityLimits(lim.v_max, dt)
+    obs = AccelerationError(dt, 0.02)
+    return pos, vel, obs, JointLimitTerm(pos, vel, observer=obs)
+
+
 def test_the_term_shifts_its_bounds_by_the_acceleration_error(
     icub: Robot, make_state: Callable[..., State], term_rows: Callable[..., Any]
 ) -> None:
@@ -373,11 +385,7 @@ def test_the_term_shifts_its_bounds_by_the_acceleration_error(
     once ê exists (the second step), and none before."""
     state = make_state(icub, 31)
     icub.update(state)
-    lim, dt = icub.limits, 0.002
-    pos = JointPositionLimits(lim.q_min, lim.q_max, 0.15, dt, braking=lim.v_max / 0.15)
-    vel = JointVelocityLimits(lim.v_max, dt)
-    obs = AccelerationError(dt, 0.02)
-    term = JointLimitTerm(pos, vel, observer=obs)
+    pos, vel, obs, term = _observed_term(icub)
     expected = pos.bounds(icub.joint_positions(state), icub.joint_velocities(state), vel)
     _, cons = term_rows(icub, [term], state=state)
     np.testing.assert_array_equal(cons.x_l[6 : icub.nv], expected.lo)
@@ -402,11 +410,7 @@ def test_the_named_limit_rows_are_the_shifted_bounds_the_qp_has(
 
     state = make_state(icub, 31)
     icub.update(state)
-    lim, dt = icub.limits, 0.002
-    pos = JointPositionLimits(lim.q_min, lim.q_max, 0.15, dt, braking=lim.v_max / 0.15)
-    vel = JointVelocityLimits(lim.v_max, dt)
-    obs = AccelerationError(dt, 0.02)
-    term = JointLimitTerm(pos, vel, observer=obs)
+    pos, vel, obs, term = _observed_term(icub)
     term_rows(icub, [term], state=state)
     obs.planned(np.linspace(-1.0, 1.0, icub.na))
     layout, cons = term_rows(icub, [term], state=state)  # ê = −plan
